@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.25)
+project(e2eaff VERSION 0.1.0 LANGUAGES CXX)
+
+# Simbody 3.7's headers do not compile as C++20 (ambiguous operator== on its
+# index types), so the whole tree is C++17.
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(E2EAFF_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(E2EAFF_BUILD_TESTS "Build the test suite" ON)
+option(E2EAFF_BUILD_BENCH "Build the benchmarks" ON)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(E2eaffTargets)
+
+find_package(Threads REQUIRED)
+find_package(absl CONFIG REQUIRED)
+find_package(Eigen3 CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(urdfdom CONFIG REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+find_package(Simbody CONFIG REQUIRED)
+find_package(Torch REQUIRED)
+if(E2EAFF_BUILD_TESTS)
+  find_package(GTest CONFIG REQUIRED)
+  enable_testing()
+endif()
+
+configure_file(cmake/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/e2eaff/version.h @ONLY)
+include_directories(${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
+
+# Dependencies point one way (DESIGN.md "Layout"):
+#   geometry <- assets <- sim_worker;  geometry <- learner;
+#   learner, assets, proto <- server;  geometry, assets, proto <- cli.
+add_subdirectory(proto)
+add_subdirectory(geometry)
+add_subdirectory(assets)
+add_subdirectory(sim_worker)
+add_subdirectory(learner)
+add_subdirectory(server)
+add_subdirectory(cli)
+if(E2EAFF_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(E2EAFF_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,1 @@
+# assets: see DESIGN.md "Layout".

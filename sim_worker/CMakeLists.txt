@@ -1,0 +1,1 @@
+# sim_worker: see DESIGN.md "Layout".
