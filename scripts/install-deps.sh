@@ -11,6 +11,7 @@ PACKAGES=(
   libgtest-dev googletest
   nlohmann-json3-dev libcli11-dev zlib1g-dev
   openssl iproute2 procps
+  python3 python3-yaml
 )
 
 missing=()
