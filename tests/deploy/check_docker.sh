@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# shellcheck disable=SC2015  # "A && ok || fail": ok/echo cannot fail
 # Static checks of deploy/docker (no Docker daemon needed, none is assumed):
 # the Dockerfile's stages (debian:12, build via scripts/install-deps.sh,
 # slim non-root final stage installing runtime-packages.txt), that every
@@ -61,21 +62,25 @@ in_runtime() { local r; for r in "${runtime[@]}"; do [ "$r" = "$1" ] && return 0
 libc6_policy=$(apt-cache policy libc6 2>/dev/null || true)
 if command -v apt-cache >/dev/null 2>&1 && grep -q 'Candidate: [0-9]' <<<"$libc6_policy"; then
   before=$status
+  # One apt-cache call for all packages (each call loads the whole cache).
+  policy=$(apt-cache policy "${runtime[@]}" 2>/dev/null || true)
   for p in "${runtime[@]}"; do
-    cand=$(apt-cache policy "$p" 2>/dev/null | awk '/Candidate:/ {print $2}')
+    cand=$(awk -v p="$p:" '$0 == p {f = 1; next} /^[^ ]/ {f = 0} f && /Candidate:/ {print $2}' <<<"$policy")
     if [ -z "$cand" ] || [ "$cand" = "(none)" ]; then fail "runtime package $p is not in the Debian archive"; fi
   done
   [ $status -eq "$before" ] && ok "all ${#runtime[@]} runtime packages have an archive candidate"
   before=$status
   # Every library -dev package's shared-library Depends must be in the runtime
   # list (libgtest-dev: tests only, not in the image).
+  devs=()
   for p in "${build_pkgs[@]}"; do
-    case "$p" in libgtest-dev) continue;; lib*-dev|zlib1g-dev) ;; *) continue;; esac
-    while read -r dep; do
-      in_runtime "$dep" || fail "install-deps.sh has $p, whose runtime library $dep is not in runtime-packages.txt"
-    done < <(apt-cache depends "$p" 2>/dev/null | awk '/^  (Pre)?Depends:/ {print $2}' |
-             grep -E '^(lib|zlib)' | grep -v -e '-dev$' -e '^<')
+    case "$p" in libgtest-dev) ;; lib*-dev|zlib1g-dev) devs+=("$p");; esac
   done
+  while read -r dev dep; do
+    in_runtime "$dep" || fail "install-deps.sh has $dev, whose runtime library $dep is not in runtime-packages.txt"
+  done < <(apt-cache depends "${devs[@]}" 2>/dev/null |
+           awk '/^[^ ]/ {pkg = $1} /^  (Pre)?Depends:/ {print pkg, $2}' |
+           awk '$2 ~ /^(lib|zlib)/ && $2 !~ /-dev$/')
   [ $status -eq "$before" ] && ok "runtime list covers the -dev packages of install-deps.sh"
 else
   echo "note: apt-cache has no package lists here; archive checks skipped"

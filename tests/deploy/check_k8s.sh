@@ -58,10 +58,10 @@ print(f"overlay resources: base {base['limits']} -> example {ex['limits']}")
 PY
 
 # Every JSON config in deploy/ parses.
-for f in $(find "$src/deploy" -name '*.json'); do
+while IFS= read -r -d '' f; do
   python3 -c 'import json,sys; json.load(open(sys.argv[1]))' "$f" \
     || { echo "FAIL: $f is not valid JSON"; status=1; }
-done
+done < <(find "$src/deploy" -name '*.json' -print0)
 
 [ $status -eq 0 ] && echo "PASS: kustomize renderings"
 exit $status

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# shellcheck disable=SC2015  # "A && ok || fail": ok/echo cannot fail
 # Checks deploy/slurm: `bash -n` (and shellcheck when installed) on both batch
 # scripts, the #SBATCH header (a job array for workers), and runs each script
 # outside Slurm with the SLURM_* variables a job would have and stand-in
@@ -27,6 +28,7 @@ grep -Eq '^#SBATCH --signal=B:TERM@[0-9]+' "$dir/server.sbatch" || fail "server.
 # Stand-in install prefix: each binary writes its argv, one per line.
 mkdir -p "$tmp/prefix/bin"
 for b in sim_worker e2eaff-server; do
+  # shellcheck disable=SC2016  # the stand-in's own $@, not ours
   printf '#!/bin/sh\nfor a in "$@"; do echo "$a"; done >"%s/%s.args"\n' "$tmp" "$b" >"$tmp/prefix/bin/$b"
   chmod +x "$tmp/prefix/bin/$b"
 done
@@ -82,7 +84,7 @@ refuse "no server" "no server address" E2EAFF_TOKEN_FILE="$tmp/token"
 refuse "a server without port" "is not HOST:PORT" E2EAFF_SERVER=learner E2EAFF_TOKEN_FILE="$tmp/token"
 refuse "no token" "no token file" E2EAFF_SERVER=learner:50051
 refuse "an unreadable token" "is not readable" E2EAFF_SERVER=learner:50051 E2EAFF_TOKEN_FILE="$tmp/nonexistent"
-refuse "an unreadable CA" "E2EAFF_TLS_CA" E2EAFF_SERVER=[::1]:50051 E2EAFF_TOKEN_FILE="$tmp/token" E2EAFF_TLS_CA="$tmp/nonexistent"
+refuse "an unreadable CA" "E2EAFF_TLS_CA" E2EAFF_SERVER="[::1]:50051" E2EAFF_TOKEN_FILE="$tmp/token" E2EAFF_TLS_CA="$tmp/nonexistent"
 
 # The server job.
 mkdir -p "$tmp/run"
