@@ -396,11 +396,42 @@ class Checker:
         self.check_resources(cwhere, c)
         self.check_security(cwhere, pod, c)
 
+    def check_network_policies(self, server):
+        """Where a NetworkPolicy selects the server, one of its ingress rules
+        must admit the worker pods on the server port."""
+        dep = self.find("Deployment", WORKER)
+        if server is None or dep is None:
+            return
+        slabels = server["labels"]
+        wlabels = dep["spec"]["template"]["metadata"].get("labels", {})
+
+        def selects(sel, labels):
+            return all(labels.get(k) == v for k, v in sel.get("matchLabels", {}).items()) \
+                and not sel.get("matchExpressions")
+
+        pols = [d for d in self.docs if d["kind"] == "NetworkPolicy" and
+                "Ingress" in d["spec"].get("policyTypes", ["Ingress"]) and
+                selects(d["spec"].get("podSelector", {}), slabels)]
+        for pol in pols:
+            where = f"NetworkPolicy/{pol['metadata']['name']}"
+            ok = False
+            for rule in pol["spec"].get("ingress", []) or []:
+                ports = [p.get("port") for p in rule.get("ports", [])] or [None]
+                if server["port"] not in ports and None not in ports and "grpc" not in ports:
+                    continue
+                froms = rule.get("from")
+                if not froms or any("podSelector" in f and "namespaceSelector" not in f
+                                    and selects(f["podSelector"], wlabels) for f in froms):
+                    ok = True
+            if not ok:
+                self.fail(where, f"selects the server but admits no worker pods on port {server['port']}")
+
     def run(self):
         self.check_namespace()
         server = self.check_server()
         service = self.check_service(server) if server else None
         self.check_workers(server, service)
+        self.check_network_policies(server)
         return self.errors
 
 
@@ -455,6 +486,10 @@ def self_test(docs, args):
         "worker runs as root": lambda ds: obj(ds, "Deployment", WORKER)["spec"]["template"]["spec"][
             "securityContext"].update(runAsNonRoot=False),
         "worker keeps capabilities": lambda ds: worker_c(ds)["securityContext"].update(capabilities={}),
+        "network policy blocks workers": lambda ds: [
+            r.update(ports=[{"protocol": "TCP", "port": 1}])
+            for d in ds if d["kind"] == "NetworkPolicy"
+            for r in d["spec"].get("ingress", []) or []],
     }
     if args.tls:
         breakages["grpc probe on TLS port"] = lambda ds: server_c(ds).update(

@@ -21,6 +21,7 @@ resources:
   - server-service.yaml
   - server-statefulset.yaml
   - worker-deployment.yaml
+  - networkpolicy.yaml
 
 configMapGenerator:
   # The learner configuration, mounted at /etc/e2eaff/config/e2eaff.json.
