@@ -42,6 +42,7 @@ include_directories(${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/gene
 #   learner, assets, proto <- server;  geometry, assets, proto <- cli.
 add_subdirectory(proto)
 add_subdirectory(geometry)
+add_subdirectory(viz)
 add_subdirectory(assets)
 add_subdirectory(sim_worker)
 add_subdirectory(learner)

@@ -1,0 +1,53 @@
+// Farthest-point sampling (FPS).
+//
+// Contract: returns k distinct indices into `points`. The first is
+// `start_index`; each next one is the not-yet-chosen point whose squared
+// distance (float arithmetic, dx*dx+dy*dy+dz*dz) to the chosen set is largest,
+// ties broken by the smallest index. Deterministic: the same input gives the
+// same output on every platform and for every thread count. Duplicate points
+// are allowed (once all distinct points are chosen, duplicates follow in index
+// order of the tie rule).
+//
+// FarthestPointSample is the fast exact variant: points are grouped into
+// spatially compact buckets (median-split tree leaves) with a bounding box and
+// a running max of the min-distances; a bucket whose box is farther from the
+// newly chosen point than its running max cannot change and is skipped. It
+// returns exactly the same indices as FarthestPointSampleNaive (the O(N*k)
+// reference with a running min-distance array), which tests check.
+//
+// Errors: InvalidArgument if k < 0, k > points.size(), start_index out of
+// range (when k > 0), or a non-finite coordinate.
+// Thread-compatible; `num_threads` > 1 parallelises the per-step bucket
+// updates with std::thread without changing the result.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "geometry/labeled_cloud.h"
+
+namespace e2eaff::geometry {
+
+struct FpsOptions {
+  int64_t start_index = 0;
+  int num_threads = 1;
+  int bucket_size = 128;  // points per leaf bucket (fast variant only).
+};
+
+absl::StatusOr<std::vector<int32_t>> FarthestPointSample(const Points& points, int64_t k,
+                                                         const FpsOptions& options = {});
+absl::StatusOr<std::vector<int32_t>> FarthestPointSampleNaive(const Points& points, int64_t k,
+                                                              int64_t start_index = 0);
+
+// Gathers points[indices[i]].
+Points Gather(const Points& points, const std::vector<int32_t>& indices);
+template <typename T>
+std::vector<T> Gather(const std::vector<T>& values, const std::vector<int32_t>& indices) {
+  std::vector<T> out;
+  out.reserve(indices.size());
+  for (int32_t i : indices) out.push_back(values[i]);
+  return out;
+}
+
+}  // namespace e2eaff::geometry
