@@ -3,7 +3,7 @@
 // Contract: faces are triangles of input indices, oriented counter-clockwise
 // seen from outside; together they form a closed 2-manifold (Euler
 // characteristic V - E + F = 2). Coplanar faces are left triangulated. A point
-// within `eps` of the hull surface (eps = 1e-10 * scale unless given, scale =
+// within `eps` of the hull surface (eps = 1e-11 * scale unless given, scale =
 // sum of the coordinate ranges) is not added as a vertex, so near-coplanar and
 // interior points are never hull vertices; every input point lies inside the
 // hull or within eps of it. Double arithmetic.

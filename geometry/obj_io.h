@@ -11,7 +11,7 @@
 //    comments are ignored; CRLF line endings and trailing '\' continuations are
 //    accepted.
 //  - Each group has its own compact vertex array (only the vertices its faces
-//    use, in first-use order).
+//    use, in file order).
 //  - Errors (absl::InvalidArgumentError, message "PATH:LINE: problem"):
 //    unparsable numbers, NaN/inf coordinates, a face with < 3 corners, index 0
 //    or out of range (naming the index and the vertex count at that line),

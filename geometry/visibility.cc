@@ -1,0 +1,79 @@
+#include "geometry/visibility.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Geometry>
+
+#include "absl/strings/str_cat.h"
+#include "geometry/convex_hull.h"
+
+namespace e2eaff::geometry {
+
+absl::StatusOr<std::vector<int32_t>> VisiblePointIndices(const Points& points,
+                                                         const Eigen::Vector3d& viewpoint,
+                                                         const HprOptions& options) {
+  if (!(options.radius_factor > 1.0) || !std::isfinite(options.radius_factor)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("HPR radius_factor ", options.radius_factor, " must be finite and > 1"));
+  }
+  if (!viewpoint.allFinite()) return absl::InvalidArgumentError("HPR viewpoint is not finite");
+  std::vector<int32_t> visible;
+  if (points.empty()) return visible;
+  const size_t n = points.size();
+  std::vector<Eigen::Vector3d> rel(n);
+  double max_norm = 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    if (!points[i].allFinite()) {
+      return absl::InvalidArgumentError(absl::StrCat("HPR point ", i, " is not finite"));
+    }
+    rel[i] = points[i].cast<double>() - viewpoint;
+    max_norm = std::max(max_norm, rel[i].norm());
+  }
+  if (max_norm <= 0.0) return visible;  // every point is at the viewpoint.
+  const double radius = options.radius_factor * max_norm;
+  // Flipped points, plus the viewpoint (origin) as the last point.
+  std::vector<Eigen::Vector3d> flipped(n + 1);
+  std::vector<uint8_t> at_viewpoint(n, 0);
+  for (size_t i = 0; i < n; ++i) {
+    const double r = rel[i].norm();
+    if (r <= 0.0) {
+      at_viewpoint[i] = 1;
+      flipped[i] = Eigen::Vector3d::Zero();
+      continue;
+    }
+    flipped[i] = rel[i] * ((2.0 * radius - r) / r);
+  }
+  flipped[n] = Eigen::Vector3d::Zero();
+  absl::StatusOr<ConvexHull> hull = ComputeConvexHull(flipped);
+  if (!hull.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("HPR: ", hull.status().message()));
+  }
+  visible.reserve(hull->vertices.size());
+  for (int32_t v : hull->vertices) {
+    if (v < static_cast<int32_t>(n) && !at_viewpoint[v]) visible.push_back(v);
+  }
+  return visible;
+}
+
+absl::StatusOr<std::vector<int32_t>> VisiblePointIndicesUnion(
+    const Points& points, const std::vector<Eigen::Vector3d>& viewpoints,
+    const HprOptions& options) {
+  std::vector<uint8_t> keep(points.size(), 0);
+  for (size_t v = 0; v < viewpoints.size(); ++v) {
+    absl::StatusOr<std::vector<int32_t>> vis = VisiblePointIndices(points, viewpoints[v], options);
+    if (!vis.ok()) {
+      return absl::Status(vis.status().code(),
+                          absl::StrCat("viewpoint ", v, ": ", vis.status().message()));
+    }
+    for (int32_t i : *vis) keep[i] = 1;
+  }
+  std::vector<int32_t> out;
+  for (size_t i = 0; i < keep.size(); ++i) {
+    if (keep[i]) out.push_back(static_cast<int32_t>(i));
+  }
+  return out;
+}
+
+}  // namespace e2eaff::geometry

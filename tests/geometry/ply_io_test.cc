@@ -1,0 +1,82 @@
+#include "geometry/ply_io.h"
+
+#include <gtest/gtest.h>
+
+namespace e2eaff::geometry {
+namespace {
+
+PlyPointCloud MakeCloud() {
+  PlyPointCloud c;
+  for (int i = 0; i < 5; ++i) {
+    c.points.emplace_back(0.1f * i, -0.3f * i, 1.0f / (i + 3));
+    c.colors.push_back({static_cast<uint8_t>(50 * i), 7, 255});
+  }
+  c.float_properties.push_back({"score", {0.f, 0.25f, 0.5f, 0.75f, 1.f}});
+  c.uchar_properties.push_back({"mask", {0, 1, 1, 0, 1}});
+  return c;
+}
+
+void ExpectSame(const PlyPointCloud& a, const PlyPointCloud& b) {
+  ASSERT_EQ(a.points.size(), b.points.size());
+  for (size_t i = 0; i < a.points.size(); ++i) EXPECT_EQ(a.points[i], b.points[i]);  // exact
+  EXPECT_EQ(a.colors, b.colors);
+  ASSERT_EQ(b.float_properties.size(), 1u);
+  EXPECT_EQ(b.float_properties[0].name, "score");
+  EXPECT_EQ(b.float_properties[0].values, a.float_properties[0].values);
+  ASSERT_EQ(b.uchar_properties.size(), 1u);
+  EXPECT_EQ(b.uchar_properties[0].name, "mask");
+  EXPECT_EQ(b.uchar_properties[0].values, a.uchar_properties[0].values);
+}
+
+TEST(PlyTest, AsciiHeaderIsStandardAndRoundTrips) {
+  const PlyPointCloud c = MakeCloud();
+  absl::StatusOr<std::string> s = FormatPly(c, PlyFormat::kAscii);
+  ASSERT_TRUE(s.ok()) << s.status();
+  EXPECT_EQ(s->substr(0, s->find("end_header")),
+            "ply\nformat ascii 1.0\ncomment e2eaff\nelement vertex 5\n"
+            "property float x\nproperty float y\nproperty float z\n"
+            "property uchar red\nproperty uchar green\nproperty uchar blue\n"
+            "property float score\nproperty uchar mask\n");
+  EXPECT_NE(s->find("end_header\n0 -0 0.333333343 0 7 255 0 0\n"), std::string::npos) << *s;
+  absl::StatusOr<PlyPointCloud> back = ParsePly(*s, "a.ply");
+  ASSERT_TRUE(back.ok()) << back.status();
+  ExpectSame(c, *back);
+}
+
+TEST(PlyTest, BinaryRoundTripsThroughFile) {
+  const PlyPointCloud c = MakeCloud();
+  const std::string path = ::testing::TempDir() + "/ply_test.ply";
+  ASSERT_TRUE(WritePlyFile(path, c, PlyFormat::kBinaryLittleEndian).ok());
+  absl::StatusOr<PlyPointCloud> back = ReadPlyFile(path);
+  ASSERT_TRUE(back.ok()) << back.status();
+  ExpectSame(c, *back);
+  absl::StatusOr<std::string> s = FormatPly(c, PlyFormat::kBinaryLittleEndian);
+  const size_t body = s->find("end_header\n") + 11;
+  EXPECT_EQ(s->size() - body, 5u * (12 + 3 + 4 + 1));
+}
+
+TEST(PlyTest, RejectsBadInput) {
+  PlyPointCloud c = MakeCloud();
+  c.float_properties[0].values.pop_back();
+  absl::StatusOr<std::string> s = FormatPly(c, PlyFormat::kAscii);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.status().message().find("'score' has 4 values for 5 points"), std::string::npos);
+  c = MakeCloud();
+  c.uchar_properties[0].name = "red";
+  EXPECT_FALSE(FormatPly(c, PlyFormat::kAscii).ok());
+  c = MakeCloud();
+  c.uchar_properties[0].name = "bad name";
+  EXPECT_FALSE(FormatPly(c, PlyFormat::kAscii).ok());
+  absl::StatusOr<PlyPointCloud> r = ParsePly("ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\n"
+                                             "property float y\nproperty float z\nend_header\n1 2 3\n4 5\n",
+                                             "b.ply");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("b.ply:9: vertex 1 has 2 values, expected 3"), std::string::npos)
+      << r.status();
+  EXPECT_FALSE(ParsePly("obj\n", "c.ply").ok());
+  EXPECT_FALSE(ParsePly("ply\nformat binary_little_endian 1.0\nelement vertex 9\nproperty float x\n"
+                        "property float y\nproperty float z\nend_header\nabc", "d.ply").ok());
+}
+
+}  // namespace
+}  // namespace e2eaff::geometry
