@@ -1,1 +1,4 @@
 # bench: see DESIGN.md "Layout".
+
+# --- geometry (geom branch) ---
+add_subdirectory(geometry)

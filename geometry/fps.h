@@ -8,17 +8,19 @@
 // are allowed (once all distinct points are chosen, duplicates follow in index
 // order of the tie rule).
 //
-// FarthestPointSample is the fast exact variant: points are grouped into
-// spatially compact buckets (median-split tree leaves) with a bounding box and
-// a running max of the min-distances; a bucket whose box is farther from the
-// newly chosen point than its running max cannot change and is skipped. It
-// returns exactly the same indices as FarthestPointSampleNaive (the O(N*k)
-// reference with a running min-distance array), which tests check.
+// FarthestPointSample is the fast exact variant: a median-split tree over the
+// points whose nodes keep their bounding box and the max of the running
+// min-distances below them; after each choice only subtrees whose box is
+// nearer to the new point than their max are visited (others cannot change),
+// and the root holds the next farthest point. It returns exactly the same
+// indices as FarthestPointSampleNaive (the O(N*k) reference with a running
+// min-distance array), which tests check. Single-threaded; cost is roughly
+// O(N log N + k * (visited leaves * leaf_size)), far below N*k in practice
+// (see docs/PERFORMANCE_geometry.md).
 //
 // Errors: InvalidArgument if k < 0, k > points.size(), start_index out of
 // range (when k > 0), or a non-finite coordinate.
-// Thread-compatible; `num_threads` > 1 parallelises the per-step bucket
-// updates with std::thread without changing the result.
+// Thread-compatible (callers may run several FPS calls on separate threads).
 #pragma once
 
 #include <cstdint>
@@ -31,8 +33,7 @@ namespace e2eaff::geometry {
 
 struct FpsOptions {
   int64_t start_index = 0;
-  int num_threads = 1;
-  int bucket_size = 128;  // points per leaf bucket (fast variant only).
+  int leaf_size = 32;  // max points per tree leaf; affects speed only, not the result.
 };
 
 absl::StatusOr<std::vector<int32_t>> FarthestPointSample(const Points& points, int64_t k,

@@ -15,10 +15,6 @@ inline float Dist2(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
   return dx * dx + dy * dy + dz * dz;
 }
 
-constexpr int64_t kCellBits = 21;
-constexpr int64_t kCellOffset = int64_t{1} << (kCellBits - 1);
-constexpr int64_t kCellMax = (int64_t{1} << kCellBits) - 1;
-
 absl::Status CheckRadius(float radius) {
   if (!std::isfinite(radius) || radius <= 0.0f) {
     return absl::InvalidArgumentError(absl::StrCat("radius ", radius, " must be finite and > 0"));
@@ -33,19 +29,6 @@ absl::Status CheckPoints(const Points& pts, const char* what) {
     }
   }
   return absl::OkStatus();
-}
-
-// Cell size slightly above the radius so that float rounding of the distance
-// test can never accept a pair two cells apart.
-inline double CellSize(float radius) { return static_cast<double>(radius) * (1.0 + 1e-5); }
-
-inline int64_t CellCoord(float x, double inv_cell) {
-  return static_cast<int64_t>(std::floor(static_cast<double>(x) * inv_cell)) + kCellOffset;
-}
-
-inline uint64_t PackKey(int64_t cx, int64_t cy, int64_t cz) {
-  return (static_cast<uint64_t>(cz) << (2 * kCellBits)) | (static_cast<uint64_t>(cy) << kCellBits) |
-         static_cast<uint64_t>(cx);
 }
 
 }  // namespace
@@ -71,63 +54,63 @@ absl::StatusOr<RadiusGrid> RadiusGrid::Build(const Points& references, float rad
   if (absl::Status s = CheckPoints(references, "reference"); !s.ok()) return s;
   RadiusGrid grid;
   grid.radius_ = radius;
-  const double inv_cell = 1.0 / CellSize(radius);
   const size_t n = references.size();
-  std::vector<uint64_t> keys(n);
+  if (n == 0) return grid;
+  Eigen::Vector3d lo = references[0].cast<double>(), hi = lo;
+  for (const auto& p : references) {
+    lo = lo.cwiseMin(p.cast<double>());
+    hi = hi.cwiseMax(p.cast<double>());
+  }
+  // Cell size slightly above the radius so that float rounding of the
+  // distance test can never accept a pair two cells apart.
+  double cell = static_cast<double>(radius) * (1.0 + 1e-5);
+  const double max_cells = std::max<double>(65536.0, 8.0 * static_cast<double>(n));
+  for (;;) {
+    double cells = 1.0;
+    for (int a = 0; a < 3; ++a) cells *= std::floor((hi[a] - lo[a]) / cell) + 1.0;
+    if (cells <= max_cells) break;
+    cell *= 2.0;
+  }
+  grid.cell_ = cell;
+  grid.inv_cell_ = 1.0 / cell;
+  grid.origin_ = lo;
+  for (int a = 0; a < 3; ++a) grid.dims_[a] = static_cast<int64_t>(std::floor((hi[a] - lo[a]) / cell)) + 1;
+  const int64_t num_cells = grid.dims_[0] * grid.dims_[1] * grid.dims_[2];
+  std::vector<int32_t> cell_of(n);
+  grid.cell_begin_.assign(num_cells + 1, 0);
   for (size_t i = 0; i < n; ++i) {
-    const int64_t c[3] = {CellCoord(references[i].x(), inv_cell),
-                          CellCoord(references[i].y(), inv_cell),
-                          CellCoord(references[i].z(), inv_cell)};
+    int64_t c[3];
     for (int a = 0; a < 3; ++a) {
-      // Leave one cell of room on each side for the neighbour search.
-      if (c[a] < 1 || c[a] >= kCellMax) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("reference point ", i, " coordinate ", references[i][a], " / radius ",
-                         radius, " exceeds the grid range of +-", kCellOffset - 1, " cells"));
-      }
+      c[a] = std::clamp<int64_t>(
+          static_cast<int64_t>(std::floor((references[i][a] - lo[a]) * grid.inv_cell_)), 0, grid.dims_[a] - 1);
     }
-    keys[i] = PackKey(c[0], c[1], c[2]);
+    cell_of[i] = static_cast<int32_t>((c[2] * grid.dims_[1] + c[1]) * grid.dims_[0] + c[0]);
+    grid.cell_begin_[cell_of[i] + 1]++;
   }
-  std::vector<int32_t> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(),
-            [&](int32_t a, int32_t b) { return keys[a] < keys[b] || (keys[a] == keys[b] && a < b); });
-  grid.sorted_points_.reserve(n);
-  for (size_t j = 0; j < n; ++j) {
-    const uint64_t key = keys[order[j]];
-    if (grid.cell_keys_.empty() || grid.cell_keys_.back() != key) {
-      grid.cell_keys_.push_back(key);
-      grid.cell_begin_.push_back(static_cast<int32_t>(j));
-    }
-    grid.sorted_points_.push_back(references[order[j]]);
-  }
-  grid.cell_begin_.push_back(static_cast<int32_t>(n));
+  for (int64_t c = 0; c < num_cells; ++c) grid.cell_begin_[c + 1] += grid.cell_begin_[c];
+  std::vector<int32_t> fill(grid.cell_begin_.begin(), grid.cell_begin_.end() - 1);
+  grid.sorted_points_.resize(n);
+  for (size_t i = 0; i < n; ++i) grid.sorted_points_[fill[cell_of[i]]++] = references[i];
   return grid;
 }
 
 int32_t RadiusGrid::Count(const Eigen::Vector3f& q) const {
-  if (cell_keys_.empty()) return 0;
-  const double inv_cell = 1.0 / CellSize(radius_);
-  const int64_t cx = CellCoord(q.x(), inv_cell), cy = CellCoord(q.y(), inv_cell),
-                cz = CellCoord(q.z(), inv_cell);
-  // A query outside the grid range cannot be within one cell of a reference.
-  if (cx < 0 || cy < 0 || cz < 0 || cx > kCellMax || cy > kCellMax || cz > kCellMax) return 0;
+  if (sorted_points_.empty()) return 0;
+  int64_t c[3];
+  for (int a = 0; a < 3; ++a) {
+    const double f = std::floor((static_cast<double>(q[a]) - origin_[a]) * inv_cell_);
+    // More than one cell outside the grid: nothing within the radius.
+    if (!(f >= -1.0 && f <= static_cast<double>(dims_[a]))) return 0;
+    c[a] = static_cast<int64_t>(f);
+  }
   const float r2 = radius_ * radius_;
+  const int64_t x0 = std::max<int64_t>(c[0] - 1, 0), x1 = std::min<int64_t>(c[0] + 1, dims_[0] - 1);
   int32_t count = 0;
-  for (int64_t dz = -1; dz <= 1; ++dz) {
-    if (cz + dz < 0 || cz + dz > kCellMax) continue;
-    for (int64_t dy = -1; dy <= 1; ++dy) {
-      if (cy + dy < 0 || cy + dy > kCellMax) continue;
-      // Cells (cx-1 .. cx+1, cy+dy, cz+dz) are consecutive keys.
-      const uint64_t lo = PackKey(std::max<int64_t>(cx - 1, 0), cy + dy, cz + dz);
-      const uint64_t hi = PackKey(std::min<int64_t>(cx + 1, kCellMax), cy + dy, cz + dz);
-      auto it = std::lower_bound(cell_keys_.begin(), cell_keys_.end(), lo);
-      for (; it != cell_keys_.end() && *it <= hi; ++it) {
-        const size_t c = static_cast<size_t>(it - cell_keys_.begin());
-        for (int32_t j = cell_begin_[c]; j < cell_begin_[c + 1]; ++j) {
-          count += Dist2(q, sorted_points_[j]) <= r2 ? 1 : 0;
-        }
-      }
+  for (int64_t z = std::max<int64_t>(c[2] - 1, 0); z <= std::min<int64_t>(c[2] + 1, dims_[2] - 1); ++z) {
+    for (int64_t y = std::max<int64_t>(c[1] - 1, 0); y <= std::min<int64_t>(c[1] + 1, dims_[1] - 1); ++y) {
+      const int64_t row = (z * dims_[1] + y) * dims_[0];
+      const int32_t begin = cell_begin_[row + x0], end = cell_begin_[row + x1 + 1];
+      for (int32_t j = begin; j < end; ++j) count += Dist2(q, sorted_points_[j]) <= r2 ? 1 : 0;
     }
   }
   return count;

@@ -2,9 +2,11 @@
 //
 // Contract: counts[i] = #{ j : |queries[i] - references[j]|^2 <= radius^2 },
 // distances in float arithmetic computed the same way by both variants, so the
-// grid and brute-force results are identical. RadiusCounts hashes the
-// references into a uniform grid of cell size `radius` (sorted 64-bit cell
-// keys, CSR layout), looking at the 27 neighbouring cells of each query.
+// grid and brute-force results are identical. RadiusCounts bins the
+// references into a dense uniform grid over their bounding box (cell size
+// `radius`, doubled until the grid has at most max(65536, 8 * references)
+// cells; CSR layout) and scans the 27 cells around each query (9 contiguous
+// runs of points).
 // Errors: InvalidArgument for radius not finite or <= 0, or a non-finite
 // coordinate. Units: metres. Thread-compatible; RadiusGrid is immutable after
 // construction and safe to query from several threads.
@@ -34,9 +36,10 @@ class RadiusGrid {
  private:
   RadiusGrid() = default;
   float radius_ = 0.f;
-  // Sorted cell keys with offsets into `sorted_points_` (CSR layout).
-  std::vector<uint64_t> cell_keys_;
-  std::vector<int32_t> cell_begin_;  // size cell_keys_.size() + 1
+  double cell_ = 1.0, inv_cell_ = 1.0;
+  Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
+  int64_t dims_[3] = {0, 0, 0};
+  std::vector<int32_t> cell_begin_;  // size cells + 1, x fastest
   Points sorted_points_;
 };
 

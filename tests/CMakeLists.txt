@@ -1,6 +1,6 @@
 # One subfolder per library folder; integration tests that start real
 # processes live in tests/integration.
-foreach(sub geometry assets sim_worker learner server cli integration)
+foreach(sub geometry viz assets sim_worker learner server cli integration)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})
   endif()

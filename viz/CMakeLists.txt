@@ -2,5 +2,11 @@
 # Depends on geometry + zlib.
 e2eaff_library(e2eaff_viz
   SOURCES
-    headers_check.cc
-  DEPS e2eaff_geometry ZLIB::ZLIB)
+    camera.cc
+    colormap.cc
+    draw.cc
+    image.cc
+    plot.cc
+    png.cc
+    render.cc
+  DEPS e2eaff_geometry ZLIB::ZLIB absl::status absl::statusor absl::strings)

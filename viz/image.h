@@ -6,6 +6,7 @@
 // at() does not check. Plain value type, thread-compatible.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 

@@ -1,7 +1,7 @@
 // PNG encoding (8-bit RGB or RGBA, non-interlaced) with zlib deflate and
-// zlib's crc32. Filter type 0 on every row is not used: each row gets the
-// "Up"/"Sub"/none filter that minimises the sum of absolute residuals
-// (standard heuristic); output is deterministic for a given input.
+// zlib's crc32 (chunks IHDR, one IDAT, IEND). Each row gets the filter
+// (none / Sub / Up / Paeth) that minimises the sum of absolute residuals
+// (the usual heuristic); output is deterministic for a given input.
 // Errors: InvalidArgument for non-positive size, data size mismatch,
 // channels not 3 or 4; Internal for a zlib failure; file errors name the path.
 // Thread-compatible.

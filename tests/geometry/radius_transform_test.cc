@@ -45,7 +45,10 @@ TEST(RadiusCountTest, BoundaryIsInclusiveAndErrors) {
   EXPECT_FALSE(RadiusCounts(q, r, 0.f).ok());
   EXPECT_FALSE(RadiusCounts(q, r, NAN).ok());
   EXPECT_TRUE(RadiusCounts(q, {}, 0.1f).ok());
-  EXPECT_FALSE(RadiusCounts(q, {Eigen::Vector3f(1e9f, 0, 0)}, 1e-3f).ok());  // beyond grid range
+  // Huge extent relative to the radius: the grid coarsens, results stay exact.
+  const Points far = {Eigen::Vector3f(1e6f, 0, 0), Eigen::Vector3f(-1e6f, 0, 0), Eigen::Vector3f(0.25f, 0, 0.001f)};
+  EXPECT_EQ(*RadiusCounts(q, far, 1e-3f), *RadiusCountsBruteForce(q, far, 1e-3f));
+  EXPECT_EQ((*RadiusCounts(q, far, 1e-3f))[0], 1);
   absl::StatusOr<RadiusGrid> grid = RadiusGrid::Build(r, 0.6f);
   ASSERT_TRUE(grid.ok());
   EXPECT_EQ(grid->Count(Eigen::Vector3f(0, 0, 0)), 3);

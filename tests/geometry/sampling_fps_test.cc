@@ -95,7 +95,7 @@ TEST(FpsTest, FastEqualsNaiveExactly) {
       absl::StatusOr<std::vector<int32_t>> naive = FarthestPointSampleNaive(p, 1200, start);
       FpsOptions opt;
       opt.start_index = start;
-      opt.bucket_size = 16 << seed;
+      opt.leaf_size = 4 << seed;
       absl::StatusOr<std::vector<int32_t>> fast = FarthestPointSample(p, 1200, opt);
       ASSERT_TRUE(naive.ok() && fast.ok());
       EXPECT_EQ(*naive, *fast) << "seed " << seed << " start " << start;

@@ -1,0 +1,1 @@
+e2eaff_executable(geometry_bench SOURCES geometry_bench.cc DEPS e2eaff_geometry)

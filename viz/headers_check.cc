@@ -1,7 +1,0 @@
-#include "viz/camera.h"
-#include "viz/colormap.h"
-#include "viz/draw.h"
-#include "viz/image.h"
-#include "viz/plot.h"
-#include "viz/png.h"
-#include "viz/render.h"
