@@ -5,8 +5,11 @@
 // about a sphere of radius R = radius_factor * max_i |p_i - viewpoint|
 // (p' = p + 2 (R - |p|) p/|p|), and a point is visible iff its flipped image is
 // a vertex of the convex hull of the flipped set plus the viewpoint. Larger
-// radius_factor keeps more points (a flat, face-on surface is kept for any
-// factor > 1). Points coinciding with the viewpoint are reported not visible.
+// radius_factor keeps more points (grazing surfaces first). Measured on a
+// sampled box seen face-on: factors 3..100 keep the whole front face and no
+// back or side points; 1000 adds some side (grazing) points; 1e5 is beyond
+// double precision and marks back points visible - keep it <= ~1000.
+// Points coinciding with the viewpoint are reported not visible.
 // Units: any (metres here); viewpoint in the points' frame.
 // Errors: InvalidArgument for radius_factor <= 1, non-finite input, or a cloud
 // whose flipped set has no 3-D hull (fewer than 4 points, all coplanar) - the

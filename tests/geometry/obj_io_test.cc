@@ -119,6 +119,9 @@ TEST(ObjReadTest, ErrorsNameFileLineAndProblem) {
   ExpectError("v 0 0\n", "t.obj:1: 'v' needs 3 coordinates");
   ExpectError("v 0 0 0 1 1\n", "t.obj:1: 'v' needs 3 coordinates");
   ExpectError("v 0 0 0\nvn 0 1\n", "t.obj:2: 'vn' needs 3 numbers");
+  ExpectError("v 0 0 0\nvt 0.5 nan\n", "t.obj:2: 'vt': non-finite value 'nan'");
+  ExpectError("v 0 0 0\nv 1 0 0\nv 0 1 0\ng\nf 1 2 3\nl 1 2\nf 1 2 3 # comment\nf 1 2 3 4\n",
+              "t.obj:8: face: vertex index 4 out of range (3 defined so far)");
   ExpectError("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/x 2 3\n", "t.obj:4: face: cannot parse texture coordinate index 'x'");
   ExpectError("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1/1/1 2 3\n", "t.obj:4: face corner '1/1/1/1'");
   ExpectError("\x89PNG\r\n\x1a\n", "t.obj:1: unknown statement");
