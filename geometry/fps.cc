@@ -251,6 +251,9 @@ class FpsTree {
 absl::StatusOr<std::vector<int32_t>> FarthestPointSample(const Points& points, int64_t k,
                                                          const FpsOptions& options) {
   if (absl::Status s = CheckArgs(points, k, options.start_index); !s.ok()) return s;
+  if (options.num_threads < 1) {
+    return absl::InvalidArgumentError(absl::StrCat("FPS: num_threads ", options.num_threads, " < 1"));
+  }
   if (options.leaf_size < 1) {
     return absl::InvalidArgumentError(absl::StrCat("FPS: leaf_size ", options.leaf_size, " < 1"));
   }

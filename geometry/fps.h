@@ -34,6 +34,11 @@ namespace e2eaff::geometry {
 struct FpsOptions {
   int64_t start_index = 0;
   int leaf_size = 32;  // max points per tree leaf; affects speed only, not the result.
+  // Kept for API compatibility (assets/ sets it): must be >= 1 and is
+  // currently ignored - the tree variant runs on the calling thread (0.4 s
+  // CPU for 262144 -> 65536); run independent FPS calls on separate threads
+  // instead. The result never depends on it.
+  int num_threads = 1;
 };
 
 absl::StatusOr<std::vector<int32_t>> FarthestPointSample(const Points& points, int64_t k,
