@@ -1,7 +1,10 @@
 #include "geometry/visibility.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstring>
+#include <unordered_set>
 
 #include <Eigen/Geometry>
 
@@ -50,9 +53,26 @@ absl::StatusOr<std::vector<int32_t>> VisiblePointIndices(const Points& points,
     return absl::InvalidArgumentError(
         absl::StrCat("HPR: ", hull.status().message()));
   }
-  visible.reserve(hull->vertices.size());
+  // Exact duplicates flip to the same point and only one of them becomes a
+  // hull vertex: report every copy of a visible point.
+  struct KeyHash {
+    size_t operator()(const std::array<uint32_t, 3>& k) const {
+      return (static_cast<size_t>(k[0]) * 0x9E3779B97F4A7C15ull) ^ (static_cast<size_t>(k[1]) * 0xC2B2AE3D27D4EB4Full) ^
+             (static_cast<size_t>(k[2]) * 0x165667B19E3779F9ull);
+    }
+  };
+  auto key = [&](size_t i) {
+    std::array<uint32_t, 3> k;
+    std::memcpy(k.data(), points[i].data(), sizeof(k));
+    return k;
+  };
+  std::unordered_set<std::array<uint32_t, 3>, KeyHash> visible_keys;
+  visible_keys.reserve(hull->vertices.size() * 2);
   for (int32_t v : hull->vertices) {
-    if (v < static_cast<int32_t>(n) && !at_viewpoint[v]) visible.push_back(v);
+    if (v < static_cast<int32_t>(n) && !at_viewpoint[v]) visible_keys.insert(key(v));
+  }
+  for (size_t i = 0; i < n; ++i) {
+    if (!at_viewpoint[i] && visible_keys.count(key(i))) visible.push_back(static_cast<int32_t>(i));
   }
   return visible;
 }

@@ -9,7 +9,8 @@
 // sampled box seen face-on: factors 3..100 keep the whole front face and no
 // back or side points; 1000 adds some side (grazing) points; 1e5 is beyond
 // double precision and marks back points visible - keep it <= ~1000.
-// Points coinciding with the viewpoint are reported not visible.
+// Points coinciding with the viewpoint are reported not visible; exact
+// duplicates of a visible point are all reported visible.
 // Units: any (metres here); viewpoint in the points' frame.
 // Errors: InvalidArgument for radius_factor <= 1, non-finite input, or a cloud
 // whose flipped set has no 3-D hull (fewer than 4 points, all coplanar) - the

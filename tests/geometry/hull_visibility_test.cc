@@ -95,6 +95,7 @@ TEST(VisibilityTest, BoxFrontFaceVisibleBackFaceHidden) {
   const Eigen::Vector3d h(0.2, 0.3, 0.25);
   absl::StatusOr<SurfaceSamples> s = SampleSurface(MakeBoxMesh(h), 8000, 3);
   ASSERT_TRUE(s.ok());
+  for (int i = 0; i < 200; ++i) s->points.push_back(s->points[i]);  // exact duplicates
   const Eigen::Vector3d eye(2.0, 0.1, 0.05);
   absl::StatusOr<std::vector<int32_t>> vis = VisiblePointIndices(s->points, eye);
   ASSERT_TRUE(vis.ok()) << vis.status();
@@ -111,6 +112,7 @@ TEST(VisibilityTest, BoxFrontFaceVisibleBackFaceHidden) {
       back_vis += is_vis[i];
     }
   }
+  for (int i = 0; i < 200; ++i) EXPECT_EQ(is_vis[i], is_vis[8000 + i]) << i;  // copies agree
   ASSERT_GT(front, 500);
   ASSERT_GT(back, 500);
   EXPECT_EQ(back_vis, 0);
