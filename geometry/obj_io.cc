@@ -130,8 +130,10 @@ absl::StatusOr<ObjModel> Parser::Parse(absl::string_view text) {
       }
       vertices_.emplace_back(nums[0], nums[1], nums[2]);
       if (nums.size() == 6) {
-        colors_.emplace_back(static_cast<float>(nums[3]), static_cast<float>(nums[4]),
-                             static_cast<float>(nums[5]));
+        auto to_float = [](double v) {  // colours are kept as given, within float range
+          return static_cast<float>(std::clamp(v, -3.4e38, 3.4e38));
+        };
+        colors_.emplace_back(to_float(nums[3]), to_float(nums[4]), to_float(nums[5]));
         has_color_.push_back(1);
       } else {
         colors_.emplace_back(0.f, 0.f, 0.f);

@@ -168,6 +168,24 @@ double ReadLe(const unsigned char* p, PType t) {
   return 0;
 }
 
+// Values must be finite and fit their declared type (and a float when stored
+// as one), so the conversions below are defined.
+absl::Status CheckRange(double v, PType t) {
+  if (!std::isfinite(v)) return absl::InvalidArgumentError("value is not finite");
+  double lo = -3.4e38, hi = 3.4e38;
+  switch (t) {
+    case PType::kChar: lo = -128; hi = 127; break;
+    case PType::kUchar: lo = 0; hi = 255; break;
+    case PType::kShort: lo = -32768; hi = 32767; break;
+    case PType::kUshort: lo = 0; hi = 65535; break;
+    case PType::kInt: lo = -2147483648.0; hi = 2147483647.0; break;
+    case PType::kUint: lo = 0; hi = 4294967295.0; break;
+    default: break;
+  }
+  if (v < lo || v > hi) return absl::InvalidArgumentError(absl::StrCat("value ", v, " outside [", lo, ", ", hi, "]"));
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 absl::StatusOr<PlyPointCloud> ParsePly(const std::string& bytes, const std::string& src) {
@@ -262,7 +280,11 @@ absl::StatusOr<PlyPointCloud> ParsePly(const std::string& bytes, const std::stri
                                                    " vertices of ", record, " bytes"));
   }
   std::vector<double> vals(props.size());
-  const size_t reserve = static_cast<size_t>(std::min<int64_t>(num_vertices, 1 << 24));
+  // Bounded by the bytes present (an ASCII vertex takes at least 2 bytes per
+  // property), so a forged count cannot trigger a huge allocation.
+  const uint64_t min_record = binary ? std::max<size_t>(record, 1) : 2 * props.size();
+  const size_t reserve = static_cast<size_t>(
+      std::min<uint64_t>(static_cast<uint64_t>(num_vertices), (bytes.size() - pos) / min_record + 1));
   cloud.points.reserve(reserve);
   int ascii_line = line;
   for (int64_t v = 0; v < num_vertices; ++v) {
@@ -272,6 +294,10 @@ absl::StatusOr<PlyPointCloud> ParsePly(const std::string& bytes, const std::stri
       for (size_t i = 0; i < props.size(); ++i) {
         vals[i] = ReadLe(p + off, props[i].type);
         off += props[i].size;
+        if (absl::Status st = CheckRange(vals[i], props[i].type); !st.ok()) {
+          return absl::InvalidArgumentError(absl::StrCat(src, ": vertex ", v, " property '", props[i].name,
+                                                         "': ", st.message()));
+        }
       }
       pos += record;
     } else {
@@ -289,6 +315,9 @@ absl::StatusOr<PlyPointCloud> ParsePly(const std::string& bytes, const std::stri
       for (size_t i = 0; i < props.size(); ++i) {
         if (!absl::SimpleAtod(tok[i], &vals[i])) {
           return err(ascii_line, absl::StrCat("vertex ", v, ": cannot parse '", tok[i], "'"));
+        }
+        if (absl::Status st = CheckRange(vals[i], props[i].type); !st.ok()) {
+          return err(ascii_line, absl::StrCat("vertex ", v, " property '", props[i].name, "': ", st.message()));
         }
       }
     }

@@ -24,7 +24,7 @@ absl::StatusOr<SurfaceSamples> SampleSurface(const TriangleMesh& mesh, int64_t n
   }
   if (!(total > 0.0) || !std::isfinite(total)) {
     return absl::InvalidArgumentError(
-        absl::StrCat("mesh has zero total area (", nt, " triangles); cannot sample"));
+        absl::StrCat("mesh total area ", total, " (", nt, " triangles) is zero or not finite; cannot sample"));
   }
   std::mt19937_64 rng(seed);
   out.points.reserve(num_points);

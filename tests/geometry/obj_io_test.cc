@@ -1,6 +1,7 @@
 #include "geometry/obj_io.h"
 
 #include <fstream>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -162,6 +163,47 @@ TEST(ObjWriteTest, DeterministicBytesAndRoundTrip) {
     EXPECT_TRUE(IsClosedManifold(back->groups[g].mesh));
   }
   EXPECT_EQ(FormatObj(*back), a);  // stable under a round trip
+}
+
+}  // namespace
+}  // namespace e2eaff::geometry
+
+namespace e2eaff::geometry {
+namespace {
+
+// Random mutations of a valid file never crash and never yield an OK model
+// with out-of-range indices or non-finite vertices.
+TEST(ObjReadTest, MutatedInputNeverCrashes) {
+  const std::string base =
+      "o a\nv 0 0 0\nv 1 0 0 0.5 0.5 0.5\nv 1 1 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\n"
+      "f 1/1/1 2/1/1 3/1/1 4/1/1\ng b\nv 0 0 1\nf -1 -2 -3\nf 5//1 1//1 2//1\n";
+  std::mt19937_64 rng(123);
+  const char alphabet[] = "0123456789-+./ \n\r\tvfogenaix#\\e";
+  int ok = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    std::string s = base;
+    const int edits = 1 + static_cast<int>(rng() % 6);
+    for (int e = 0; e < edits; ++e) {
+      const size_t pos = rng() % (s.size() + 1);
+      switch (rng() % 3) {
+        case 0: s.insert(pos, 1, alphabet[rng() % (sizeof(alphabet) - 1)]); break;
+        case 1: if (pos < s.size()) s.erase(pos, 1); break;
+        default: if (pos < s.size()) s[pos] = static_cast<char>(rng() % 256); break;
+      }
+    }
+    absl::StatusOr<ObjModel> m = ParseObj(s, "fuzz.obj");
+    if (!m.ok()) {
+      EXPECT_NE(m.status().message().find("fuzz.obj"), std::string::npos);
+      continue;
+    }
+    ++ok;
+    ASSERT_FALSE(m->groups.empty());
+    for (const ObjGroup& g : m->groups) {
+      ASSERT_TRUE(ValidateMesh(g.mesh).ok());
+      ASSERT_FALSE(g.mesh.triangles.empty());
+    }
+  }
+  EXPECT_GT(ok, 100);  // many mutations stay valid (e.g. changed digits)
 }
 
 }  // namespace

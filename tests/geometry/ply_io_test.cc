@@ -1,5 +1,7 @@
 #include "geometry/ply_io.h"
 
+#include <random>
+
 #include <gtest/gtest.h>
 
 namespace e2eaff::geometry {
@@ -74,8 +76,45 @@ TEST(PlyTest, RejectsBadInput) {
   EXPECT_NE(r.status().message().find("b.ply:9: vertex 1 has 2 values, expected 3"), std::string::npos)
       << r.status();
   EXPECT_FALSE(ParsePly("obj\n", "c.ply").ok());
+  r = ParsePly("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+               "property float z\nproperty uchar mask\nend_header\n1 2 3 300\n", "e.ply");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("e.ply:9: vertex 0 property 'mask': value 300 outside [0, 255]"),
+            std::string::npos) << r.status();
+  EXPECT_FALSE(ParsePly("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+                        "property float z\nend_header\n1 nan 3\n", "f.ply").ok());
   EXPECT_FALSE(ParsePly("ply\nformat binary_little_endian 1.0\nelement vertex 9\nproperty float x\n"
                         "property float y\nproperty float z\nend_header\nabc", "d.ply").ok());
+}
+
+}  // namespace
+}  // namespace e2eaff::geometry
+
+namespace e2eaff::geometry {
+namespace {
+
+TEST(PlyTest, MutatedInputNeverCrashes) {
+  PlyPointCloud c = MakeCloud();
+  const std::string bases[2] = {*FormatPly(c, PlyFormat::kAscii), *FormatPly(c, PlyFormat::kBinaryLittleEndian)};
+  std::mt19937_64 rng(7);
+  for (int trial = 0; trial < 2000; ++trial) {
+    std::string s = bases[trial % 2];
+    const int edits = 1 + static_cast<int>(rng() % 4);
+    for (int e = 0; e < edits; ++e) {
+      const size_t pos = rng() % s.size();
+      if (rng() % 2) {
+        s[pos] = static_cast<char>(rng() % 256);
+      } else {
+        s.erase(pos, 1 + rng() % 8);
+      }
+      if (s.empty()) s = "p";
+    }
+    absl::StatusOr<PlyPointCloud> r = ParsePly(s, "fuzz.ply");
+    if (r.ok()) {
+      for (const auto& p : r->float_properties) ASSERT_EQ(p.values.size(), r->points.size());
+      for (const auto& p : r->uchar_properties) ASSERT_EQ(p.values.size(), r->points.size());
+    }
+  }
 }
 
 }  // namespace
