@@ -13,6 +13,12 @@ absl::StatusOr<SurfaceSamples> SampleSurface(const TriangleMesh& mesh, int64_t n
     return absl::InvalidArgumentError(absl::StrCat("num_points ", num_points, " < 0"));
   }
   if (absl::Status s = ValidateMesh(mesh); !s.ok()) return s;
+  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+    if (mesh.vertices[i].cwiseAbs().maxCoeff() > 1e30) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("mesh vertex ", i, " has a coordinate beyond 1e30 (float output range)"));
+    }
+  }
   SurfaceSamples out;
   if (num_points == 0) return out;
   const size_t nt = mesh.triangles.size();
