@@ -44,7 +44,8 @@ TriangleMesh TransformMesh(const TriangleMesh& mesh, const Eigen::Isometry3d& po
 
 // Watertight 2-manifold test: every undirected edge is used by exactly two
 // triangles, once in each direction (consistent orientation), and no triangle
-// repeats a vertex. Does not check self-intersection. Empty mesh -> false.
+// repeats a vertex. Does not check self-intersection or non-manifold
+// vertices (two closed parts touching in one vertex pass). Empty mesh -> false.
 bool IsClosedManifold(const TriangleMesh& mesh);
 // Same test, with the reason (first offending edge / triangle) on failure.
 absl::Status CheckClosedManifold(const TriangleMesh& mesh);

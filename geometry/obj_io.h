@@ -5,17 +5,23 @@
 //    given), `vt`, `vn` (parsed and validated, not stored), `f` with `v`,
 //    `v/vt`, `v//vn`, `v/vt/vn` corners, positive (1-based) and negative
 //    (relative) indices, polygons of >= 3 corners (fan-triangulated from the
-//    first corner), `o NAME` and `g NAME` (each starts a new group with that
-//    name; faces before any start a group named "default"; groups left without
-//    faces are dropped). `mtllib`, `usemtl`, `s`, `vp`, `cstype` etc. and `#`
-//    comments are ignored; CRLF line endings and trailing '\' continuations are
-//    accepted.
+//    first corner), `o NAME` and `g NAME` (each starts a new group named by
+//    the rest of the line, "default" if empty; an o/g right after another
+//    with no faces between just renames that group, so "o Cube / g Cube_mat"
+//    gives one group "Cube_mat"; faces before any o/g go to a group named
+//    "default"; groups without faces are dropped). `mtllib`, `usemtl`, `s`,
+//    `vp`, `cstype` and the other free-form/display statements, and `#`
+//    comments, are ignored; any other statement keyword is an error. CRLF
+//    line endings and trailing '\' continuations are accepted. Indices must
+//    refer to elements defined earlier in the file (as the format says).
+//    `v x y z w` (4 numbers) is accepted and w ignored.
 //  - Each group has its own compact vertex array (only the vertices its faces
 //    use, in file order).
 //  - Errors (absl::InvalidArgumentError, message "PATH:LINE: problem"):
 //    unparsable numbers, NaN/inf coordinates, a face with < 3 corners, index 0
-//    or out of range (naming the index and the vertex count at that line),
-//    colour count other than 0 or 3. File-level errors name the file (and the
+//    or out of range (naming the index and the count defined so far), wrong
+//    number count on `v` (3, 4 or 6), `vt` (1-3) or `vn` (3), unknown
+//    statements. File-level errors name the file (and the
 //    first line of the offending kind): empty file, no faces at all (e.g. only
 //    points `p` or lines `l`), only degenerate faces. NotFound for a missing file.
 //  - Degenerate faces (a triangle with a repeated vertex, or with area
