@@ -3,6 +3,7 @@
 e2eaff_library(e2eaff_viz
   SOURCES
     camera.cc
+    cloud_picture.cc
     colormap.cc
     draw.cc
     image.cc

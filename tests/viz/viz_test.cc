@@ -7,6 +7,7 @@
 
 #include "geometry/mesh.h"
 #include "viz/camera.h"
+#include "viz/cloud_picture.h"
 #include "viz/colormap.h"
 #include "viz/draw.h"
 #include "viz/image.h"
@@ -241,6 +242,38 @@ TEST(PlotTest, RendersSeriesAndRejectsBadInput) {
   EXPECT_FALSE(RenderLinePlot({empty}, o).ok());
   o.width = 100;
   EXPECT_FALSE(RenderLinePlot({s1}, o).ok());
+}
+
+}  // namespace
+}  // namespace e2eaff::viz
+
+namespace e2eaff::viz {
+namespace {
+
+TEST(CloudPictureTest, ScoresColourTheCloudAndErrors) {
+  geometry::Points pts;
+  std::vector<float> scores;
+  for (int i = 0; i < 40; ++i) {
+    for (int j = 0; j < 40; ++j) {
+      pts.emplace_back(0.0f, i * 0.01f - 0.2f, j * 0.01f - 0.2f);  // a plane facing +x
+      scores.push_back(i < 20 ? 0.0f : 1.0f);
+    }
+  }
+  CloudPictureOptions o;
+  o.title = "MAP";
+  absl::StatusOr<Image> img = RenderScoredCloud(pts, scores, o);
+  ASSERT_TRUE(img.ok()) << img.status();
+  int lo = 0, hi = 0;
+  for (int y = 0; y < img->height(); ++y) {
+    for (int x = 0; x < img->width() - 60; ++x) {  // exclude the colour bar
+      lo += img->at(x, y) == Turbo(0.0);
+      hi += img->at(x, y) == Turbo(1.0);
+    }
+  }
+  EXPECT_GT(lo, 1000);
+  EXPECT_GT(hi, 1000);
+  EXPECT_FALSE(RenderScoredCloud(pts, {}, o).ok());
+  EXPECT_FALSE(RenderScoredCloud({}, {}, o).ok());
 }
 
 }  // namespace
