@@ -8,6 +8,8 @@ e2eaff_library(e2eaff_assets
     content_hash.cc
     cabinet_generator.cc
     partnet_loader.cc
+    catalogue.cc
+    canonical_cloud.cc
   DEPS e2eaff_geometry urdfdom::urdfdom_model absl::status absl::statusor absl::strings
        nlohmann_json::nlohmann_json Eigen3::Eigen
   PRIVATE_DEPS OpenSSL::Crypto)

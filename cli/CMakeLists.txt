@@ -1,1 +1,7 @@
-# cli: see DESIGN.md "Layout".
+# cli: see DESIGN.md "Layout". One file per subcommand family, registered from
+# main.cc (cli/command.h).
+e2eaff_executable(e2eaffctl
+  SOURCES
+    main.cc
+    dataset_command.cc
+  DEPS e2eaff_assets e2eaff_geometry CLI11::CLI11 nlohmann_json::nlohmann_json absl::strings absl::str_format)

@@ -1,0 +1,28 @@
+// e2eaffctl: the command-line client of e2eaff (DESIGN.md "Processes").
+// Subcommands are registered from their own files (cli/command.h).
+#include <cstdio>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "cli/command.h"
+#include "e2eaff/version.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"e2eaffctl: command-line client of the e2eaff affordance service"};
+  app.set_version_flag("--version", std::string("e2eaffctl ") + E2EAFF_VERSION);
+  app.require_subcommand(1);
+  e2eaff::cli::Action action;
+  e2eaff::cli::RegisterDatasetCommand(app, &action);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? e2eaff::cli::kExitOk : e2eaff::cli::kExitUsage;
+  }
+  if (!action) {
+    std::cerr << app.help();
+    return e2eaff::cli::kExitUsage;
+  }
+  return action();
+}
