@@ -7,6 +7,7 @@
 #include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <sstream>
@@ -236,6 +237,29 @@ void ExtendBounds(const PartGeometry& g, const Isometry3d& frame_in_object, Vect
   }
 }
 
+// Adds effort="0" / velocity="0" to every <limit ...> tag that lacks them.
+std::string FillLimitDefaults(const std::string& xml) {
+  std::string out;
+  out.reserve(xml.size() + 64);
+  size_t pos = 0;
+  while (true) {
+    const size_t start = xml.find("<limit", pos);
+    if (start == std::string::npos || start + 6 >= xml.size()) break;
+    const char next = xml[start + 6];
+    const size_t end = xml.find('>', start);
+    if (end == std::string::npos) break;
+    out.append(xml, pos, start + 6 - pos);
+    if (next == ' ' || next == '\t' || next == '\n' || next == '\r' || next == '/' || next == '>') {
+      const std::string tag = xml.substr(start, end - start);
+      if (tag.find("effort") == std::string::npos) out += " effort=\"0\"";
+      if (tag.find("velocity") == std::string::npos) out += " velocity=\"0\"";
+    }
+    pos = start + 6;
+  }
+  out.append(xml, pos, std::string::npos);
+  return out;
+}
+
 absl::Status ObjectError(const std::string& dir, const absl::Status& s) {
   return absl::Status(s.code(), absl::StrCat("object '", dir, "': ", s.message()));
 }
@@ -283,6 +307,10 @@ absl::StatusOr<ObjectLoadResult> LoadPartNetObject(const std::string& object_dir
     return ObjectError(dir, absl::InvalidArgumentError(absl::StrCat("scale must be positive, got ", scale)));
   }
 
+  // PartNet-Mobility writes <limit lower upper/> without effort / velocity,
+  // which urdfdom rejects; those attributes do not matter here, so missing
+  // ones are filled with 0 before parsing.
+  const std::string patched_xml = FillLimitDefaults(*xml);
   urdf::ModelInterfaceSharedPtr model;
   std::vector<std::string> parse_messages;
   {
@@ -291,7 +319,7 @@ absl::StatusOr<ObjectLoadResult> LoadPartNetObject(const std::string& object_dir
     console_bridge::OutputHandler* previous = console_bridge::getOutputHandler();
     console_bridge::useOutputHandler(&handler);
     try {
-      model = urdf::parseURDF(*xml);
+      model = urdf::parseURDF(patched_xml);
     } catch (const std::exception& e) {
       handler.messages.push_back(e.what());
       model.reset();
@@ -408,7 +436,7 @@ absl::StatusOr<ObjectLoadResult> LoadPartNetObject(const std::string& object_dir
       continue;
     }
     axis.normalize();
-    if (is_door && (hi - lo) > 2 * M_PI + 1e-9) {
+    if (is_door && (hi - lo) > 2 * 3.14159265358979323846 + 1e-9) {
       problem(absl::StrCat("joint '", j.name, "' has a bad limit: range ", hi - lo, " rad exceeds 2*pi"));
       continue;
     }
