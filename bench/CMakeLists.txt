@@ -1,1 +1,4 @@
 # bench: see DESIGN.md "Layout".
+
+# --- assets (assets engineer) ---
+add_subdirectory(assets)

@@ -3,3 +3,4 @@ e2eaff_test(assets_test
   DEPS e2eaff_assets e2eaff_geometry
   LABELS assets
   TIMEOUT 300)
+target_compile_definitions(assets_test PRIVATE E2EAFF_SOURCE_DIR_DEFAULT="${CMAKE_SOURCE_DIR}")

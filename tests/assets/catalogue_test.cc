@@ -4,6 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+
+#include "assets/canonical_cloud.h"
 #include "assets/catalogue.h"
 #include "assets/content_hash.h"
 #include "test_util.h"
@@ -135,6 +138,28 @@ TEST(CatalogueTest, SpecFromJsonSmallCountsAndTextSplitLists) {
   auto dup = LoadCatalogue(pn);
   ASSERT_FALSE(dup.ok());
   EXPECT_NE(dup.status().message().find("listed twice"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace e2eaff::assets
+
+namespace e2eaff::assets {
+namespace {
+
+TEST(ConfigFilesTest, ShippedConfigsParseToTheDefaults) {
+  const char* src = std::getenv("E2EAFF_SOURCE_DIR");
+  if (src == nullptr) src = E2EAFF_SOURCE_DIR_DEFAULT;
+  auto spec_text = ReadFileToString(std::string(src) + "/configs/catalogue_default.json");
+  ASSERT_TRUE(spec_text.ok());
+  auto spec = CatalogueSpec::FromJson(nlohmann::json::parse(*spec_text));
+  ASSERT_TRUE(spec.ok()) << spec.status();
+  EXPECT_EQ(spec->counts, CatalogueSpec().counts);
+  EXPECT_EQ(spec->generator.ToJson(), GeneratorConfig().ToJson());
+  auto cloud_text = ReadFileToString(std::string(src) + "/configs/canonical_cloud.json");
+  ASSERT_TRUE(cloud_text.ok());
+  auto cloud = CanonicalCloudConfig::FromJson(nlohmann::json::parse(*cloud_text));
+  ASSERT_TRUE(cloud.ok()) << cloud.status();
+  EXPECT_EQ(cloud->ToJson(), CanonicalCloudConfig().ToJson());
 }
 
 }  // namespace
