@@ -174,9 +174,11 @@ GenPart MakeDoor(const std::string& link, double y0, double y1, double z0, doubl
   HandleKind kind = DrawHandle(rng, c.door_handle_weights);
   const double width = y1 - y0;
   const double inset = rng.Uniform(0.035, 0.07);
-  double cz = z0 + rng.Uniform(0.4, 0.7) * (z1 - z0);
+  const double door_h = z1 - z0;
+  const double margin = std::min(0.1, 0.5 * door_h);
+  double cz = z0 + rng.Uniform(0.4, 0.7) * door_h;
   cz = std::min(cz, c.max_handle_height_m);
-  cz = std::max(cz, z0 + 0.1);
+  cz = std::clamp(cz, z0 + margin, z1 - margin);
   double cy;
   double max_len = 0.16;
   if (kind == HandleKind::kHorizontalBar) {
@@ -191,6 +193,11 @@ GenPart MakeDoor(const std::string& link, double y0, double y1, double z0, doubl
     max_len = std::min(max_len, (z1 - z0) - 0.04);
     // keep the bar inside the panel vertically
     max_len = std::min(max_len, 2 * std::min(cz - z0 - 0.01, z1 - 0.01 - cz));
+  }
+  // A bar that does not fit becomes a knob.
+  if (kind != HandleKind::kKnob && kind != HandleKind::kNone && max_len < 0.75 * c.bar_length_min_m) {
+    kind = HandleKind::kKnob;
+    cy = hinge_left ? y1 - inset : y0 + inset;
   }
   nlohmann::json p;
   p["link"] = link;
@@ -234,10 +241,14 @@ GenPart MakeDrawer(const std::string& link, double y0, double y1, double z0, dou
     kind = HandleKind::kHorizontalBar;
   }
   const double cy = 0.5 * (y0 + y1) + rng.Uniform(-0.1, 0.1) * (y1 - y0) * 0.5;
-  const double cz = 0.5 * (z0 + z1) + (kind == HandleKind::kVerticalBar ? 0.0 : rng.Uniform(0.0, 0.2) * front_h);
+  const double cz_offset = rng.Uniform(0.0, 0.2) * front_h;
+  const double cz = 0.5 * (z0 + z1) + (kind == HandleKind::kVerticalBar ? 0.0 : cz_offset);
   double max_len = kind == HandleKind::kVerticalBar
                        ? front_h - 0.04
                        : 2 * std::min(cy - y0 - 0.02, y1 - 0.02 - cy);
+  if (kind != HandleKind::kKnob && kind != HandleKind::kNone && max_len < 0.75 * c.bar_length_min_m) {
+    kind = HandleKind::kKnob;
+  }
   nlohmann::json p;
   p["link"] = link;
   p["front_thickness_m"] = tf;

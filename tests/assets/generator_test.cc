@@ -20,7 +20,7 @@ namespace {
 namespace fs = std::filesystem;
 using testing::FreshDir;
 
-constexpr int kSeeds = 25;
+constexpr int kSeeds = 40;
 
 TEST(GeneratorTest, EverySubcategoryManySeedsLoadsWithOneValidTarget) {
   const std::string root = FreshDir("gen_many");
@@ -59,6 +59,24 @@ TEST(GeneratorTest, EverySubcategoryManySeedsLoadsWithOneValidTarget) {
         }
       }
       EXPECT_EQ(targets, 1);
+      // Handles (everything in front of x = 0) stay within their panel's face.
+      for (const GenPart& p : obj->parts) {
+        if (p.is_static) continue;
+        const GenBox& panel = p.boxes[0];
+        const Eigen::Vector3d lo = panel.center_in_object - panel.half_extents_m;
+        const Eigen::Vector3d hi = panel.center_in_object + panel.half_extents_m;
+        for (const GenBox& b : p.boxes) {
+          EXPECT_TRUE((b.half_extents_m.array() > 0.004).all()) << p.link << "/" << b.name;
+          if (b.center_in_object.x() <= 0) continue;
+          const Eigen::Vector3d blo = b.center_in_object - b.half_extents_m;
+          const Eigen::Vector3d bhi = b.center_in_object + b.half_extents_m;
+          EXPECT_GE(blo.x(), hi.x() - 1e-9) << p.link << "/" << b.name;
+          for (int a = 1; a < 3; ++a) {
+            EXPECT_GE(blo[a], lo[a] - 1e-9) << p.link << "/" << b.name << " axis " << a;
+            EXPECT_LE(bhi[a], hi[a] + 1e-9) << p.link << "/" << b.name << " axis " << a;
+          }
+        }
+      }
 
       const std::string dir = root + "/" + name;
       ASSERT_TRUE(WriteGeneratedObject(*obj, dir).ok());
