@@ -62,7 +62,7 @@ struct GeneratorConfig {
   double drawer_travel_min_m = 0.30, drawer_travel_max_m = 0.40;
   // Handle kind weights (vertical bar, horizontal bar, knob, none).
   double door_handle_weights[4] = {0.45, 0.2, 0.25, 0.10};
-  double drawer_handle_weights[4] = {0.1, 0.6, 0.2, 0.10};
+  double drawer_handle_weights[4] = {0.1, 0.6, 0.25, 0.05};
   // Bar handles: bar on two standoff posts with a gap a finger can hook.
   double bar_thickness_min_m = 0.012, bar_thickness_max_m = 0.020;
   double bar_length_min_m = 0.08, bar_length_max_m = 0.16;

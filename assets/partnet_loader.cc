@@ -314,18 +314,21 @@ absl::StatusOr<ObjectLoadResult> LoadPartNetObject(const std::string& object_dir
   urdf::ModelInterfaceSharedPtr model;
   std::vector<std::string> parse_messages;
   {
+    // The handler is never destroyed: console_bridge remembers the previous
+    // handler for restorePreviousOutputHandler(), which must not dangle.
     std::lock_guard<std::mutex> lock(ConsoleMutex());
-    CaptureHandler handler;
+    static CaptureHandler* const handler = new CaptureHandler;
+    handler->messages.clear();
     console_bridge::OutputHandler* previous = console_bridge::getOutputHandler();
-    console_bridge::useOutputHandler(&handler);
+    console_bridge::useOutputHandler(handler);
     try {
       model = urdf::parseURDF(patched_xml);
     } catch (const std::exception& e) {
-      handler.messages.push_back(e.what());
+      handler->messages.push_back(e.what());
       model.reset();
     }
     console_bridge::useOutputHandler(previous);
-    parse_messages = handler.messages;
+    parse_messages.swap(handler->messages);
   }
   if (!model) {
     return ObjectError(dir, absl::InvalidArgumentError(absl::StrCat(
