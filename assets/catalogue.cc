@@ -266,6 +266,7 @@ absl::StatusOr<Catalogue> LoadCatalogue(const std::string& dir, const LoaderOpti
   }
   // Form 2: PartNet-Mobility directory with split lists.
   std::map<std::string, Split> split_of;
+  std::map<std::string, Subcategory> subcategory_of;
   std::vector<std::pair<std::string, Split>> listed;
   auto add_ids = [&](const std::vector<std::string>& ids, Split s, const std::string& src) -> absl::Status {
     for (const std::string& id : ids) {
@@ -285,6 +286,20 @@ absl::StatusOr<Catalogue> LoadCatalogue(const std::string& dir, const LoaderOpti
     if (!j.ok()) return j.status();
     if (!j->is_object()) return absl::InvalidArgumentError(absl::StrCat(sj.string(), ": expected an object"));
     for (auto it = j->begin(); it != j->end(); ++it) {
+      if (it.key() == "subcategories") {
+        if (!it->is_object()) return absl::InvalidArgumentError(absl::StrCat(sj.string(), ": 'subcategories' must be an object"));
+        for (auto sc = it->begin(); sc != it->end(); ++sc) {
+          absl::StatusOr<Subcategory> sub =
+              sc->is_string() ? ParseSubcategory(sc->get<std::string>())
+                              : absl::StatusOr<Subcategory>(absl::InvalidArgumentError("must be a string"));
+          if (!sub.ok()) {
+            return absl::InvalidArgumentError(
+                absl::StrCat(sj.string(), ": subcategories.", sc.key(), ": ", sub.status().message()));
+          }
+          subcategory_of[sc.key()] = *sub;
+        }
+        continue;
+      }
       absl::StatusOr<Split> s = ParseSplit(it.key());
       if (!s.ok()) return absl::InvalidArgumentError(absl::StrCat(sj.string(), ": ", s.status().message()));
       if (!it->is_array()) return absl::InvalidArgumentError(absl::StrCat(sj.string(), ": '", it.key(), "' must be an array"));
@@ -319,6 +334,7 @@ absl::StatusOr<Catalogue> LoadCatalogue(const std::string& dir, const LoaderOpti
     for (TaskObject& t : r->objects) {
       CatalogueObject o;
       o.object = std::move(t);
+      if (auto sc = subcategory_of.find(id); sc != subcategory_of.end()) o.object.subcategory = sc->second;
       o.split = split;
       o.family = FamilyOf(o.object);
       cat.objects.push_back(std::move(o));

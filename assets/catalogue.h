@@ -12,6 +12,8 @@
 //  2. A PartNet-Mobility directory plus split lists: `dir/<object id>/` object
 //     directories and `dir/splits.json` ({"train": [ids], "test": [ids]}) or
 //     `dir/train.txt` + `dir/test.txt` (one object id per line, '#' comments).
+//     splits.json may also hold "subcategories": {"<id>": "one_door_left", ...}
+//     to label real objects (default: e2eaff_object.json's, else unknown).
 //     Every target link of a listed object becomes a task object.
 // GenerateCatalogue writes form 1 with the paper's split sizes (method.md §9):
 // per door subcategory 11 train + 3 test (44 / 12 doors), per drawer

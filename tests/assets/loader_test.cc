@@ -150,7 +150,10 @@ std::string MakeGeneratedDirectory(const std::string& root, std::vector<std::str
     train.push_back(id);
     ++i;
   }
-  WriteFile(root + "/splits.json", nlohmann::json{{"train", train}, {"test", nlohmann::json::array()}}.dump());
+  WriteFile(root + "/splits.json", nlohmann::json{{"train", train},
+                                                  {"test", nlohmann::json::array()},
+                                                  {"subcategories", {{"obj6", "two_door_right"}}}}
+                                       .dump());
   return root;
 }
 
@@ -207,6 +210,12 @@ TEST(LoaderTest, BrokenCopiesAreReportedWithReasonAndTheRestLoads) {
   std::set<std::string> loaded;
   for (const CatalogueObject& o : c->objects) loaded.insert(o.object.object_name);
   EXPECT_TRUE(loaded.count("obj6"));
+  for (const CatalogueObject& o : c->objects) {
+    // splits.json's label overrides the object's own (one_door_left).
+    if (o.object.object_name == "obj6") {
+      EXPECT_EQ(o.object.subcategory, Subcategory::kTwoDoorRight);
+    }
+  }
   for (const char* bad : {"obj0", "obj2", "obj3", "obj4", "obj5"}) EXPECT_FALSE(loaded.count(bad)) << bad;
   // The directory loader reports the same way.
   auto d = LoadPartNetDirectory(root);
