@@ -1,1 +1,26 @@
 # sim_worker: see DESIGN.md "Layout".
+# e2eaff_sim: Simbody environments, tasks, contact, stepper (no gRPC, no LibTorch).
+set(E2EAFF_SIM_DEPS e2eaff_robot_model SimTKsimbody SimTKmath SimTKcommon
+    urdfdom::urdfdom_model absl::status absl::statusor absl::strings
+    nlohmann_json::nlohmann_json Eigen3::Eigen Threads::Threads)
+if(TARGET e2eaff_assets)
+  list(APPEND E2EAFF_SIM_DEPS e2eaff_assets)
+endif()
+if(TARGET e2eaff_geometry)
+  list(APPEND E2EAFF_SIM_DEPS e2eaff_geometry)
+endif()
+e2eaff_library(e2eaff_sim
+  SOURCES config.cc collision.cc task.cc env.cc stepper.cc controllers.cc
+          builtin_objects.cc episode.cc
+  DEPS ${E2EAFF_SIM_DEPS})
+
+# e2eaff-sim: episodes and rendering from the command line.
+e2eaff_executable(e2eaff-sim
+  SOURCES sim_tool.cc render.cc
+  DEPS e2eaff_sim CLI11::CLI11)
+
+# Debian's Simbody 3.7 is built without NDEBUG, and NDEBUG changes the layout
+# of SimTK::CacheEntryInfo (SimTKcommon/internal/StateImpl.h): a file that
+# includes Simbody.h with -DNDEBUG gets inline State code that crashes inside
+# the library (ODR violation). Compile the Simbody translation unit without it.
+set_source_files_properties(env.cc PROPERTIES COMPILE_OPTIONS "-UNDEBUG")
