@@ -194,6 +194,7 @@ absl::StatusOr<EnvConfig> EnvConfig::FromJson(const json& j) {
     f.Num("ee_max_linear_mps", &c.control.ee_max_linear_mps, 0, 100);
     f.Num("ee_max_angular_rps", &c.control.ee_max_angular_rps, 0, 100);
     f.Num("ik_damping", &c.control.ik_damping, 1e-6, 10);
+    f.Num("ee_max_target_lead", &c.control.ee_max_target_lead, 1e-4, 10);
     f.Num("velocity_obs_scale", &c.control.velocity_obs_scale, 0, 1e3);
     f.Num("obs_clip", &c.control.obs_clip, 0, 1e9);
     top.Merge(f.Finish());
@@ -226,7 +227,8 @@ absl::StatusOr<EnvConfig> EnvConfig::FromJson(const json& j) {
   }
   if (const json* s = top.Section("placement")) {
     Fields f(*s, top.Path("placement"));
-    f.Num("standoff_m", &c.placement.standoff_m, -2, 2);
+    f.Num("reach_m", &c.placement.reach_m, 0, 2);
+    f.Num("handle_height_m", &c.placement.handle_height_m, -2, 2);
     f.Num("offset_x_m", &c.placement.offset_x_m, -5, 5);
     f.Num("offset_y_m", &c.placement.offset_y_m, -5, 5);
     f.Num("offset_z_m", &c.placement.offset_z_m, -5, 5);
@@ -268,7 +270,7 @@ json EnvConfig::ToJson() const {
                   {"clamp_pd_to_effort", c.clamp_pd_to_effort},
                   {"finger_effort_n", c.finger_effort_n},
                   {"ee_max_linear_mps", c.ee_max_linear_mps},
-                  {"ee_max_angular_rps", c.ee_max_angular_rps}, {"ik_damping", c.ik_damping},
+                  {"ee_max_angular_rps", c.ee_max_angular_rps}, {"ik_damping", c.ik_damping}, {"ee_max_target_lead", c.ee_max_target_lead},
                   {"velocity_obs_scale", c.velocity_obs_scale}, {"obs_clip", c.obs_clip}};
   const PhysicsConfig& p = physics;
   j["physics"] = {{"substeps", p.substeps}, {"contact_stiffness", p.contact_stiffness},
@@ -289,7 +291,7 @@ json EnvConfig::ToJson() const {
                   {"part_min_mass_kg", p.part_min_mass_kg},
                   {"arm_links_collide", p.arm_links_collide},
                   {"collision_source", p.collision_source}};
-  j["placement"] = {{"standoff_m", placement.standoff_m}, {"offset_x_m", placement.offset_x_m},
+  j["placement"] = {{"reach_m", placement.reach_m}, {"handle_height_m", placement.handle_height_m}, {"offset_x_m", placement.offset_x_m},
                     {"offset_y_m", placement.offset_y_m}, {"offset_z_m", placement.offset_z_m}};
   j["reset"] = {{"pose_noise", reset.pose_noise}, {"finger_noise_m", reset.finger_noise_m}};
   j["contacts"] = {{"only_while_moving", contacts.only_while_moving},

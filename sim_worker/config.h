@@ -65,6 +65,7 @@ struct ControlConfig {
   double ee_max_linear_mps = 1.0;
   double ee_max_angular_rps = 2.0;
   double ik_damping = 0.05;          // damped least squares λ
+  double ee_max_target_lead = 0.3;   // |PD target − q| ≤ this per arm joint (anti-windup), rad
   double velocity_obs_scale = 1.0;   // state dims 9–17 multiply velocities by this
   double obs_clip = 5.0;
 };
@@ -82,8 +83,8 @@ struct PhysicsConfig {
   double finger_stop_damping = 40.0;
   double base_stop_stiffness = 1e5;      // N/m
   double base_stop_damping = 2000.0;
-  double part_stop_stiffness = 1e4;      // target joint limits
-  double part_stop_damping = 50.0;
+  double part_stop_stiffness = 1e5;      // target joint limits
+  double part_stop_damping = 200.0;
   bool robot_gravity = false;            // method: gravity off for the robot
   bool part_gravity = true;              // gravity on the target part
   double gravity_mps2 = 9.81;
@@ -95,10 +96,12 @@ struct PhysicsConfig {
 
 struct PlacementConfig {
   // The object's front face (max x of its bounds) at x = 0, bottom at z = 0,
-  // centred in y. The robot root faces −x and is placed so that the default
-  // hand tip is `standoff_m` in front of the handle (or the part centre), at
-  // its height and lateral position, plus `offset`.
-  double standoff_m = 0.25;
+  // centred in y. The robot root faces −x; it stands `reach_m` in front of the
+  // handle (or part centre) at the start q, `handle_height_m` below it and at
+  // its lateral position, plus `offset` (method.md §3: "within comfortable
+  // reach for every object").
+  double reach_m = 0.6;
+  double handle_height_m = 0.45;
   double offset_x_m = 0.0, offset_y_m = 0.0, offset_z_m = 0.0;
 };
 

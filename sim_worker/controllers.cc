@@ -31,22 +31,36 @@ class RandomController : public Controller {
 };
 
 // Builds an EE action that moves the control point (hand origin + offset·z)
-// toward `point` with hand rotation `rot`, saturating at full speed.
+// toward `point` with hand rotation `rot`, saturating at full speed. The
+// error is taken from the pose predicted `lead_s` ahead from the hand's
+// velocity (the PD-tracked targets lag the commands by about kd/kp = 0.1 s).
+// The base follows the tip error slowly (`base_gain`, 1/s) for reach.
 std::vector<double> EeAction(const Env& env, const Vector3d& point, const Matrix3d& rot,
-                             double offset, double gripper, double gain = 8.0) {
+                             double offset, double gripper, double gain = 4.0,
+                             double base_gain = 1.5) {
   std::vector<double> a(kEeActionDim, 0.0);
   if (env.config().control.mode != ControlMode::kEndEffector) return std::vector<double>(env.action_dim(), 0.0);
   const Observation& o = env.observation();
+  const double lead_s = 0.1;
   const double tip_off = env.robot().hand_tip_offset_m;
   const Vector3d tip_des = point + (tip_off - offset) * rot.col(2);
   const ControlConfig& c = env.config().control;
-  Vector3d v = gain * (tip_des - o.hand_tip.position) / c.ee_max_linear_mps;
+  const Vector3d v_hand(o.state[27], o.state[28], o.state[29]);
+  const Vector3d w_hand(o.state[30], o.state[31], o.state[32]);
+  const Vector3d e = tip_des - (o.hand_tip.position + lead_s * v_hand);
+  Vector3d v = gain * e / c.ee_max_linear_mps;
   if (v.norm() > 1.0) v /= v.norm();
   const Matrix3d R = o.hand.rotation.toRotationMatrix();
   const Eigen::AngleAxisd err(rot * R.transpose());
-  Vector3d w = 4.0 * err.angle() * err.axis() / c.ee_max_angular_rps;
+  Vector3d w = (6.0 * err.angle() * err.axis() - 0.6 * w_hand) / c.ee_max_angular_rps;
   if (w.norm() > 1.0) w /= w.norm();
   for (int k = 0; k < 3; ++k) a[2 + k] = v[k], a[5 + k] = w[k];
+  // Base: follows the tip error slowly (the root frame faces −x: root x =
+  // −world x, root y = −world y), which buys reach for far goals.
+  const Vector3d e_tip = tip_des - o.hand_tip.position;
+  const double per_action = c.control_dt_s * c.action_scale;  // m of target per unit action
+  a[0] = std::clamp(-base_gain * e_tip.x() * c.control_dt_s / per_action, -1.0, 1.0);
+  a[1] = std::clamp(-base_gain * e_tip.y() * c.control_dt_s / per_action, -1.0, 1.0);
   a[8] = gripper;
   return a;
 }
@@ -66,7 +80,7 @@ class RamController : public Controller {
   RamController(const Vector3d& target, double gripper) : target_(target), gripper_(gripper) {}
   std::vector<double> Act(const Env& env) override {
     const Matrix3d R = env.observation().hand.rotation.toRotationMatrix();
-    return EeAction(env, target_, R, env.robot().hand_tip_offset_m, gripper_, 1e3);
+    return EeAction(env, target_, R, env.robot().hand_tip_offset_m, gripper_, 1e3, 0.0);
   }
 
  private:
@@ -101,7 +115,7 @@ class ScriptedController : public Controller {
           next_if((control_point(off) - goal).norm() < 0.03, 70);
           return EeAction(env, goal, rot, off, -1.0);
         }
-        return EeAction(env, handle - 0.15 * n, rot, off, -1.0, 3.0);
+        return EeAction(env, handle - 0.15 * n, rot, off, -1.0, 6.0);
       }
       case Script::kGraspPull: {
         // Fingers close across the bar: finger axis ⟂ bar and ⟂ approach.
@@ -129,15 +143,20 @@ class ScriptedController : public Controller {
         const Matrix3d rot = FrameFromZY(-up, bar);
         const double off = 0.10;  // fingertips
         const Vector3d gap = handle - 0.03 * n;
-        if (phase_ == 0) {
-          const Vector3d goal = gap + 0.12 * up + 0.02 * n;
-          const double ang = Eigen::AngleAxisd(rot * R.transpose()).angle();
-          next_if((control_point(off) - goal).norm() < 0.015 && ang < 0.1, 90);
+        const double ang = Eigen::AngleAxisd(rot * R.transpose()).angle();
+        if (phase_ == 0) {  // up in front of the handle, turning the hand down
+          const Vector3d goal = handle + 0.12 * n + 0.12 * up;
+          next_if((control_point(off) - goal).norm() < 0.03 && ang < 0.15, 70);
           return EeAction(env, goal, rot, off, -1.0);
         }
-        if (phase_ == 1) {
+        if (phase_ == 1) {  // over the gap behind the bar
+          const Vector3d goal = gap + 0.12 * up;
+          next_if((control_point(off) - goal).norm() < 0.01 && ang < 0.1, 60);
+          return EeAction(env, goal, rot, off, -1.0);
+        }
+        if (phase_ == 2) {  // fingertips down into the gap
           const Vector3d goal = gap - 0.015 * up;
-          next_if((control_point(off) - goal).norm() < 0.01, 50);
+          next_if((control_point(off) - goal).norm() < 0.01, 40);
           return EeAction(env, goal, rot, off, -1.0, 4.0);
         }
         return EeAction(env, gap - 0.015 * up + 0.2 * n, rot, off, -1.0, 2.0);

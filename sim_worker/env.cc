@@ -92,7 +92,7 @@ Isometry3d JointMotion(bool revolute, const Vector3d& axis, double q) {
 
 // Pose of `link` in the robot root frame for the actuated positions q (action
 // order), from the RobotModel's joint table.
-Isometry3d LinkInRoot(const assets::RobotModel& robot, const std::string& link,
+[[maybe_unused]] Isometry3d LinkInRoot(const assets::RobotModel& robot, const std::string& link,
                       const std::array<double, 11>& q) {
   std::map<std::string, double> qmap;
   for (int i = 0; i < 11; ++i) qmap[robot.actuated_joints[i]] = q[i];
@@ -487,15 +487,12 @@ absl::Status Env::Impl::Build(uint64_t seed) {
   const Vector3d axis = obj.joint_axis.normalized();
   const Isometry3d part_start = object_in_world * obj.joint_in_object * JointMotion(revolute, axis, cfg.task.start_q);
   const Vector3d handle_start = part_start * handle_in_part;
-  const Isometry3d tip_in_root = LinkInRoot(robot, robot.hand_link, robot.DefaultPose()) *
-                                 Eigen::Translation3d(0, 0, robot.hand_tip_offset_m);
   root_in_world = Isometry3d::Identity();
   root_in_world.linear() = Eigen::AngleAxisd(kPi, Vector3d::UnitZ()).toRotationMatrix();
-  const Vector3d tip_world_rel = root_in_world.linear() * tip_in_root.translation();
   root_in_world.translation() = handle_start +
-                                Vector3d(cfg.placement.standoff_m + cfg.placement.offset_x_m,
-                                         cfg.placement.offset_y_m, cfg.placement.offset_z_m) -
-                                tip_world_rel;
+                                Vector3d(cfg.placement.reach_m + cfg.placement.offset_x_m,
+                                         cfg.placement.offset_y_m,
+                                         -cfg.placement.handle_height_m + cfg.placement.offset_z_m);
 
   // Robot from its URDF text.
   const std::string urdf_text = assets::PandaUrdf(robot);
@@ -958,8 +955,13 @@ absl::Status Env::Step(const double* action, int size, StepResult* out) {
       }
       const Eigen::Matrix<double, 6, 6> A = Ja * Ja.transpose() + c.ik_damping * c.ik_damping * Eigen::Matrix<double, 6, 6>::Identity();
       const Eigen::Matrix<double, 7, 1> dq = Ja.transpose() * A.ldlt().solve(dx);
-      for (int k = 0; k < 7; ++k)
-        m.targets[2 + k] = std::clamp(m.targets[2 + k] + dq(k), m.dofs[2 + k].lo, m.dofs[2 + k].hi);
+      const SimTK::Vector& qs = m.state.getQ();
+      for (int k = 0; k < 7; ++k) {
+        const Dof& d = m.dofs[2 + k];
+        const double qk = qs[d.q_index], lead = c.ee_max_target_lead;
+        const double t = std::clamp(m.targets[2 + k] + dq(k), qk - lead, qk + lead);
+        m.targets[2 + k] = std::clamp(t, d.lo, d.hi);
+      }
       for (int i = 0; i < 9; ++i) m.prev_actions[i] = a[i];
       m.finger_actions[0] = m.finger_actions[1] = a[8];
     }
