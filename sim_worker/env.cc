@@ -1,6 +1,7 @@
 #include "sim_worker/env.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <random>
@@ -231,6 +232,7 @@ struct Env::Impl {
     }
   };
   mutable SubstepContacts sub;
+  Env::Timing timing;
 
   absl::Status Build(uint64_t seed);
   void ComputeForces(const SimTK::State& s, SimTK::Vector_<SimTK::SpatialVec>& body_forces,
@@ -829,6 +831,7 @@ absl::Status Env::Impl::Advance(StepResult* out) {
   out->num_contacts = 0;
   struct Last { bool touched = false; Vector3d point_in_part; double fn = 0; } last[3];
   state.invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
+  const auto t0 = std::chrono::steady_clock::now();
   for (int k = 0; k < n; ++k) {
     sub.Clear();
     system.realize(state, SimTK::Stage::Acceleration);
@@ -859,6 +862,7 @@ absl::Status Env::Impl::Advance(StepResult* out) {
       return absl::InternalError(absl::StrCat("physics diverged at step ", step + 1, " of object ", object->id));
   }
   ++step;
+  const auto t1 = std::chrono::steady_clock::now();
   RefreshObservation();
   const bool moving = std::abs(obs.qdot) > cfg.contacts.moving_qdot_threshold;
   if (!cfg.contacts.only_while_moving || moving) {
@@ -877,6 +881,10 @@ absl::Status Env::Impl::Advance(StepResult* out) {
   done = step >= cfg.task.episode_length;
   out->done = done;
   out->timeout = done;
+  const auto t2 = std::chrono::steady_clock::now();
+  timing.physics_s += std::chrono::duration<double>(t1 - t0).count();
+  timing.outputs_s += std::chrono::duration<double>(t2 - t1).count();
+  timing.steps += 1;
   return absl::OkStatus();
 }
 
@@ -1032,6 +1040,8 @@ absl::Status Env::SetTargetJoint(double qv, double qdot) {
   m.RefreshObservation();
   return absl::OkStatus();
 }
+
+const Env::Timing& Env::timing() const { return impl_->timing; }
 
 std::vector<Pose> Env::LinkPoses() const {
   std::vector<Pose> out;

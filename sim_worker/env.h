@@ -123,6 +123,10 @@ class Env {
   // joint; velocities are zeroed. Observation is refreshed.
   absl::Status SetRobotPositions(const std::array<double, 11>& q);
   absl::Status SetTargetJoint(double q, double qdot);
+  // Wall time spent since Create in physics substeps and in per-step
+  // outputs (observation, reward, contacts), seconds; for benchmarks.
+  struct Timing { double physics_s = 0, outputs_s = 0; long steps = 0; };
+  const Timing& timing() const;
   // World pose of every robot link (RobotModel::links order), for rendering.
   std::vector<Pose> LinkPoses() const;
   // Current PD targets of the 9 controlled DOFs.

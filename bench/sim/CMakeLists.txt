@@ -1,0 +1,3 @@
+# Simulation benchmark (sim engineer): control steps per second per task,
+# one env on one thread and E envs on a Stepper; physics vs per-step outputs.
+e2eaff_executable(sim_bench SOURCES sim_bench.cc DEPS e2eaff_sim)
