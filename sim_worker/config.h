@@ -77,11 +77,11 @@ struct PhysicsConfig {
   double friction = 0.5;                 // Coulomb μ
   double friction_smoothing_mps = 0.01;  // regularisation velocity (raised per step)
   double mesh_thickness_m = 0.01;        // triangle soups collide as slabs this thick
-  double arm_stop_stiffness = 1e4;       // joint-limit stops, N·m/rad
+  double arm_stop_stiffness = 5e4;       // joint-limit stops, N·m/rad
   double arm_stop_damping = 50.0;
   double finger_stop_stiffness = 2e4;    // N/m
   double finger_stop_damping = 40.0;
-  double base_stop_stiffness = 1e5;      // N/m
+  double base_stop_stiffness = 3e5;      // N/m
   double base_stop_damping = 2000.0;
   double part_stop_stiffness = 1e5;      // target joint limits
   double part_stop_damping = 200.0;

@@ -65,9 +65,13 @@ std::vector<double> EeAction(const Env& env, const Vector3d& point, const Matrix
   return a;
 }
 
-Matrix3d FrameFromZY(const Vector3d& z, const Vector3d& y_hint) {
+// Hand frame with z along `z` and y along ±y_hint (the gripper is symmetric
+// under a half turn about z: the sign nearer the current y_hand is taken).
+Matrix3d FrameFromZY(const Vector3d& z, const Vector3d& y_hint,
+                     const Vector3d& current_y = Vector3d::Zero()) {
   const Vector3d zz = z.normalized();
   Vector3d y = (y_hint - y_hint.dot(zz) * zz).normalized();
+  if (y.dot(current_y) < 0) y = -y;
   Matrix3d R;
   R.col(0) = y.cross(zz);
   R.col(1) = y;
@@ -87,6 +91,21 @@ class RamController : public Controller {
   Vector3d target_;
   double gripper_;
 };
+
+// Half thickness of the handle bar along the part's front normal.
+double HandleHalfDepth(const Env& env) {
+  const assets::TaskObject& obj = env.object();
+  const Eigen::Matrix3d closed_r = env.object_in_world().linear() * obj.joint_in_object.linear();
+  const Vector3d n_part = closed_r.transpose() * Vector3d::UnitX();
+  for (const auto& b : obj.target.boxes) {
+    const Vector3d local = b.box_in_frame.inverse() * obj.handle_in_part;
+    if ((local.cwiseAbs().array() <= b.half_extents_m.array() + 1e-6).all()) {
+      const Vector3d n_box = b.box_in_frame.linear().transpose() * n_part;
+      return n_box.cwiseAbs().dot(b.half_extents_m);
+    }
+  }
+  return 0.01;
+}
 
 class ScriptedController : public Controller {
  public:
@@ -108,7 +127,7 @@ class ScriptedController : public Controller {
     };
     switch (script_) {
       case Script::kPush: {
-        const Matrix3d rot = FrameFromZY(-n, up);
+        const Matrix3d rot = FrameFromZY(-n, up, R.col(1));
         const double off = 0.10;
         if (phase_ == 0) {
           const Vector3d goal = handle + 0.12 * n;
@@ -121,7 +140,7 @@ class ScriptedController : public Controller {
         // Fingers close across the bar: finger axis ⟂ bar and ⟂ approach.
         Vector3d y = n.cross(bar);
         if (y.norm() < 1e-6) y = up;
-        const Matrix3d rot = FrameFromZY(-n, y);
+        const Matrix3d rot = FrameFromZY(-n, y, R.col(1));
         const double off = 0.085;  // pad centre
         if (phase_ == 0) {
           const Vector3d goal = handle + 0.15 * n;
@@ -139,10 +158,12 @@ class ScriptedController : public Controller {
         return EeAction(env, handle + 0.2 * n, rot, off, -1.0, 2.0);
       }
       case Script::kHookPull: {
-        // Hand points down, fingers (closed) slide into the gap behind the bar.
-        const Matrix3d rot = FrameFromZY(-up, bar);
+        // Hand points down, tilted 25° so the palm stays in front of the
+        // panels above; the closed fingers slide into the gap behind the bar.
+        const double tilt = 25.0 * 3.14159265358979 / 180.0;
+        const Matrix3d rot = FrameFromZY(-std::cos(tilt) * up - std::sin(tilt) * n, bar, R.col(1));
         const double off = 0.10;  // fingertips
-        const Vector3d gap = handle - 0.03 * n;
+        const Vector3d gap = handle - (HandleHalfDepth(env) + 0.012) * n;
         const double ang = Eigen::AngleAxisd(rot * R.transpose()).angle();
         if (phase_ == 0) {  // up in front of the handle, turning the hand down
           const Vector3d goal = handle + 0.12 * n + 0.12 * up;
