@@ -1,14 +1,9 @@
 # sim_worker: see DESIGN.md "Layout".
 # e2eaff_sim: Simbody environments, tasks, contact, stepper (no gRPC, no LibTorch).
-set(E2EAFF_SIM_DEPS e2eaff_robot_model SimTKsimbody SimTKmath SimTKcommon
+set(E2EAFF_SIM_DEPS e2eaff_assets e2eaff_robot_model e2eaff_geometry
+    SimTKsimbody SimTKmath SimTKcommon
     urdfdom::urdfdom_model absl::status absl::statusor absl::strings
     nlohmann_json::nlohmann_json Eigen3::Eigen Threads::Threads)
-if(TARGET e2eaff_assets)
-  list(APPEND E2EAFF_SIM_DEPS e2eaff_assets)
-endif()
-if(TARGET e2eaff_geometry)
-  list(APPEND E2EAFF_SIM_DEPS e2eaff_geometry)
-endif()
 e2eaff_library(e2eaff_sim
   SOURCES config.cc collision.cc task.cc env.cc stepper.cc controllers.cc
           builtin_objects.cc episode.cc

@@ -10,6 +10,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "assets/partnet_loader.h"
 #include "assets/robot_model.h"
 #include "sim_worker/builtin_objects.h"
 #include "sim_worker/controllers.h"
@@ -42,10 +43,12 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
 
   auto* ep = app.add_subcommand("episode", "run one episode and write it as JSON");
-  std::string task_name = "close_door", builtin = "", controller = "scripted", script = "",
+  std::string task_name = "close_door", builtin = "", object_dir = "", link = "", controller = "scripted", script = "",
               mode = "", config_path = "", out = "episode.json";
   uint64_t seed = 1;
   ep->add_option("--task", task_name, "close_door | open_door | push_drawer | pull_drawer");
+  ep->add_option("--object", object_dir, "object directory (PartNet-Mobility layout, generated or real)");
+  ep->add_option("--link", link, "target link in --object (default: the first that fits the task)");
   ep->add_option("--builtin", builtin, "built-in cabinet subcategory (one_door_left, ..., drawer_with_door)");
   ep->add_option("--controller", controller, "scripted | random | zero");
   ep->add_option("--script", script, "push | grasp_pull | hook_pull (default by task)");
@@ -57,6 +60,10 @@ int main(int argc, char** argv) {
   auto* ur = app.add_subcommand("urdf", "write the robot URDF");
   std::string urdf_out = "panda.urdf";
   ur->add_option("--out", urdf_out, "output path");
+
+  auto* cf = app.add_subcommand("config", "print the default EnvConfig JSON of a task");
+  std::string cfg_task = "close_door";
+  cf->add_option("--task", cfg_task, "task");
 
   auto* rd = app.add_subcommand("render", "render an episode JSON to PNG frames");
   std::string ep_in, frames_dir = "frames";
@@ -74,6 +81,12 @@ int main(int argc, char** argv) {
     f << assets::PandaUrdf(assets::MakePandaModel());
     if (!f) return Fail(absl::InternalError(urdf_out + ": write failed"));
     std::cout << "wrote " << urdf_out << "\n";
+    return 0;
+  }
+  if (*cf) {
+    auto t = sim::ParseTask(cfg_task);
+    if (!t.ok()) return Fail(t.status());
+    std::cout << sim::EnvConfig::Defaults(*t).ToJson().dump(2) << "\n";
     return 0;
   }
   if (*rd) {
@@ -100,10 +113,25 @@ int main(int argc, char** argv) {
   if (mode == "end_effector") cfg.control.mode = sim::ControlMode::kEndEffector;
 
   std::shared_ptr<assets::TaskObject> object;
-  if (builtin.empty()) builtin = sim::IsDoorTask(*task) ? "one_door_left" : "drawer_no_door";
-  auto sub = ParseSubcategory(builtin);
-  if (!sub.ok()) return Fail(sub.status());
-  object = sim::MakeBuiltinCabinet(*sub);
+  if (!object_dir.empty()) {
+    assets::LoaderOptions lo;
+    lo.only_link = link;
+    auto loaded = assets::LoadPartNetObject(object_dir, lo);
+    if (!loaded.ok()) return Fail(loaded.status());
+    for (const auto& o : loaded->objects) {
+      const bool door = o.joint_kind == assets::JointKind::kRevolute;
+      if (door == sim::IsDoorTask(*task)) {
+        object = std::make_shared<assets::TaskObject>(o);
+        break;
+      }
+    }
+    if (!object) return Fail(absl::NotFoundError(object_dir + ": no target link fits task " + task_name));
+  } else {
+    if (builtin.empty()) builtin = sim::IsDoorTask(*task) ? "one_door_left" : "drawer_no_door";
+    auto sub = ParseSubcategory(builtin);
+    if (!sub.ok()) return Fail(sub.status());
+    object = sim::MakeBuiltinCabinet(*sub);
+  }
 
   auto env = sim::Env::Create(object, cfg, seed);
   if (!env.ok()) return Fail(env.status());
