@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <mutex>
 #include <random>
 
 #include <Simbody.h>
@@ -164,6 +165,37 @@ double Uniform(std::mt19937_64& rng) {  // [0, 1), portable
   return static_cast<double>(rng() >> 11) * (1.0 / 9007199254740992.0);
 }
 
+// Triangle trees of an object's body (object frame) and target (part frame),
+// built once per TaskObject and shared by every env that uses it.
+struct MeshTrees {
+  TriangleBvh body, target;
+};
+
+std::shared_ptr<const MeshTrees> SharedMeshTrees(const assets::TaskObject* obj) {
+  static std::mutex mu;
+  static std::map<const assets::TaskObject*, std::weak_ptr<const MeshTrees>> cache;
+  std::lock_guard<std::mutex> lock(mu);
+  auto it = cache.find(obj);
+  if (it != cache.end()) {
+    if (auto sp = it->second.lock()) return sp;
+  }
+  auto trees = std::make_shared<MeshTrees>();
+  auto merge = [](const std::vector<assets::PartMesh>& meshes, TriangleBvh* bvh) {
+    std::vector<Vector3d> v;
+    std::vector<Eigen::Vector3i> t;
+    for (const auto& m : meshes) {
+      const int base = static_cast<int>(v.size());
+      v.insert(v.end(), m.vertices.begin(), m.vertices.end());
+      for (const auto& tri : m.triangles) t.push_back(tri + Eigen::Vector3i::Constant(base));
+    }
+    bvh->Build(v, t);
+  };
+  merge(obj->body.meshes, &trees->body);
+  merge(obj->target.meshes, &trees->target);
+  cache[obj] = trees;
+  return trees;
+}
+
 }  // namespace
 
 struct Env::Impl {
@@ -202,8 +234,15 @@ struct Env::Impl {
   Aabb static_bounds;
   std::vector<assets::CollisionBox> target_boxes;  // part frame
   Aabb target_local_bounds;                        // part frame
-  TriangleBvh static_mesh;  // object frame
-  TriangleBvh target_mesh;  // part frame
+  std::shared_ptr<const MeshTrees> meshes;  // shared per object (mesh collision only)
+  const TriangleBvh* static_mesh_ptr = nullptr;  // object frame
+  const TriangleBvh* target_mesh_ptr = nullptr;  // part frame
+  static const TriangleBvh& EmptyBvh() {
+    static const TriangleBvh empty;
+    return empty;
+  }
+  const TriangleBvh& static_mesh_ref() const { return static_mesh_ptr ? *static_mesh_ptr : EmptyBvh(); }
+  const TriangleBvh& target_mesh_ref() const { return target_mesh_ptr ? *target_mesh_ptr : EmptyBvh(); }
   bool use_boxes = true;
 
   // Control state.
@@ -382,8 +421,8 @@ void Env::Impl::ComputeForces(const SimTK::State& s,
       target_bounds.Extend(tl_obb_bounds.back());
     }
     target_obbs = &tl_obbs;
-  } else if (!target_mesh.empty()) {
-    const Aabb& lb = target_mesh.bounds();
+  } else if (!target_mesh_ref().empty()) {
+    const Aabb& lb = target_mesh_ref().bounds();
     for (int c = 0; c < 8; ++c) {
       Vector3d corner((c & 1) ? lb.hi.x() : lb.lo.x(), (c & 2) ? lb.hi.y() : lb.lo.y(),
                       (c & 4) ? lb.hi.z() : lb.lo.z());
@@ -427,13 +466,13 @@ void Env::Impl::ComputeForces(const SimTK::State& s,
       } else {
         const double th = p.mesh_thickness_m;
         if (near_static && cb.Overlaps(static_bounds) &&
-            static_mesh.CapsuleQuery(world_to_object * a, world_to_object * b, cap.r, th, &c)) {
+            static_mesh_ref().CapsuleQuery(world_to_object * a, world_to_object * b, cap.r, th, &c)) {
           c.point = object_in_world * c.point;
           c.normal = object_in_world.linear() * c.normal;
           ApplyContact(s, rb, cap, c, false, part_x, body_forces);
         }
         if (near_target && cb.Overlaps(target_bounds) &&
-            target_mesh.CapsuleQuery(world_to_part * a, world_to_part * b, cap.r, th, &c)) {
+            target_mesh_ref().CapsuleQuery(world_to_part * a, world_to_part * b, cap.r, th, &c)) {
           c.point = part_x * c.point;
           c.normal = part_x.linear() * c.normal;
           ApplyContact(s, rb, cap, c, true, part_x, body_forces);
@@ -712,21 +751,12 @@ absl::Status Env::Impl::Build(uint64_t seed) {
   }
   target_boxes = obj.target.boxes;
   if (!use_boxes) {
-    auto merge = [](const std::vector<assets::PartMesh>& meshes, TriangleBvh* bvh) {
-      std::vector<Vector3d> v;
-      std::vector<Eigen::Vector3i> t;
-      for (const auto& m : meshes) {
-        const int base = static_cast<int>(v.size());
-        v.insert(v.end(), m.vertices.begin(), m.vertices.end());
-        for (const auto& tri : m.triangles) t.push_back(tri + Eigen::Vector3i::Constant(base));
-      }
-      bvh->Build(v, t);
-    };
-    merge(obj.body.meshes, &static_mesh);
-    merge(obj.target.meshes, &target_mesh);
+    meshes = SharedMeshTrees(object.get());
+    static_mesh_ptr = &meshes->body;
+    target_mesh_ptr = &meshes->target;
     static_bounds = Aabb();
-    if (!static_mesh.empty()) {
-      const Aabb& lb = static_mesh.bounds();
+    if (!static_mesh_ref().empty()) {
+      const Aabb& lb = static_mesh_ref().bounds();
       for (int c = 0; c < 8; ++c) {
         Vector3d corner((c & 1) ? lb.hi.x() : lb.lo.x(), (c & 2) ? lb.hi.y() : lb.lo.y(),
                         (c & 4) ? lb.hi.z() : lb.lo.z());

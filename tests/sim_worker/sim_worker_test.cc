@@ -303,6 +303,31 @@ TEST(Scripted, PushClosesEveryDrawerSubcategory) {
   }
 }
 
+TEST(Scripted, PushClosesDrawerWithTriangleMeshCollision) {
+  // The same cabinet collided as triangle soups (PartNet path) instead of boxes.
+  auto obj = Generated(Subcategory::kDrawerNoDoor, 5);
+  ASSERT_TRUE(obj);
+  EnvConfig cfg = Cfg(Task::kPushDrawer);
+  cfg.physics.collision_source = "meshes";
+  auto env = std::move(*Env::Create(obj, cfg, 1));
+  auto env2 = std::move(*Env::Create(obj, cfg, 2));  // shares the triangle trees
+  auto ctl = MakeScriptedController(Script::kPush);
+  StepResult r;
+  bool success = false;
+  double max_pen = 0;
+  int contact_steps = 0;
+  for (int t = 0; t < 192; ++t) {
+    auto a = ctl->Act(*env);
+    ASSERT_TRUE(env->Step(a, &r).ok());
+    success |= r.success;
+    max_pen = std::max(max_pen, r.max_penetration_m);
+    contact_steps += r.contacts.empty() ? 0 : 1;
+  }
+  EXPECT_TRUE(success) << "final q " << r.obs.q;
+  EXPECT_GT(contact_steps, 10);
+  EXPECT_LT(max_pen, 0.01);
+}
+
 TEST(Scripted, HookAndPullOpensDrawerWithBarHandle) {
   for (Subcategory sub : kDrawerSubs) {
     EpisodeStats s = RunScript(MakeBuiltinCabinet(sub), Task::kPullDrawer, Script::kHookPull);
