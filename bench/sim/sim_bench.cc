@@ -27,11 +27,12 @@ struct Run {
   double steps_per_s = 0, physics_frac = 0, contacts_per_substep = 0, max_pen_mm = 0;
 };
 
-Run RunOne(sim::Task task, bool scripted, int steps) {
+Run RunOne(sim::Task task, bool scripted, int steps, bool meshes = false) {
   auto obj = sim::MakeBuiltinCabinet(sim::IsDoorTask(task) ? assets::Subcategory::kOneDoorLeft
                                                            : assets::Subcategory::kDrawerNoDoor);
   sim::EnvConfig cfg = sim::EnvConfig::Defaults(task);
   if (scripted) cfg.control.mode = sim::ControlMode::kEndEffector;
+  if (meshes) cfg.physics.collision_source = "meshes";
   auto env = std::move(*sim::Env::Create(obj, cfg, 7));
   std::unique_ptr<sim::Controller> ctl =
       scripted ? sim::MakeScriptedController(sim::DefaultScript(task)) : sim::MakeRandomController(3);
@@ -103,6 +104,11 @@ int main(int argc, char** argv) {
                   scripted ? "scripted" : "random", r.steps_per_s, 100 * r.physics_frac,
                   r.contacts_per_substep, r.max_pen_mm);
     }
+  }
+  {
+    Run r = RunOne(sim::Task::kPushDrawer, true, steps, true);
+    std::printf("%-12s %-9s %12.0f %8.1f%% %14.2f %10.2f  (triangle-mesh collision)\n", "push_drawer",
+                "scripted", r.steps_per_s, 100 * r.physics_frac, r.contacts_per_substep, r.max_pen_mm);
   }
   const double s1 = RunStepper(envs, 1, steps / envs * 2);
   const double sT = RunStepper(envs, threads, steps / envs * 2);
