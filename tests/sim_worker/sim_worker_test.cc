@@ -417,6 +417,25 @@ TEST(Physics, FingerAtMaxSpeedDoesNotPassThroughPanels) {
   }
 }
 
+TEST(Physics, FullScaleRandomActionsStayStableInBothModes) {
+  for (ControlMode mode : {ControlMode::kJoint, ControlMode::kEndEffector}) {
+    auto obj = MakeBuiltinCabinet(Subcategory::kTwoDoorLeft);
+    auto env = std::move(*Env::Create(obj, Cfg(Task::kCloseDoor, mode), 12));
+    auto ctl = MakeRandomController(21);
+    StepResult r;
+    double max_pen = 0;
+    for (int t = 0; t < 192; ++t) {
+      auto a = ctl->Act(*env);
+      ASSERT_TRUE(env->Step(a, &r).ok()) << "step " << t;
+      max_pen = std::max(max_pen, r.max_penetration_m);
+      for (float v : r.obs.state) ASSERT_TRUE(std::isfinite(v));
+    }
+    EXPECT_LT(max_pen, 0.02);
+    EXPECT_GE(r.obs.q, -0.01);
+    EXPECT_LE(r.obs.q, obj->q_open_limit + 0.01);
+  }
+}
+
 TEST(Physics, JointLimitsHold) {
   auto obj = MakeBuiltinCabinet(Subcategory::kDrawerNoDoor);
   EnvConfig cfg = Cfg(Task::kPushDrawer, ControlMode::kJoint);
