@@ -141,7 +141,7 @@ absl::StatusOr<geometry::LabeledCloud> BuildCanonicalCloud(const TaskObject& obj
     label.insert(label.end(), s->points.size(), static_cast<uint8_t>(part));
   }
   geometry::FpsOptions fo;
-  (void)config.num_threads;  // sim merge: geom's FpsOptions has no num_threads (assets vs geom API drift)
+  fo.num_threads = config.num_threads;
   const int64_t k1 = std::min<int64_t>(config.fps_points, static_cast<int64_t>(pts.size()));
   absl::StatusOr<std::vector<int32_t>> idx = geometry::FarthestPointSample(pts, k1, fo);
   if (!idx.ok()) return idx.status();
