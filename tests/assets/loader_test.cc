@@ -4,7 +4,6 @@
 // names the problem and the other objects still load.
 #include <filesystem>
 #include <fstream>
-#include <regex>
 
 #include <gtest/gtest.h>
 
@@ -165,8 +164,16 @@ std::string ReasonFor(const Catalogue& c, const std::string& id) {
   return all;
 }
 
-std::string Replace(std::string s, const std::string& pattern, const std::string& with) {
-  return std::regex_replace(s, std::regex(pattern), with, std::regex_constants::format_first_only);
+// Replaces the first occurrence of `from` (literal). A trailing '*' in `from`
+// also swallows everything up to the next '"'.
+std::string Replace(std::string s, std::string from, const std::string& with) {
+  const bool wildcard = !from.empty() && from.back() == '*';
+  if (wildcard) from.pop_back();
+  const size_t a = s.find(from);
+  if (a == std::string::npos) return s;
+  size_t b = a + from.size();
+  if (wildcard) b = s.find('"', b);
+  return s.substr(0, a) + with + s.substr(b + (wildcard ? 1 : 0));
 }
 
 TEST(LoaderTest, BrokenCopiesAreReportedWithReasonAndTheRestLoads) {
@@ -177,7 +184,7 @@ TEST(LoaderTest, BrokenCopiesAreReportedWithReasonAndTheRestLoads) {
   // obj1: bad joint limit (upper < lower) on the first drawer.
   {
     auto u = ReadFileToString(root + "/obj1/mobility.urdf");
-    WriteFile(root + "/obj1/mobility.urdf", Replace(*u, "lower=\"0\" upper=\"[0-9.e-]+\"", "lower=\"0.5\" upper=\"0.1\""));
+    WriteFile(root + "/obj1/mobility.urdf", Replace(*u, "lower=\"0\" upper=\"*", "lower=\"0.5\" upper=\"0.1\""));
   }
   // obj2: unknown joint type.
   {
