@@ -1,1 +1,2 @@
 # bench: see DESIGN.md "Layout".
+add_subdirectory(learner)

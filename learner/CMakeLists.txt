@@ -1,1 +1,8 @@
-# learner: see DESIGN.md "Layout".
+# learner: see DESIGN.md "Layout". Torch is a PUBLIC dependency only because
+# the internal headers (networks.h, ppo.h, point_ops.h) used by tests and
+# benches include it; trainer.h, config.h, observation.h, contact_buffer.h and
+# checkpoint_file.h are torch-free.
+e2eaff_library(e2eaff_learner
+  SOURCES config.cc observation.cc contact_buffer.cc checkpoint_file.cc
+          point_ops.cc networks.cc ppo.cc trainer.cc
+  DEPS absl::status absl::statusor absl::strings absl::str_format Eigen3::Eigen nlohmann_json::nlohmann_json torch)

@@ -1,0 +1,162 @@
+// Configuration of the learner: every number of method.md §4–§8 and §12 as a
+// field whose default is the method's value.
+//
+// Contract: LearnerConfig::FromJson parses a JSON object whose keys are a
+// subset of the fields below (missing keys keep their defaults); unknown keys
+// and out-of-range values are rejected with a message naming the JSON path
+// (e.g. "ppo.clip: must be in (0, 1], got 2"). ToJson writes every field, so
+// FromJson(ToJson(c)) == c. Torch-free header; no threading concerns (plain
+// values). Units: metres, seconds.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/status/statusor.h"
+
+namespace e2eaff::learner {
+
+// One set-abstraction level of PointNet++ SSG (method.md §7 table).
+struct SaLevelConfig {
+  int npoint = 0;
+  float radius = 0.f;  // in the normalised grouping coordinates
+  int k = 32;
+  std::vector<int> mlp;  // output widths of the shared MLP layers
+};
+
+struct ContactPredictorConfig {
+  // Default: method.md §7 (SA 1024/256/64/16, FP 4 levels, head 128).
+  std::vector<SaLevelConfig> sa = {{1024, 0.1f, 32, {32, 32, 64}},
+                                   {256, 0.2f, 32, {64, 64, 128}},
+                                   {64, 0.4f, 32, {128, 128, 256}},
+                                   {16, 0.8f, 32, {256, 256, 512}}};
+  // fp[0] propagates SA4 -> SA3, ..., fp[last] SA1 -> input points.
+  std::vector<std::vector<int>> fp = {{256, 256}, {256, 256}, {256, 128}, {128, 128, 128}};
+  int head_width = 128;          // 128 -> 128 (BN, ReLU), Linear 128->128, lrelu, ->1
+  float leaky_relu_slope = 0.01f;
+  bool normalize_xyz = true;     // centre + unit-sphere scale per cloud for grouping
+  double bn_momentum = 0.1;
+  double bn_eps = 1e-5;
+};
+
+struct ActorCriticConfig {
+  std::vector<int> point_mlp = {256, 256};  // 9 -> 256 -> 256, ReLU, no norm
+  int pool_max_channels = 128;              // max over the first C, mean over the rest
+  std::vector<int> global_mlp = {256, 128};  // 256 -> 256 -> 128, ReLU
+  std::vector<int> head_mlp = {512, 512, 64};  // [feat, state] -> ... (ELU)
+  int action_dim = 11;
+  float init_log_std = 0.f;  // std = exp(log_std) = 1
+};
+
+struct ObservationConfig {
+  int object_points = 2048;     // deterministic FPS from the canonical cloud
+  int finger_points = 32;       // per finger (two fingers)
+  int state_dim = 49;           // 0..42 from the simulator, 43..48 MPO
+  int sim_state_dims = 43;
+  float clip = 5.f;             // observations clipped to +-clip
+  float mp_window = 0.1f;       // MP = mean of points with aff >= max - window
+};
+
+struct PpoConfig {
+  int num_envs = 352;           // the server spawns this many (storage hint only)
+  int horizon = 16;
+  int minibatches = 8;
+  int epochs = 2;
+  float clip = 0.2f;
+  double lr = 3e-4;
+  bool adaptive_kl = true;
+  double kl_high = 0.016;       // KL > kl_high -> lr / lr_factor
+  double kl_low = 0.004;        // KL < kl_low  -> lr * lr_factor
+  double lr_factor = 1.5;
+  double lr_min = 2e-8;
+  double lr_max = 2e-4;
+  float gamma = 0.99f;
+  float lambda = 0.95f;
+  float entropy_coef = 0.f;
+  float value_coef = 2.f;       // unclipped value loss
+  float max_grad_norm = 1.f;
+  bool normalize_advantages = true;
+  bool bootstrap_timeouts = true;  // method.md §12: V(s_T) at timeouts
+  bool clip_actions = true;        // returned actions clipped to [-1, 1]
+  int act_chunk = 0;               // envs per forward chunk when acting (0 = all)
+};
+
+struct ContactBufferConfig {
+  int capacity = 512;
+  std::string eviction = "random";  // "random" | "lowest_reward" | "highest_reward"
+  float gt_radius = 0.1f;           // Eq. 1 r, metres
+  float gt_eps = 1e-6f;
+  std::string gt_normalization = "per_object";  // "per_object" | "global"
+};
+
+struct CpTrainingConfig {
+  float success_gate = 0.1f;     // train only when mean success > gate
+  int epochs = 6;                // 6 doors, 2 drawers
+  int minibatch_objects = 22;
+  float scale_min = 0.85f, scale_max = 1.15f;
+  double lr = 5e-5;              // 5e-5 close_door, 1e-4 open_door, 1e-3 drawers
+  float loss_weight = 1.f;       // 1 doors, 100 drawers
+  double weight_decay = 1e-5;
+  float success_ema = 0.9f;      // s <- ema s + (1 - ema) success
+};
+
+struct RewardConfig {
+  float mpr_coef = 0.1f;          // c: 0.1 close_door, 0.01 others
+  float mpr_threshold = 0.1f;     // dist doubled when d <= thr
+};
+
+// Baselines and ablations (method.md §10).
+struct VariantConfig {
+  std::string mode = "end_to_end";  // "end_to_end" | "no_cp" | "two_stage"
+  bool use_mpo = true;
+  bool use_mpr = true;
+  bool affordance_channel = true;
+  bool multi_task = false;          // append a one-hot task id to the state
+  int num_tasks = 4;                // one-hot width when multi_task
+  int two_stage_rl_iterations = 1000;  // stage 1 length (iterations)
+  int two_stage_cp_rounds = 50;        // CP updates between stage 1 and stage 3
+};
+
+struct CheckpointConfig {
+  int keep_last = 5;
+  int every_iterations = 200;
+};
+
+struct LearnerConfig {
+  std::string task = "close_door";
+  uint64_t seed = 1;
+  int threads = 2;            // torch::set_num_threads at Trainer construction
+  std::string device = "cpu";  // "cpu" | "cuda" | "cuda:N"
+  ObservationConfig observation;
+  ContactPredictorConfig contact_predictor;
+  ActorCriticConfig actor_critic;
+  PpoConfig ppo;
+  ContactBufferConfig contact_buffer;
+  CpTrainingConfig cp_training;
+  RewardConfig reward;
+  VariantConfig variant;
+  CheckpointConfig checkpoint;
+
+  static absl::StatusOr<LearnerConfig> FromJson(const nlohmann::json& j);
+  nlohmann::json ToJson() const;
+  // Consistency checks across sections (also run by FromJson).
+  absl::Status Validate() const;
+
+  // Derived switches.
+  bool CpEnabled() const { return variant.mode != "no_cp"; }
+  // Policy input dimension of the state vector (49 [+ one-hot]).
+  int PolicyStateDim() const {
+    return observation.state_dim + (variant.multi_task ? variant.num_tasks : 0);
+  }
+};
+
+// Applies the per-task defaults of method.md §5/§6 (cp epochs, lr, loss
+// weight, MPR coefficient) for task in {close_door, open_door, push_drawer,
+// pull_drawer}. FromJson applies them first when "task" is given, then the
+// explicit fields on top.
+absl::Status ApplyTaskDefaults(const std::string& task, LearnerConfig* config);
+
+}  // namespace e2eaff::learner

@@ -1,0 +1,161 @@
+#include "learner/networks.h"
+
+#include "learner/point_ops.h"
+
+namespace e2eaff::learner {
+
+SharedMlpImpl::SharedMlpImpl(int in, const std::vector<int>& widths, bool batch_norm, double bn_momentum,
+                             double bn_eps) {
+  int c = in;
+  for (size_t i = 0; i < widths.size(); ++i) {
+    linears_.push_back(register_module("lin" + std::to_string(i),
+                                       torch::nn::Linear(torch::nn::LinearOptions(c, widths[i]).bias(!batch_norm))));
+    if (batch_norm)
+      norms_.push_back(register_module(
+          "bn" + std::to_string(i),
+          torch::nn::BatchNorm1d(torch::nn::BatchNormOptions(widths[i]).momentum(bn_momentum).eps(bn_eps))));
+    flops_ += 2.0 * c * widths[i];
+    c = widths[i];
+  }
+}
+
+torch::Tensor SharedMlpImpl::forward(torch::Tensor x) {
+  for (size_t i = 0; i < linears_.size(); ++i) {
+    x = linears_[i]->forward(x);
+    if (!norms_.empty()) x = norms_[i]->forward(x);
+    x = torch::relu(x);
+  }
+  return x;
+}
+
+ContactPredictorImpl::ContactPredictorImpl(const ContactPredictorConfig& config) : config_(config) {
+  const int in_feat = 4;  // normalised xyz + mask
+  std::vector<int> level_ch = {in_feat};
+  int c = in_feat;
+  for (size_t i = 0; i < config.sa.size(); ++i) {
+    sa_mlps_.push_back(register_module("sa" + std::to_string(i),
+                                       SharedMlp(c + 3, config.sa[i].mlp, true, config.bn_momentum, config.bn_eps)));
+    c = config.sa[i].mlp.back();
+    level_ch.push_back(c);
+  }
+  // fp[j] maps level L=n-j (sparse, c channels) onto level L-1 (skip).
+  const size_t n = config.sa.size();
+  for (size_t j = 0; j < config.fp.size(); ++j) {
+    const int skip = level_ch[n - 1 - j];
+    fp_mlps_.push_back(register_module("fp" + std::to_string(j),
+                                       SharedMlp(c + skip, config.fp[j], true, config.bn_momentum, config.bn_eps)));
+    c = config.fp[j].back();
+  }
+  head_bn_ = register_module("head_bn", SharedMlp(c, std::vector<int>{config.head_width}, true, config.bn_momentum, config.bn_eps));
+  head1_ = register_module("head1", torch::nn::Linear(config.head_width, config.head_width));
+  head2_ = register_module("head2", torch::nn::Linear(config.head_width, 1));
+}
+
+double ContactPredictorImpl::ForwardFlops(int64_t n) const {
+  double f = 0;
+  std::vector<int64_t> pts = {n};
+  for (size_t i = 0; i < config_.sa.size(); ++i) {
+    f += sa_mlps_[i]->Flops() * config_.sa[i].npoint * config_.sa[i].k;
+    pts.push_back(config_.sa[i].npoint);
+  }
+  const size_t L = config_.sa.size();
+  for (size_t j = 0; j < fp_mlps_.size(); ++j) f += fp_mlps_[j]->Flops() * pts[L - 1 - j];
+  f += head_bn_->Flops() * n + 2.0 * config_.head_width * config_.head_width * n + 2.0 * config_.head_width * n;
+  return f;
+}
+
+torch::Tensor ContactPredictorImpl::forward(const torch::Tensor& points) {
+  TORCH_CHECK(points.dim() == 3 && points.size(2) == 4, "ContactPredictor: input must be [B,N,4]");
+  const int64_t B = points.size(0), N = points.size(1);
+  torch::Tensor xyz = points.narrow(2, 0, 3);
+  torch::Tensor mask = points.narrow(2, 3, 1);
+  if (config_.normalize_xyz) {
+    torch::Tensor centre = xyz.mean(1, true);
+    torch::Tensor centred = xyz - centre;
+    torch::Tensor scale = centred.pow(2).sum(-1).sqrt().amax(1, true).unsqueeze(-1).clamp_min(1e-6);
+    xyz = centred / scale;
+  }
+  xyz = xyz.contiguous();
+  std::vector<torch::Tensor> lxyz = {xyz};
+  std::vector<torch::Tensor> lfeat = {torch::cat({xyz, mask}, -1)};
+  for (size_t i = 0; i < config_.sa.size(); ++i) {
+    const auto& sa = config_.sa[i];
+    const torch::Tensor& px = lxyz.back();
+    const torch::Tensor& pf = lfeat.back();
+    torch::Tensor cidx = FarthestPointSample(px, sa.npoint);        // [B,S]
+    torch::Tensor cxyz = Gather(px, cidx);                          // [B,S,3]
+    torch::Tensor gidx = BallQuery(px, cxyz, sa.radius, sa.k);      // [B,S,k]
+    torch::Tensor gxyz = Gather(px, gidx) - cxyz.unsqueeze(2);      // [B,S,k,3]
+    torch::Tensor gfeat = Gather(pf, gidx);                         // [B,S,k,C]
+    torch::Tensor g = torch::cat({gxyz, gfeat}, -1);
+    const int64_t cin = g.size(3);
+    torch::Tensor h = sa_mlps_[i]->forward(g.view({-1, cin}));
+    h = std::get<0>(h.view({B * sa.npoint, sa.k, h.size(1)}).max(1)).view({B, sa.npoint, -1});
+    lxyz.push_back(cxyz.contiguous());
+    lfeat.push_back(h);
+  }
+  const size_t L = config_.sa.size();
+  torch::Tensor feat = lfeat[L];
+  for (size_t j = 0; j < fp_mlps_.size(); ++j) {
+    const torch::Tensor& dense = lxyz[L - 1 - j];
+    const torch::Tensor& sparse = lxyz[L - j];
+    auto [idx, w] = ThreeNN(dense, sparse);
+    torch::Tensor interp = Interpolate(feat, idx, w);
+    torch::Tensor cat = torch::cat({lfeat[L - 1 - j], interp}, -1);
+    const int64_t n = dense.size(1);
+    feat = fp_mlps_[j]->forward(cat.view({B * n, -1})).view({B, n, -1});
+  }
+  torch::Tensor h = head_bn_->forward(feat.view({B * N, -1}));
+  h = torch::leaky_relu(head1_->forward(h), config_.leaky_relu_slope);
+  return torch::sigmoid(head2_->forward(h)).view({B, N});
+}
+
+ActorCriticImpl::ActorCriticImpl(const ActorCriticConfig& config, int points, int state_dim)
+    : config_(config), points_(points), state_dim_(state_dim) {
+  point_mlp_ = register_module("point_mlp", SharedMlp(9, config.point_mlp, false, 0.1, 1e-5));
+  global_mlp_ = register_module("global_mlp", SharedMlp(config.point_mlp.back(), config.global_mlp, false, 0.1, 1e-5));
+  auto make_head = [&](int out) {
+    torch::nn::Sequential s;
+    int c = config.global_mlp.back() + state_dim;
+    for (int w : config.head_mlp) {
+      s->push_back(torch::nn::Linear(c, w));
+      s->push_back(torch::nn::ELU());
+      head_flops_ += 2.0 * c * w;
+      c = w;
+    }
+    auto last = torch::nn::Linear(c, out);
+    head_flops_ += 2.0 * c * out;
+    if (out > 1) {  // small initial actions: the policy starts near a = 0
+      torch::NoGradGuard ng;
+      last->weight.mul_(0.01);
+      last->bias.zero_();
+    }
+    s->push_back(last);
+    return s;
+  };
+  actor_ = register_module("actor", make_head(config.action_dim));
+  critic_ = register_module("critic", make_head(1));
+  log_std_ = register_parameter("log_std", torch::full({config.action_dim}, config.init_log_std));
+}
+
+double ActorCriticImpl::ForwardFlopsPerSample() const {
+  return point_mlp_->Flops() * points_ + global_mlp_->Flops() + head_flops_;
+}
+
+PolicyOut ActorCriticImpl::Evaluate(const torch::Tensor& cloud, const torch::Tensor& state) {
+  TORCH_CHECK(cloud.dim() == 3 && cloud.size(2) == 6, "ActorCritic: cloud must be [B,P,6]");
+  const int64_t B = cloud.size(0), P = cloud.size(1);
+  torch::Tensor xyz = cloud.narrow(2, 0, 3);
+  torch::Tensor mean = xyz.mean(1, true);
+  torch::Tensor in = torch::cat({mean.expand({B, P, 3}), xyz - mean, cloud.narrow(2, 3, 3)}, -1);
+  torch::Tensor h = point_mlp_->forward(in.view({B * P, 9})).view({B, P, -1});
+  const int64_t C = h.size(2), cm = config_.pool_max_channels;
+  std::vector<torch::Tensor> pooled;
+  if (cm > 0) pooled.push_back(std::get<0>(h.narrow(2, 0, cm).max(1)));
+  if (cm < C) pooled.push_back(h.narrow(2, cm, C - cm).mean(1));
+  torch::Tensor g = global_mlp_->forward(pooled.size() == 1 ? pooled[0] : torch::cat(pooled, -1));
+  torch::Tensor z = torch::cat({g, state}, -1);
+  return {actor_->forward(z), log_std_, critic_->forward(z).view({B})};
+}
+
+}  // namespace e2eaff::learner

@@ -1,0 +1,86 @@
+// The learner's networks (internal header: includes torch).
+//
+// ContactPredictor: PointNet++ SSG segmentation of method.md §7. Input
+//   points[B,N,4] = object-frame xyz (metres) + target mask; output
+//   scores[B,N] in (0,1) (sigmoid). Grouping coordinates are the xyz
+//   centred and scaled to the unit sphere per cloud (config normalize_xyz).
+//   Shared MLPs are Linear + BatchNorm1d + ReLU over flattened points (a 1x1
+//   conv written as one GEMM). BN makes outputs depend on the batch in
+//   train(); use eval() for per-cloud results.
+// ActorCritic: shared PointNet backbone + actor and critic heads (§7).
+//   Input cloud[B,P,6] = xyz (world - root), mask, affordance, finger flag;
+//   state[B,S]. Output mean[B,A], log_std[A] (state independent, learned),
+//   value[B].
+// PolicyNet: the interface the PPO core trains (ActorCritic implements it;
+//   tests use a small MLP).
+// Threading: a module is not safe for concurrent use; one caller at a time.
+#pragma once
+
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "learner/config.h"
+
+namespace e2eaff::learner {
+
+struct PolicyOut {
+  torch::Tensor mean;     // [B,A]
+  torch::Tensor log_std;  // [A]
+  torch::Tensor value;    // [B]
+};
+
+class PolicyNet : public torch::nn::Module {
+ public:
+  virtual PolicyOut Evaluate(const torch::Tensor& cloud, const torch::Tensor& state) = 0;
+  // Matmul FLOPs of one forward pass per sample (2*m*n*k), for the benches.
+  virtual double ForwardFlopsPerSample() const = 0;
+};
+
+// Linear (+ optional BN) (+ ReLU) stack applied to [M, C] rows.
+class SharedMlpImpl : public torch::nn::Module {
+ public:
+  SharedMlpImpl(int in, const std::vector<int>& widths, bool batch_norm, double bn_momentum, double bn_eps);
+  torch::Tensor forward(torch::Tensor x);  // x: [M, in] -> [M, widths.back()]
+  double Flops() const { return flops_; }  // per row
+
+ private:
+  std::vector<torch::nn::Linear> linears_;
+  std::vector<torch::nn::BatchNorm1d> norms_;
+  double flops_ = 0;
+};
+TORCH_MODULE(SharedMlp);
+
+class ContactPredictorImpl : public torch::nn::Module {
+ public:
+  explicit ContactPredictorImpl(const ContactPredictorConfig& config);
+  torch::Tensor forward(const torch::Tensor& points);  // [B,N,4] -> [B,N]
+  // Matmul FLOPs of a forward pass for one cloud of n points.
+  double ForwardFlops(int64_t n) const;
+
+ private:
+  ContactPredictorConfig config_;
+  std::vector<SharedMlp> sa_mlps_;
+  std::vector<SharedMlp> fp_mlps_;
+  SharedMlp head_bn_{nullptr};
+  torch::nn::Linear head1_{nullptr}, head2_{nullptr};
+};
+TORCH_MODULE(ContactPredictor);
+
+class ActorCriticImpl : public PolicyNet {
+ public:
+  ActorCriticImpl(const ActorCriticConfig& config, int points, int state_dim);
+  PolicyOut Evaluate(const torch::Tensor& cloud, const torch::Tensor& state) override;
+  double ForwardFlopsPerSample() const override;
+
+ private:
+  ActorCriticConfig config_;
+  int points_, state_dim_;
+  SharedMlp point_mlp_{nullptr}, global_mlp_{nullptr};
+  torch::nn::Sequential actor_{nullptr}, critic_{nullptr};
+  torch::Tensor log_std_;
+  double head_flops_ = 0;
+};
+TORCH_MODULE(ActorCritic);
+
+}  // namespace e2eaff::learner

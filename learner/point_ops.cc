@@ -1,0 +1,189 @@
+#include "learner/point_ops.h"
+
+#include <ATen/Parallel.h>
+
+#include <algorithm>
+#include <limits>
+#include <vector>
+
+namespace e2eaff::learner {
+namespace {
+
+constexpr double kIdwEps = 1e-8;
+
+torch::Tensor CpuFps(const torch::Tensor& xyz_in, int64_t S) {
+  torch::Tensor xyz = xyz_in.contiguous();
+  const int64_t B = xyz.size(0), N = xyz.size(1);
+  torch::Tensor out = torch::empty({B, S}, torch::kLong);
+  const float* p = xyz.data_ptr<float>();
+  int64_t* o = out.data_ptr<int64_t>();
+  at::parallel_for(0, B, 1, [&](int64_t b0, int64_t b1) {
+    std::vector<float> dist(N);
+    for (int64_t b = b0; b < b1; ++b) {
+      const float* q = p + b * N * 3;
+      std::fill(dist.begin(), dist.end(), std::numeric_limits<float>::max());
+      int64_t far = 0;
+      for (int64_t s = 0; s < S; ++s) {
+        o[b * S + s] = far;
+        const float cx = q[far * 3], cy = q[far * 3 + 1], cz = q[far * 3 + 2];
+        float best = -1.f;
+        int64_t best_i = 0;
+        for (int64_t i = 0; i < N; ++i) {
+          const float dx = q[i * 3] - cx, dy = q[i * 3 + 1] - cy, dz = q[i * 3 + 2] - cz;
+          const float d = dx * dx + dy * dy + dz * dz;
+          if (d < dist[i]) dist[i] = d;
+          if (dist[i] > best) { best = dist[i]; best_i = i; }
+        }
+        far = best_i;
+      }
+    }
+  });
+  return out;
+}
+
+torch::Tensor CpuBallQuery(const torch::Tensor& xyz_in, const torch::Tensor& c_in, float radius, int64_t k) {
+  torch::Tensor xyz = xyz_in.contiguous(), cen = c_in.contiguous();
+  const int64_t B = xyz.size(0), N = xyz.size(1), S = cen.size(1);
+  torch::Tensor out = torch::empty({B, S, k}, torch::kLong);
+  const float* p = xyz.data_ptr<float>();
+  const float* c = cen.data_ptr<float>();
+  int64_t* o = out.data_ptr<int64_t>();
+  const float r2 = radius * radius;
+  at::parallel_for(0, B * S, 64, [&](int64_t j0, int64_t j1) {
+    for (int64_t j = j0; j < j1; ++j) {
+      const int64_t b = j / S;
+      const float* q = p + b * N * 3;
+      const float cx = c[j * 3], cy = c[j * 3 + 1], cz = c[j * 3 + 2];
+      int64_t* row = o + j * k;
+      int64_t cnt = 0;
+      for (int64_t i = 0; i < N && cnt < k; ++i) {
+        const float dx = q[i * 3] - cx, dy = q[i * 3 + 1] - cy, dz = q[i * 3 + 2] - cz;
+        if (dx * dx + dy * dy + dz * dz < r2) row[cnt++] = i;
+      }
+      const int64_t fill = cnt > 0 ? row[0] : 0;
+      for (int64_t t = cnt; t < k; ++t) row[t] = fill;
+    }
+  });
+  return out;
+}
+
+std::pair<torch::Tensor, torch::Tensor> CpuThreeNN(const torch::Tensor& d_in, const torch::Tensor& s_in) {
+  torch::Tensor dense = d_in.contiguous(), sparse = s_in.contiguous();
+  const int64_t B = dense.size(0), N = dense.size(1), S = sparse.size(1);
+  const int64_t m = std::min<int64_t>(3, S);
+  torch::Tensor idx = torch::empty({B, N, m}, torch::kLong);
+  torch::Tensor w = torch::empty({B, N, m}, torch::kFloat);
+  const float* dp = dense.data_ptr<float>();
+  const float* sp = sparse.data_ptr<float>();
+  int64_t* io = idx.data_ptr<int64_t>();
+  float* wo = w.data_ptr<float>();
+  at::parallel_for(0, B * N, 256, [&](int64_t j0, int64_t j1) {
+    for (int64_t j = j0; j < j1; ++j) {
+      const int64_t b = j / N;
+      const float* q = sp + b * S * 3;
+      const float x = dp[j * 3], y = dp[j * 3 + 1], z = dp[j * 3 + 2];
+      float bd[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+                     std::numeric_limits<float>::max()};
+      int64_t bi[3] = {0, 0, 0};
+      for (int64_t i = 0; i < S; ++i) {
+        const float dx = q[i * 3] - x, dy = q[i * 3 + 1] - y, dz = q[i * 3 + 2] - z;
+        const float d = dx * dx + dy * dy + dz * dz;
+        if (d < bd[m - 1]) {  // strict: ties keep the lower index
+          int64_t t = m - 1;
+          while (t > 0 && d < bd[t - 1]) { bd[t] = bd[t - 1]; bi[t] = bi[t - 1]; --t; }
+          bd[t] = d; bi[t] = i;
+        }
+      }
+      double wr[3], sum = 0;
+      for (int64_t t = 0; t < m; ++t) { wr[t] = 1.0 / (std::sqrt(static_cast<double>(bd[t])) + kIdwEps); sum += wr[t]; }
+      for (int64_t t = 0; t < m; ++t) { io[j * m + t] = bi[t]; wo[j * m + t] = static_cast<float>(wr[t] / sum); }
+    }
+  });
+  return {idx, w};
+}
+
+}  // namespace
+
+torch::Tensor FarthestPointSampleTensor(const torch::Tensor& xyz, int64_t S) {
+  torch::NoGradGuard ng;
+  const int64_t B = xyz.size(0), N = xyz.size(1);
+  auto opts_l = torch::TensorOptions().dtype(torch::kLong).device(xyz.device());
+  torch::Tensor out = torch::empty({B, S}, opts_l);
+  torch::Tensor dist = torch::full({B, N}, std::numeric_limits<float>::max(), xyz.options());
+  torch::Tensor far = torch::zeros({B}, opts_l);
+  torch::Tensor bidx = torch::arange(B, opts_l);
+  for (int64_t s = 0; s < S; ++s) {
+    out.select(1, s).copy_(far);
+    torch::Tensor c = xyz.index({bidx, far}).unsqueeze(1);  // [B,1,3]
+    torch::Tensor d = (xyz - c).pow(2).sum(-1);
+    dist = torch::minimum(dist, d);
+    far = std::get<1>(dist.max(1));  // first maximal index
+  }
+  return out;
+}
+
+torch::Tensor BallQueryTensor(const torch::Tensor& xyz, const torch::Tensor& centres, float radius, int64_t k) {
+  torch::NoGradGuard ng;
+  const int64_t N = xyz.size(1);
+  torch::Tensor d = (centres.unsqueeze(2) - xyz.unsqueeze(1)).pow(2).sum(-1);  // [B,S,N]
+  torch::Tensor within = d < radius * radius;
+  auto opts_l = torch::TensorOptions().dtype(torch::kLong).device(xyz.device());
+  torch::Tensor ar = torch::arange(N, opts_l).expand_as(d);
+  torch::Tensor key = torch::where(within, ar, torch::full_like(ar, N));
+  torch::Tensor sorted = std::get<0>(key.sort(-1));
+  int64_t kk = std::min<int64_t>(k, N);
+  torch::Tensor first = sorted.narrow(-1, 0, kk);
+  if (kk < k) first = torch::cat({first, torch::full({first.size(0), first.size(1), k - kk}, N, opts_l)}, -1);
+  torch::Tensor head = first.select(-1, 0).unsqueeze(-1);
+  head = torch::where(head == N, torch::zeros_like(head), head);
+  return torch::where(first == N, head.expand_as(first), first);
+}
+
+std::pair<torch::Tensor, torch::Tensor> ThreeNNTensor(const torch::Tensor& dense, const torch::Tensor& sparse) {
+  torch::NoGradGuard ng;
+  const int64_t m = std::min<int64_t>(3, sparse.size(1));
+  torch::Tensor d = (dense.unsqueeze(2) - sparse.unsqueeze(1)).pow(2).sum(-1);  // [B,N,S]
+  // Stable ascending sort gives lower indices first on ties.
+  auto sorted = d.sort(/*stable=*/true, -1, false);
+  torch::Tensor dist = std::get<0>(sorted).narrow(-1, 0, m);
+  torch::Tensor idx = std::get<1>(sorted).narrow(-1, 0, m);
+  torch::Tensor w = 1.0 / (dist.to(torch::kDouble).sqrt() + kIdwEps);
+  w = (w / w.sum(-1, true)).to(torch::kFloat);
+  return {idx.contiguous(), w.contiguous()};
+}
+
+torch::Tensor FarthestPointSample(const torch::Tensor& xyz, int64_t npoint) {
+  TORCH_CHECK(xyz.dim() == 3 && xyz.size(2) == 3, "FarthestPointSample: xyz must be [B,N,3]");
+  TORCH_CHECK(npoint >= 1 && npoint <= xyz.size(1), "FarthestPointSample: npoint must be in [1, N]");
+  if (xyz.device().is_cpu()) return CpuFps(xyz.detach().to(torch::kFloat), npoint);
+  return FarthestPointSampleTensor(xyz.detach(), npoint);
+}
+
+torch::Tensor BallQuery(const torch::Tensor& xyz, const torch::Tensor& centres, float radius, int64_t k) {
+  TORCH_CHECK(xyz.dim() == 3 && centres.dim() == 3, "BallQuery: inputs must be [B,N,3] and [B,S,3]");
+  if (xyz.device().is_cpu()) return CpuBallQuery(xyz.detach(), centres.detach(), radius, k);
+  return BallQueryTensor(xyz.detach(), centres.detach(), radius, k);
+}
+
+std::pair<torch::Tensor, torch::Tensor> ThreeNN(const torch::Tensor& dense, const torch::Tensor& sparse) {
+  TORCH_CHECK(dense.dim() == 3 && sparse.dim() == 3 && sparse.size(1) >= 1, "ThreeNN: bad shapes");
+  if (dense.device().is_cpu()) return CpuThreeNN(dense.detach(), sparse.detach());
+  return ThreeNNTensor(dense.detach(), sparse.detach());
+}
+
+torch::Tensor Gather(const torch::Tensor& points, const torch::Tensor& idx) {
+  const int64_t B = points.size(0), N = points.size(1), C = points.size(2);
+  torch::Tensor flat = idx.reshape({B, -1});
+  torch::Tensor offs = torch::arange(B, flat.options()).mul_(N).unsqueeze(1);
+  torch::Tensor g = points.reshape({B * N, C}).index_select(0, (flat + offs).reshape({-1}));
+  std::vector<int64_t> shape(idx.sizes().begin(), idx.sizes().end());
+  shape.push_back(C);
+  return g.view(shape);
+}
+
+torch::Tensor Interpolate(const torch::Tensor& sparse_feats, const torch::Tensor& idx, const torch::Tensor& weight) {
+  torch::Tensor g = Gather(sparse_feats, idx);  // [B,N,m,C]
+  return (g * weight.unsqueeze(-1)).sum(2);
+}
+
+}  // namespace e2eaff::learner

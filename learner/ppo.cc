@@ -1,0 +1,110 @@
+#include "learner/ppo.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace e2eaff::learner {
+
+void ComputeGae(const torch::Tensor& rewards, const torch::Tensor& values, const torch::Tensor& dones,
+                const torch::Tensor& last_values, float gamma, float lambda, torch::Tensor* returns,
+                torch::Tensor* advantages) {
+  torch::Tensor r = rewards.to(torch::kCPU).contiguous(), v = values.to(torch::kCPU).contiguous();
+  torch::Tensor d = dones.to(torch::kCPU).contiguous(), lv = last_values.to(torch::kCPU).contiguous();
+  const int64_t T = r.size(0), E = r.size(1);
+  torch::Tensor adv = torch::zeros({T, E});
+  const float* rp = r.data_ptr<float>();
+  const float* vp = v.data_ptr<float>();
+  const float* dp = d.data_ptr<float>();
+  const float* lp = lv.data_ptr<float>();
+  float* ap = adv.data_ptr<float>();
+  for (int64_t e = 0; e < E; ++e) {
+    float next_v = lp[e], next_a = 0.f;
+    for (int64_t t = T - 1; t >= 0; --t) {
+      const float nd = 1.f - dp[t * E + e];
+      const float delta = rp[t * E + e] + gamma * next_v * nd - vp[t * E + e];
+      next_a = delta + gamma * lambda * nd * next_a;
+      ap[t * E + e] = next_a;
+      next_v = vp[t * E + e];
+    }
+  }
+  *advantages = adv;
+  *returns = adv + v;
+}
+
+torch::Tensor GaussianLogProb(const torch::Tensor& a, const torch::Tensor& mean, const torch::Tensor& log_std) {
+  const double kHalfLog2Pi = 0.5 * std::log(2.0 * M_PI);
+  torch::Tensor z = (a - mean) * torch::exp(-log_std);
+  return (-0.5 * z.pow(2) - log_std - kHalfLog2Pi).sum(-1);
+}
+
+PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Adam& optimizer, RolloutBatch b,
+                   double* lr, std::mt19937_64& rng, const torch::Device& device) {
+  PpoStats stats;
+  for (torch::Tensor* t : {&b.cloud, &b.state, &b.actions, &b.old_logp, &b.old_mean, &b.old_log_std, &b.returns,
+                           &b.advantages})
+    *t = t->detach();
+  const int64_t M = b.state.size(0);
+  if (config.normalize_advantages && M > 1)
+    b.advantages = (b.advantages - b.advantages.mean()) / (b.advantages.std() + 1e-8);
+  const int64_t mb = std::max<int64_t>(1, M / config.minibatches);
+  std::vector<int64_t> perm(M);
+  policy.train();
+  for (int ep = 0; ep < config.epochs; ++ep) {
+    std::iota(perm.begin(), perm.end(), 0);
+    std::shuffle(perm.begin(), perm.end(), rng);
+    torch::Tensor ptensor = torch::from_blob(perm.data(), {M}, torch::kLong).clone();
+    for (int k = 0; k < config.minibatches; ++k) {
+      const int64_t begin = k * mb;
+      const int64_t len = (k == config.minibatches - 1) ? M - begin : mb;
+      if (len <= 0) continue;
+      torch::Tensor idx = ptensor.narrow(0, begin, len);
+      auto sel = [&](const torch::Tensor& t) { return t.index_select(0, idx).to(device); };
+      torch::Tensor cloud = sel(b.cloud), state = sel(b.state), act = sel(b.actions);
+      torch::Tensor old_logp = sel(b.old_logp), old_mean = sel(b.old_mean);
+      torch::Tensor ret = sel(b.returns), adv = sel(b.advantages);
+      torch::Tensor old_ls = b.old_log_std.to(device);
+      PolicyOut out = policy.Evaluate(cloud, state);
+      torch::Tensor logp = GaussianLogProb(act, out.mean, out.log_std);
+      torch::Tensor ratio = torch::exp(logp - old_logp);
+      torch::Tensor surr = -torch::min(ratio * adv, torch::clamp(ratio, 1 - config.clip, 1 + config.clip) * adv).mean();
+      torch::Tensor vloss = (ret - out.value).pow(2).mean();
+      const double kHalfLog2PiE = 0.5 + 0.5 * std::log(2.0 * M_PI);
+      torch::Tensor entropy = (out.log_std + kHalfLog2PiE).sum();
+      torch::Tensor loss = surr + config.value_coef * vloss - config.entropy_coef * entropy;
+      double kl = 0;
+      {
+        torch::NoGradGuard ng;
+        torch::Tensor ls = out.log_std.detach();
+        torch::Tensor k_t = (ls - old_ls + (torch::exp(2 * old_ls) + (old_mean - out.mean.detach()).pow(2)) /
+                                               (2 * torch::exp(2 * ls)) - 0.5)
+                                .sum(-1)
+                                .mean();
+        kl = k_t.item<double>();
+        stats.clip_fraction += ((ratio.detach() - 1).abs() > config.clip).to(torch::kFloat).mean().item<double>();
+      }
+      if (config.adaptive_kl) {
+        if (kl > config.kl_high) *lr = std::max(config.lr_min, *lr / config.lr_factor);
+        else if (kl < config.kl_low && kl > 0.0) *lr = std::min(config.lr_max, *lr * config.lr_factor);
+        for (auto& g : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(*lr);
+      }
+      optimizer.zero_grad();
+      loss.backward();
+      torch::nn::utils::clip_grad_norm_(policy.parameters(), config.max_grad_norm);
+      optimizer.step();
+      stats.policy_loss += surr.item<double>();
+      stats.value_loss += vloss.item<double>();
+      stats.entropy += entropy.item<double>();
+      stats.kl += kl;
+      stats.minibatch_steps++;
+    }
+  }
+  if (stats.minibatch_steps > 0) {
+    const double n = stats.minibatch_steps;
+    stats.policy_loss /= n; stats.value_loss /= n; stats.entropy /= n; stats.kl /= n; stats.clip_fraction /= n;
+  }
+  stats.lr = *lr;
+  return stats;
+}
+
+}  // namespace e2eaff::learner

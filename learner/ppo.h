@@ -1,0 +1,53 @@
+// PPO core (method.md §8), internal header (includes torch).
+//
+// ComputeGae: rewards/values/dones [T,E] (done = episode ended after step t;
+// timeout bootstraps are already folded into rewards), last_values [E] =
+// V(s_T) -> returns and advantages [T,E]:
+//   delta_t = r_t + gamma * V_{t+1} * (1 - done_t) - V_t,
+//   A_t = delta_t + gamma * lambda * (1 - done_t) * A_{t+1}, R_t = A_t + V_t.
+// PpoUpdate: `epochs` passes over a random permutation split into
+// `minibatches`; per minibatch: clipped surrogate, value loss (unclipped) x
+// value_coef, minus entropy x entropy_coef; adaptive-KL lr (KL of the old vs
+// new Gaussian, mean over samples, computed before the step:
+// KL > kl_high -> lr / factor, KL < kl_low -> lr * factor, clamped to
+// [lr_min, lr_max]); grad-norm clipping; one Adam step. Advantages are
+// normalised over the whole batch first. The permutation comes from `rng`
+// (so a run is reproducible). `lr` is read and updated in place.
+// Threading: one caller at a time; uses torch's intra-op threads.
+#pragma once
+
+#include <random>
+
+#include <torch/torch.h>
+
+#include "learner/config.h"
+#include "learner/networks.h"
+
+namespace e2eaff::learner {
+
+struct RolloutBatch {
+  torch::Tensor cloud;       // [M,P,6] (may be an empty [M,0,6] for non-point policies)
+  torch::Tensor state;       // [M,S]
+  torch::Tensor actions;     // [M,A] (unclipped samples)
+  torch::Tensor old_logp;    // [M]
+  torch::Tensor old_mean;    // [M,A]
+  torch::Tensor old_log_std; // [A]
+  torch::Tensor returns;     // [M]
+  torch::Tensor advantages;  // [M]
+};
+
+struct PpoStats {
+  double policy_loss = 0, value_loss = 0, entropy = 0, kl = 0, lr = 0, clip_fraction = 0;
+  int minibatch_steps = 0;
+};
+
+void ComputeGae(const torch::Tensor& rewards, const torch::Tensor& values, const torch::Tensor& dones,
+                const torch::Tensor& last_values, float gamma, float lambda, torch::Tensor* returns,
+                torch::Tensor* advantages);
+
+torch::Tensor GaussianLogProb(const torch::Tensor& a, const torch::Tensor& mean, const torch::Tensor& log_std);
+
+PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Adam& optimizer, RolloutBatch batch,
+                   double* lr, std::mt19937_64& rng, const torch::Device& device);
+
+}  // namespace e2eaff::learner

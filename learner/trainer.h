@@ -1,0 +1,202 @@
+// learner::Trainer — the facade the server calls (torch-free header, pimpl).
+//
+// It owns all learning state: the contact predictor (CP) and its optimiser,
+// one contact buffer per object, per-environment success EMAs, the
+// actor-critic and its PPO optimiser (with the adaptive lr), the rollout
+// storage, the per-object affordance maps, counters and random generators.
+//
+// Protocol (per control step, single-threaded caller):
+//   1. The server collects, for some or all environment slots, an EnvStep:
+//      the state the env is in now (`now`), and the outcome of the action it
+//      was last given (task_reward, done, timeout, success, contacts, and on
+//      done optionally the pre-reset `terminal` state). A slot's first step
+//      (or its first after DropSlots) carries no outcome: it is ignored.
+//   2. Act(batch) validates the whole batch first (nothing changes on error),
+//      appends contacts (target-part frame) to the object's buffer, updates
+//      the slot's success EMA on done (s <- 0.9 s + 0.1 success), adds the
+//      max point reward (MPR, from the map and `terminal` if given, else
+//      `now`) to the task reward, assembles the observations, runs the policy
+//      in one forward pass, closes the slot's previous transition and opens a
+//      new one. It returns an 11-D action per slot — except for slots that
+//      have completed a horizon of transitions this iteration: those are
+//      "waiting" (acted = 0) and get their action from Update().
+//   3. When ReadyForUpdate() (every recording slot is waiting), Update()
+//      bootstraps V(s_H), runs GAE + PPO, then the CP update (when the mean
+//      success over objects exceeds the gate), recomputes the maps, bumps
+//      iteration(), and returns the actions for all waiting slots, computed
+//      by the new policy from their stored observations.
+// Slots are keyed by the caller's slot id (any int32 >= 0, stable while the
+// env lives). A slot that first appears while an iteration is under way is
+// acted for but not recorded until the next iteration ("joining"). If a
+// worker dies, DropSlots(ids) discards those slots' partial segments of this
+// iteration (never mixed into a batch); they rejoin as new slots. A slot that
+// reappears with a different object index is dropped and rejoins. A step for
+// a waiting slot is an error (FailedPrecondition).
+// Timeouts: with ppo.bootstrap_timeouts, a done step with timeout adds
+// gamma * V(terminal) to its reward (V(s) of the pre-action state when no
+// `terminal` is given). Evaluation: Act(batch, kEvaluate) uses mean actions and
+// changes no state (no recording, buffers, EMAs or RNG draws).
+// Variants: config.variant (no_cp: no affordance channel, MPO or MPR, no CP
+// training; two_stage: stage 1 = no_cp features while buffers fill, at
+// two_stage_rl_iterations the CP trains two_stage_cp_rounds rounds, then the
+// policy is fine-tuned with all features on the frozen CP; SetStage forces a
+// stage). Multi-task: ObjectInfo::task_index one-hot appended to the state.
+// Checkpoints: Save writes everything (networks, optimisers + lrs, buffers,
+// success EMAs, rollout storage, maps, counters, RNG states, config, the
+// catalogue hashes) atomically; Load restores it; a resumed run continues bit
+// for bit on the same thread count. SaveToDirectory / LoadLatest keep the
+// last checkpoint.keep_last files and skip corrupted or truncated ones with a
+// message.
+// Units: metres; frames as in EnvState (world) and contacts (target part).
+// Threading: NOT thread-safe; call every method from one thread (or under one
+// mutex). Errors are absl::Status values; bad input never aborts.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "geometry/labeled_cloud.h"
+#include "learner/config.h"
+#include "learner/observation.h"
+
+namespace e2eaff::learner {
+
+enum class Family { kDoor, kDrawer };
+
+struct ObjectInfo {
+  std::string id;
+  geometry::LabeledCloud cloud;  // canonical cloud (>= object_points points)
+  // Target part pose in the object frame at q = 0 (TaskObject::PartInObject(0)):
+  // the CP sees the object in its closed state in the object frame.
+  Eigen::Isometry3f part_in_object_closed = Eigen::Isometry3f::Identity();
+  bool has_handle = true;
+  Family family = Family::kDoor;
+  int task_index = 0;  // for the multi-task one-hot (variant.multi_task)
+};
+
+struct FingerClouds {
+  geometry::Points finger1, finger2;  // finger_points each, in the finger frames
+};
+
+struct EnvStep {
+  int32_t slot = 0;
+  int32_t object = 0;  // index into the objects given at construction
+  EnvState now;        // state after the last action (post-reset when done)
+  // Outcome of the slot's previous action (ignored on its first step).
+  float task_reward = 0.f;
+  bool done = false, timeout = false, success = false;
+  bool has_terminal = false;
+  EnvState terminal;  // pre-reset state when done (used for MPR and bootstrap)
+  std::vector<Eigen::Vector3f> contacts_in_part;  // this step's contacts
+};
+
+struct StepBatch {
+  std::vector<EnvStep> envs;
+};
+
+enum class ActMode { kTrain, kEvaluate };
+
+struct ActResult {
+  // One entry per input env, in input order.
+  std::vector<int32_t> slot;
+  std::vector<uint8_t> acted;  // 0: waiting for Update(), no action
+  std::vector<std::array<float, 11>> actions;  // in [-1,1] when ppo.clip_actions
+  std::vector<float> total_reward;  // task + MPR of the outcome (0 on a first step)
+  std::vector<float> mpr;           // the MPR part
+};
+
+struct UpdateStats {
+  int64_t iteration = 0;  // after the update
+  int64_t samples = 0;
+  double policy_loss = 0, value_loss = 0, entropy = 0, kl = 0, lr = 0, clip_fraction = 0;
+  double mean_reward = 0;   // mean total reward per transition
+  bool cp_trained = false;
+  int cp_steps = 0;
+  double cp_loss = 0;       // mean weighted loss of the CP steps
+  double cp_lr = 0;
+  double buffer_fill = 0;   // mean records / capacity over objects
+  double mean_success = 0;  // mean over objects with slots
+  std::string stage;        // "end_to_end", "no_cp", "two_stage_rl", "two_stage_finetune"
+  double ppo_seconds = 0, cp_seconds = 0, map_seconds = 0;
+};
+
+struct UpdateResult {
+  UpdateStats stats;
+  ActResult released;  // actions for the slots that were waiting
+};
+
+struct LoadReport {
+  std::string path;                   // the file loaded
+  std::vector<std::string> skipped;   // "path: reason" for each file skipped
+};
+
+enum class Stage { kEndToEnd, kNoCp, kTwoStageRl, kTwoStageFinetune };
+
+class Trainer {
+ public:
+  // objects: the catalogue for this run (object index = position);
+  // catalogue_hashes: opaque strings stored in checkpoints and checked on Load.
+  static absl::StatusOr<std::unique_ptr<Trainer>> Create(const LearnerConfig& config,
+                                                         std::vector<ObjectInfo> objects, FingerClouds fingers,
+                                                         std::vector<std::string> catalogue_hashes);
+  ~Trainer();
+  Trainer(const Trainer&) = delete;
+  Trainer& operator=(const Trainer&) = delete;
+
+  absl::StatusOr<ActResult> Act(const StepBatch& batch, ActMode mode = ActMode::kTrain);
+  bool ReadyForUpdate() const;
+  absl::StatusOr<UpdateResult> Update();
+  void DropSlots(const std::vector<int32_t>& slots);
+
+  // The current map of object i (object_points scores in [0,1], x mask) and
+  // the prepared points it refers to (target points in the part frame).
+  absl::StatusOr<std::vector<float>> ObjectMap(int object) const;
+  absl::StatusOr<PreparedObject> ObjectPoints(int object) const;
+  // Affordance query for any cloud (object frame, metres): resampled to
+  // object_points by FPS (or repeated when smaller), scored by the CP in eval
+  // mode, mapped back to every input point (nearest sampled point). Scores
+  // are multiplied by the mask when one is given (mask empty = all ones).
+  absl::StatusOr<std::vector<float>> QueryMap(const geometry::Points& points, const std::vector<uint8_t>& mask);
+
+  // Two-stage control and offline CP training (rounds x cp epochs).
+  void SetStage(Stage stage);
+  Stage stage() const;
+  absl::StatusOr<double> TrainCpRounds(int rounds, bool ignore_gate);
+
+  std::vector<float> ObjectSuccessRates() const;  // per object (0 without slots)
+  int64_t iteration() const;
+  int64_t policy_version() const;  // == iteration()
+  int64_t env_steps() const;       // recorded transitions so far
+  int64_t model_version() const;   // CP version (bumped per CP update)
+  const LearnerConfig& config() const;
+  int num_objects() const;
+  int action_dim() const;
+  int PolicyStateDim() const;
+
+  absl::Status Save(const std::string& path) const;
+  absl::Status Load(const std::string& path);
+  // Writes dir/ckpt-<iteration>.e2ck and prunes to checkpoint.keep_last.
+  absl::StatusOr<std::string> SaveToDirectory(const std::string& dir) const;
+  // Loads the newest valid checkpoint of dir (NotFound when none is valid).
+  absl::StatusOr<LoadReport> LoadLatest(const std::string& dir);
+
+  // FLOPs of one policy forward per sample and one CP forward per cloud
+  // (matmuls only, 2*m*n*k), for benchmarks.
+  double PolicyForwardFlops() const;
+  double CpForwardFlops() const;
+
+ private:
+  struct Impl;
+  explicit Trainer(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace e2eaff::learner

@@ -1,0 +1,177 @@
+// Point ops against brute force, CP permutation equivariance, gradient flow,
+// and the CP fitting a synthetic ground truth.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <numeric>
+#include <random>
+
+#include "learner/networks.h"
+#include "learner/point_ops.h"
+
+namespace e2eaff::learner {
+namespace {
+
+torch::Tensor RandomCloud(int64_t B, int64_t N, uint64_t seed) {
+  torch::manual_seed(seed);
+  return torch::rand({B, N, 3});
+}
+
+TEST(PointOps, FpsMatchesBruteForce) {
+  torch::Tensor x = RandomCloud(3, 200, 1);
+  torch::Tensor idx = FarthestPointSample(x, 50);
+  for (int64_t b = 0; b < 3; ++b) {
+    torch::Tensor xb = x[b].contiguous();
+    auto p = xb.accessor<float, 2>();
+    std::vector<int64_t> chosen = {0};
+    while (chosen.size() < 50) {
+      double best = -1;
+      int64_t bi = -1;
+      for (int64_t i = 0; i < 200; ++i) {
+        double dmin = 1e30;
+        for (int64_t c : chosen) {
+          double d = 0;
+          for (int k = 0; k < 3; ++k) d += (p[i][k] - p[c][k]) * (p[i][k] - p[c][k]);
+          dmin = std::min(dmin, d);
+        }
+        if (dmin > best) { best = dmin; bi = i; }
+      }
+      chosen.push_back(bi);
+    }
+    for (int s = 0; s < 50; ++s) EXPECT_EQ(idx[b][s].item<int64_t>(), chosen[s]) << "b=" << b << " s=" << s;
+  }
+  EXPECT_TRUE(torch::equal(idx, FarthestPointSampleTensor(x, 50)));
+}
+
+TEST(PointOps, BallQueryMatchesBruteForce) {
+  torch::Tensor x = RandomCloud(2, 300, 2);
+  torch::Tensor c = Gather(x, FarthestPointSample(x, 40));
+  const float r = 0.2f;
+  const int64_t k = 8;
+  torch::Tensor g = BallQuery(x, c, r, k);
+  for (int64_t b = 0; b < 2; ++b)
+    for (int64_t s = 0; s < 40; ++s) {
+      std::vector<int64_t> in;
+      for (int64_t i = 0; i < 300; ++i) {
+        float d = (x[b][i] - c[b][s]).pow(2).sum().item<float>();
+        if (d < r * r) in.push_back(i);
+      }
+      ASSERT_FALSE(in.empty());
+      for (int64_t t = 0; t < k; ++t)
+        EXPECT_EQ(g[b][s][t].item<int64_t>(), t < static_cast<int64_t>(in.size()) ? in[t] : in[0]);
+    }
+  EXPECT_TRUE(torch::equal(g, BallQueryTensor(x, c, r, k)));
+}
+
+TEST(PointOps, ThreeNNInterpolationMatchesBruteForce) {
+  torch::Tensor dense = RandomCloud(2, 100, 3), sparse = RandomCloud(2, 20, 4);
+  torch::Tensor feats = torch::randn({2, 20, 5});
+  auto [idx, w] = ThreeNN(dense, sparse);
+  torch::Tensor out = Interpolate(feats, idx, w);
+  for (int64_t b = 0; b < 2; ++b)
+    for (int64_t n = 0; n < 100; ++n) {
+      std::vector<std::pair<double, int64_t>> d;
+      for (int64_t s = 0; s < 20; ++s) d.push_back({(dense[b][n] - sparse[b][s]).pow(2).sum().item<double>(), s});
+      std::sort(d.begin(), d.end());
+      double wsum = 0, wr[3];
+      for (int t = 0; t < 3; ++t) { wr[t] = 1.0 / (std::sqrt(d[t].first) + 1e-8); wsum += wr[t]; }
+      for (int64_t ch = 0; ch < 5; ++ch) {
+        double e = 0;
+        for (int t = 0; t < 3; ++t) e += wr[t] / wsum * feats[b][d[t].second][ch].item<double>();
+        EXPECT_NEAR(out[b][n][ch].item<double>(), e, 1e-5);
+      }
+      for (int t = 0; t < 3; ++t) EXPECT_EQ(idx[b][n][t].item<int64_t>(), d[t].second);
+    }
+  auto [i2, w2] = ThreeNNTensor(dense, sparse);
+  EXPECT_TRUE(torch::equal(idx, i2));
+  EXPECT_TRUE(torch::allclose(w, w2, 1e-6, 1e-6));
+}
+
+ContactPredictorConfig SmallCp(int k) {
+  ContactPredictorConfig c;
+  c.sa = {{32, 0.3f, k, {16, 16}}, {8, 0.6f, k, {32}}};
+  c.fp = {{32}, {16}};
+  c.head_width = 16;
+  return c;
+}
+
+TEST(ContactPredictor, OutputsPermuteWithInputs) {
+  // PointNet++ is equivariant only up to FPS's start point and ball query's
+  // index-order cut-off: fix index 0 and make k >= N so neither matters.
+  // Eval mode so BN does not couple the points through batch statistics.
+  torch::manual_seed(5);
+  ContactPredictor cp(SmallCp(64));
+  cp->eval();
+  torch::Tensor pts = torch::cat({torch::rand({1, 64, 3}), (torch::rand({1, 64, 1}) > 0.5).to(torch::kFloat)}, -1);
+  std::vector<int64_t> perm(64);
+  std::iota(perm.begin(), perm.end(), 0);
+  std::mt19937 g(3);
+  std::shuffle(perm.begin() + 1, perm.end(), g);
+  torch::Tensor p = torch::tensor(perm);
+  torch::NoGradGuard ng;
+  torch::Tensor a = cp->forward(pts);
+  torch::Tensor b = cp->forward(pts.index_select(1, p));
+  EXPECT_TRUE(torch::allclose(a.index_select(1, p), b, 1e-5, 1e-5));
+  EXPECT_GT((a.max() - a.min()).item<float>(), 0.f);  // not a constant map
+}
+
+TEST(Networks, GradientsReachEveryParameter) {
+  torch::manual_seed(6);
+  ContactPredictor cp(SmallCp(8));
+  cp->train();
+  torch::Tensor pts = torch::cat({torch::rand({2, 64, 3}), (torch::rand({2, 64, 1}) > 0.5).to(torch::kFloat)}, -1);
+  cp->forward(pts).pow(2).sum().backward();
+  for (const auto& kv : cp->named_parameters()) {
+    ASSERT_TRUE(kv.value().grad().defined()) << kv.key();
+    EXPECT_GT(kv.value().grad().abs().sum().item<double>(), 0.0) << kv.key();
+  }
+  ActorCriticConfig acc;
+  acc.point_mlp = {16, 16};
+  acc.pool_max_channels = 8;
+  acc.global_mlp = {16, 8};
+  acc.head_mlp = {16, 8};
+  ActorCritic ac(acc, 40, 49);
+  torch::Tensor cloud = torch::randn({3, 40, 6}), state = torch::randn({3, 49});
+  PolicyOut o = ac->Evaluate(cloud, state);
+  EXPECT_EQ(o.mean.sizes(), (std::vector<int64_t>{3, 11}));
+  EXPECT_EQ(o.value.sizes(), (std::vector<int64_t>{3}));
+  EXPECT_TRUE(torch::allclose(o.log_std.exp(), torch::ones({11})));  // init std 1
+  torch::Tensor a = torch::randn({3, 11});
+  ((a - o.mean).pow(2).sum() + o.value.pow(2).sum() + o.log_std.sum()).backward();
+  for (const auto& kv : ac->named_parameters()) {
+    ASSERT_TRUE(kv.value().grad().defined()) << kv.key();
+    EXPECT_GT(kv.value().grad().abs().sum().item<double>(), 0.0) << kv.key();
+  }
+}
+
+TEST(ContactPredictor, FitsSyntheticGroundTruth) {
+  torch::manual_seed(7);
+  ContactPredictorConfig c = SmallCp(16);
+  ContactPredictor cp(c);
+  torch::optim::Adam opt(cp->parameters(), torch::optim::AdamOptions(3e-3));
+  const int B = 4, N = 128;
+  torch::Tensor xyz = torch::rand({B, N, 3});
+  torch::Tensor mask = (xyz.select(2, 0) > 0.3).to(torch::kFloat).unsqueeze(-1);
+  torch::Tensor pts = torch::cat({xyz, mask}, -1);
+  // GT: a bump around a corner of each cloud, only on the target part.
+  torch::Tensor gt = torch::exp(-(xyz - 0.8).pow(2).sum(-1) / 0.1) * mask.squeeze(-1);
+  double first = 0, last = 0;
+  for (int it = 0; it < 250; ++it) {
+    cp->train();
+    torch::Tensor loss = (cp->forward(pts) - gt).pow(2).mean();
+    if (it == 0) first = loss.item<double>();
+    opt.zero_grad();
+    loss.backward();
+    opt.step();
+  }
+  cp->eval();
+  {
+    torch::NoGradGuard ng;
+    last = (cp->forward(pts) - gt).pow(2).mean().item<double>();
+  }
+  EXPECT_LT(last, 0.01) << "initial " << first;
+  EXPECT_LT(last, 0.2 * first);
+}
+
+}  // namespace
+}  // namespace e2eaff::learner

@@ -1,0 +1,150 @@
+// GAE against a hand computation; PPO learns a small continuous-control
+// problem (a 2-D point mass reaching a goal, observed as goal - position).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <random>
+
+#include "learner/ppo.h"
+
+namespace e2eaff::learner {
+namespace {
+
+TEST(Gae, MatchesHandComputation) {
+  // T=3, E=1: rewards 1,2,3; values .5,.6,.7; done after t=1; V(s_3)=.8
+  torch::Tensor r = torch::tensor({1.f, 2.f, 3.f}).view({3, 1});
+  torch::Tensor v = torch::tensor({.5f, .6f, .7f}).view({3, 1});
+  torch::Tensor d = torch::tensor({0.f, 1.f, 0.f}).view({3, 1});
+  torch::Tensor lv = torch::tensor({.8f});
+  torch::Tensor ret, adv;
+  const float g = 0.9f, l = 0.8f;
+  ComputeGae(r, v, d, lv, g, l, &ret, &adv);
+  const float d2 = 3 + g * .8f - .7f;
+  const float d1 = 2 - .6f;  // done: no bootstrap
+  const float d0 = 1 + g * .6f - .5f;
+  const float a2 = d2, a1 = d1, a0 = d0 + g * l * a1;
+  EXPECT_NEAR(adv[2][0].item<float>(), a2, 1e-6);
+  EXPECT_NEAR(adv[1][0].item<float>(), a1, 1e-6);
+  EXPECT_NEAR(adv[0][0].item<float>(), a0, 1e-6);
+  EXPECT_NEAR(ret[0][0].item<float>(), a0 + .5f, 1e-6);
+}
+
+class MlpPolicy : public PolicyNet {
+ public:
+  MlpPolicy(int obs, int act) {
+    body_ = register_module("body", torch::nn::Sequential(torch::nn::Linear(obs, 64), torch::nn::Tanh(),
+                                                           torch::nn::Linear(64, 64), torch::nn::Tanh()));
+    mu_ = register_module("mu", torch::nn::Linear(64, act));
+    v_ = register_module("v", torch::nn::Linear(64, 1));
+    log_std_ = register_parameter("log_std", torch::zeros({act}));
+  }
+  PolicyOut Evaluate(const torch::Tensor&, const torch::Tensor& state) override {
+    torch::Tensor h = body_->forward(state);
+    return {mu_->forward(h), log_std_, v_->forward(h).squeeze(-1)};
+  }
+  double ForwardFlopsPerSample() const override { return 0; }
+
+ private:
+  torch::nn::Sequential body_{nullptr};
+  torch::nn::Linear mu_{nullptr}, v_{nullptr};
+  torch::Tensor log_std_;
+};
+
+TEST(Ppo, LearnsPointMassReaching) {
+  torch::manual_seed(1);
+  torch::set_num_threads(1);
+  const int E = 64, T = 16, kEpisode = 32;
+  PpoConfig cfg;
+  cfg.horizon = T;
+  cfg.minibatches = 4;
+  cfg.epochs = 4;
+  cfg.lr = 1e-3;
+  cfg.lr_max = 3e-3;
+  cfg.kl_high = 0.05;  // a looser band than the method's: a tiny MLP moves more per step
+  cfg.kl_low = 0.01;
+  cfg.value_coef = 0.5f;
+  auto policy = std::make_shared<MlpPolicy>(2, 2);
+  torch::optim::Adam opt(policy->parameters(), torch::optim::AdamOptions(cfg.lr));
+  double lr = cfg.lr;
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  std::normal_distribution<float> nd(0.f, 1.f);
+  std::vector<float> pos(E * 2), goal(E * 2);
+  std::vector<int> t(E, 0);
+  auto reset = [&](int e) {
+    for (int k = 0; k < 2; ++k) { pos[e * 2 + k] = u(rng); goal[e * 2 + k] = u(rng); }
+    t[e] = 0;
+  };
+  for (int e = 0; e < E; ++e) reset(e);
+  auto obs = [&]() {
+    torch::Tensor o = torch::empty({E, 2});
+    for (int e = 0; e < E; ++e)
+      for (int k = 0; k < 2; ++k) o[e][k] = goal[e * 2 + k] - pos[e * 2 + k];
+    return o;
+  };
+  double first_return = 0, last_return = 0;
+  const int kUpdates = 60;
+  for (int it = 0; it < kUpdates; ++it) {
+    std::vector<torch::Tensor> S, Aa, LP, MU, V, R, D;
+    double rsum = 0;
+    torch::Tensor o = obs();
+    torch::Tensor log_std;
+    for (int step = 0; step < T; ++step) {
+      PolicyOut out;
+      {
+        torch::NoGradGuard ng;
+        out = policy->Evaluate(torch::Tensor(), o);
+      }
+      torch::Tensor noise = torch::empty({E, 2});
+      for (int i = 0; i < E * 2; ++i) noise.view({-1})[i] = nd(rng);
+      torch::Tensor a, lp;
+      {
+        torch::NoGradGuard ng;
+        a = out.mean + out.log_std.exp() * noise;
+        lp = GaussianLogProb(a, out.mean, out.log_std);
+      }
+      torch::Tensor rew = torch::empty({E}), done = torch::zeros({E});
+      for (int e = 0; e < E; ++e) {
+        for (int k = 0; k < 2; ++k) pos[e * 2 + k] += 0.1f * std::clamp(a[e][k].item<float>(), -1.f, 1.f);
+        const float dx = goal[e * 2] - pos[e * 2], dy = goal[e * 2 + 1] - pos[e * 2 + 1];
+        rew[e] = -std::sqrt(dx * dx + dy * dy);
+        rsum += rew[e].item<float>();
+        if (++t[e] >= kEpisode) { done[e] = 1; reset(e); }
+      }
+      S.push_back(o); Aa.push_back(a); LP.push_back(lp); MU.push_back(out.mean); V.push_back(out.value);
+      R.push_back(rew); D.push_back(done);
+      log_std = out.log_std.detach().clone();
+      o = obs();
+    }
+    const double mean_r = rsum / (E * T);
+    if (it == 0) first_return = mean_r;
+    if (it == kUpdates - 1) last_return = mean_r;
+    torch::Tensor lv;
+    {
+      torch::NoGradGuard ng;
+      lv = policy->Evaluate(torch::Tensor(), o).value;
+    }
+    torch::Tensor ret, adv;
+    ComputeGae(torch::stack(R), torch::stack(V), torch::stack(D), lv, 0.95f, 0.95f, &ret, &adv);
+    RolloutBatch b;
+    b.state = torch::cat(S);
+    b.cloud = torch::zeros({E * T, 0, 6});
+    b.actions = torch::cat(Aa);
+    b.old_logp = torch::cat(LP);
+    b.old_mean = torch::cat(MU);
+    b.old_log_std = log_std;
+    b.returns = ret.reshape({-1});
+    b.advantages = adv.reshape({-1});
+    PpoStats ps = PpoUpdate(cfg, *policy, opt, b, &lr, rng, torch::kCPU);
+    if (it % 10 == 0 || it == kUpdates - 1)
+      std::printf("ppo toy: update %d mean reward %.3f kl %.4f lr %.2e value loss %.3f\n", it, mean_r, ps.kl, ps.lr,
+                  ps.value_loss);
+  }
+  // A random policy stays ~0.8 m from the goal; a reaching policy gets there
+  // in < 10 of the 32 steps of an episode.
+  EXPECT_LT(first_return, -0.6);
+  EXPECT_GT(last_return, -0.35) << "first " << first_return;
+}
+
+}  // namespace
+}  // namespace e2eaff::learner

@@ -1,0 +1,445 @@
+// Config parsing, observation assembly, contact buffers / GT, the Trainer
+// protocol (waiting, joining, dropping slots), variants, checkpoints (round
+// trip, exact resume, corruption). Torch-free: uses only the facade.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <random>
+
+#include "learner/checkpoint_file.h"
+#include "learner/config.h"
+#include "learner/contact_buffer.h"
+#include "learner/observation.h"
+#include "learner/trainer.h"
+#include "tests/learner/toy_env.h"
+
+namespace e2eaff::learner {
+namespace {
+
+using testing::ToyEnv;
+
+std::string Tmp(const std::string& name) {
+  std::string d = ::testing::TempDir() + "/learner_" + name;
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+TEST(Config, RejectsUnknownKeysAndBadValuesNamingTheField) {
+  auto r = LearnerConfig::FromJson(nlohmann::json::parse(R"({"ppo": {"horizonn": 3}})"));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("ppo.horizonn"), std::string::npos) << r.status();
+  r = LearnerConfig::FromJson(nlohmann::json::parse(R"({"ppo": {"clip": 2}})"));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("ppo.clip"), std::string::npos) << r.status();
+  r = LearnerConfig::FromJson(nlohmann::json::parse(R"({"contact_predictor": {"sa": [{"npoint": 4, "mlp": [0]}]}})"));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("contact_predictor.sa[0].mlp[0]"), std::string::npos) << r.status();
+  r = LearnerConfig::FromJson(nlohmann::json::parse(R"({"task": "fly"})"));
+  EXPECT_FALSE(r.ok());
+}
+
+TEST(Config, TaskDefaultsAndRoundTrip) {
+  auto r = LearnerConfig::FromJson(nlohmann::json::parse(R"({"task": "pull_drawer", "cp_training": {"lr": 0.002}})"));
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->cp_training.epochs, 2);
+  EXPECT_FLOAT_EQ(r->cp_training.loss_weight, 100.f);
+  EXPECT_DOUBLE_EQ(r->cp_training.lr, 0.002);
+  EXPECT_FLOAT_EQ(r->reward.mpr_coef, 0.01f);
+  auto back = LearnerConfig::FromJson(r->ToJson());
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->ToJson(), r->ToJson());
+  LearnerConfig d;  // method defaults
+  EXPECT_EQ(d.ppo.horizon, 16);
+  EXPECT_EQ(d.contact_predictor.sa[0].npoint, 1024);
+  EXPECT_FLOAT_EQ(d.cp_training.success_gate, 0.1f);
+}
+
+TEST(Config, PresetFilesParse) {
+  const char* src = std::getenv("E2EAFF_SOURCE_DIR");
+  const std::string dir = std::string(src ? src : ".") + "/configs";
+  int n = 0;
+  for (const char* f : {"learner_method.json", "learner_small.json"}) {
+    std::ifstream in(dir + "/" + f);
+    ASSERT_TRUE(in) << dir << "/" << f;
+    auto r = LearnerConfig::FromJson(nlohmann::json::parse(in));
+    ASSERT_TRUE(r.ok()) << f << ": " << r.status();
+    ++n;
+    if (std::string(f) == "learner_method.json") {
+      EXPECT_EQ(r->observation.object_points, 2048);
+      EXPECT_EQ(r->actor_critic.point_mlp.back(), 256);
+      EXPECT_EQ(r->ppo.num_envs, 352);
+      EXPECT_EQ(r->ppo.minibatches, 8);
+    }
+  }
+  EXPECT_EQ(n, 2);
+}
+
+// Observation on constructed poses against hand-computed points and MP.
+TEST(Observation, MatchesHandComputation) {
+  ObservationConfig oc;
+  oc.object_points = 4;
+  oc.finger_points = 1;
+  PreparedObject po;
+  po.points = {{1, 0, 0}, {0, 20, 0}, {0, 0, 1}, {0, 1, 0}};
+  po.on_target = {0, 0, 1, 1};
+  po.mask_f = {0, 0, 1, 1};
+  po.closed_in_object = po.points;
+  std::vector<float> map = {0.95f, 0.5f, 0.9f, 0.85f};
+  EnvState env;
+  env.object.position = {1, 0, 0};
+  env.object.orientation = Eigen::Quaternionf(Eigen::AngleAxisf(M_PI / 2, Eigen::Vector3f::UnitZ()));
+  env.part.position = {0, 1, 0};
+  env.part.orientation = Eigen::Quaternionf(Eigen::AngleAxisf(M_PI / 2, Eigen::Vector3f::UnitX()));
+  env.finger1.position = {1, 1, 1};
+  env.finger2.position = {0, 0, 0};
+  env.root_position = {0.5f, 0, 0};
+  env.hand_tip = {0.2f, 0.5f, 0.5f};
+  for (int d = 0; d < 43; ++d) env.state[d] = 0.1f * d;
+  geometry::Points f1 = {{0, 0, 0.1f}}, f2 = {{0, 0, 0}};
+  ObservationSwitches sw;
+  sw.task_index = 2;
+  sw.num_tasks = 4;
+  std::vector<float> cloud(6 * 6), state(53);
+  Eigen::Vector3f mp = AssembleObservation(oc, po, map, f1, f2, env, sw, cloud.data(), state.data());
+  const float expect[6][6] = {{0.5f, 1, 0, 0, 0, 0},    {-5, 0, 0, 0, 0, 0},  // clipped x
+                              {-0.5f, 0, 0, 1, 0.9f, 0}, {-0.5f, 1, 1, 1, 0.85f, 0},
+                              {0.5f, 1, 1.1f, 0, 0, 1},  {-0.5f, 0, 0, 0, 0, 1}};
+  for (int i = 0; i < 6; ++i)
+    for (int k = 0; k < 6; ++k) EXPECT_NEAR(cloud[i * 6 + k], expect[i][k], 1e-5) << "point " << i << " ch " << k;
+  EXPECT_NEAR(mp.x(), 0.f, 1e-6);
+  EXPECT_NEAR(mp.y(), 0.5f, 1e-6);
+  EXPECT_NEAR(mp.z(), 0.5f, 1e-6);
+  for (int d = 0; d < 43; ++d) EXPECT_NEAR(state[d], std::min(5.f, 0.1f * d), 1e-6);
+  const float mpo[6] = {0.5f, -0.5f, -0.5f, -0.2f, 0, 0};
+  for (int d = 0; d < 6; ++d) EXPECT_NEAR(state[43 + d], mpo[d], 1e-6) << d;
+  for (int t = 0; t < 4; ++t) EXPECT_EQ(state[49 + t], t == 2 ? 1.f : 0.f);
+  RewardConfig rc;
+  EXPECT_NEAR(MaxPointReward(rc, env.hand_tip, mp), 0.1f / (1.04f * 1.04f), 1e-6);
+  EXPECT_NEAR(MaxPointReward(rc, mp + Eigen::Vector3f(0.05f, 0, 0), mp), 0.1f * 2 / (1.0025f * 1.0025f), 1e-6);
+  // Switches off: no affordance channel, zero MPO.
+  sw.affordance_channel = false;
+  sw.mpo = false;
+  AssembleObservation(oc, po, map, f1, f2, env, sw, cloud.data(), state.data());
+  EXPECT_EQ(cloud[2 * 6 + 4], 0.f);
+  for (int d = 43; d < 49; ++d) EXPECT_EQ(state[d], 0.f);
+}
+
+TEST(ContactBuffer, EvictionRules) {
+  std::mt19937_64 rng(1);
+  ContactBuffer b(4);
+  for (int i = 0; i < 10; ++i) b.Add({Eigen::Vector3f(i, 0, 0), static_cast<float>(i)}, "random", rng);
+  EXPECT_EQ(b.size(), 4u);
+  ContactBuffer low(3);
+  for (float r : {5.f, 1.f, 3.f, 4.f}) low.Add({Eigen::Vector3f::Zero(), r}, "lowest_reward", rng);
+  std::vector<float> rs;
+  for (const auto& x : low.records()) rs.push_back(x.reward);
+  std::sort(rs.begin(), rs.end());
+  EXPECT_EQ(rs, (std::vector<float>{3.f, 4.f, 5.f}));
+}
+
+TEST(DynamicGroundTruth, EqualsBruteForceEq1) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<float> u(0.f, 0.5f);
+  std::vector<PreparedObject> objs(2);
+  std::vector<ContactBuffer> bufs(2, ContactBuffer(512));
+  for (int o = 0; o < 2; ++o) {
+    for (int i = 0; i < 300; ++i) {
+      objs[o].points.emplace_back(u(rng), u(rng), u(rng));
+      objs[o].on_target.push_back(i % 3 != 0);
+      objs[o].mask_f.push_back(i % 3 != 0 ? 1.f : 0.f);
+    }
+    for (int c = 0; c < (o == 0 ? 40 : 5); ++c) bufs[o].Add({Eigen::Vector3f(u(rng), u(rng), u(rng)), 0.f}, "random", rng);
+  }
+  for (const char* norm : {"per_object", "global"}) {
+    ContactBufferConfig cc;
+    cc.gt_normalization = norm;
+    auto gt = DynamicGroundTruth(cc, objs, bufs);
+    std::vector<std::vector<double>> cnt(2);
+    double gmax = 0;
+    for (int o = 0; o < 2; ++o)
+      for (int i = 0; i < 300; ++i) {
+        double c = 0;
+        for (const auto& q : bufs[o].records()) c += (objs[o].points[i] - q.position_in_part).norm() < 0.1f ? 1 : 0;
+        cnt[o].push_back(objs[o].on_target[i] ? c : 0);
+        gmax = std::max(gmax, cnt[o].back());
+      }
+    for (int o = 0; o < 2; ++o) {
+      const double mx = std::string(norm) == "global" ? gmax : *std::max_element(cnt[o].begin(), cnt[o].end());
+      ASSERT_GT(mx, 0);
+      for (int i = 0; i < 300; ++i) EXPECT_NEAR(gt[o][i], cnt[o][i] / (mx + 1e-6) * objs[o].mask_f[i], 1e-5);
+    }
+  }
+}
+
+// Drives a Trainer with ToyEnvs keyed by slot ids; logs every action and
+// update statistic so that two runs can be compared bit for bit.
+struct Driver {
+  std::map<int32_t, ToyEnv> envs;
+  std::map<int32_t, EnvStep> msg;
+  std::map<int32_t, bool> waiting;
+  std::vector<float> log;
+  std::vector<UpdateStats> updates;
+
+  void AddEnv(int32_t slot, int object) {
+    ToyEnv e;
+    e.object = object;
+    envs[slot] = e;
+    EnvStep s;
+    s.slot = slot;
+    s.object = object;
+    s.now = e.State();
+    msg[slot] = s;
+    waiting[slot] = false;
+  }
+  void Apply(int32_t slot, const std::array<float, 11>& a) {
+    for (float x : a) log.push_back(x);
+    EnvStep& s = msg[slot];
+    envs[slot].Step(a, &s);
+  }
+  // One tick: all non-waiting envs act; runs Update when ready.
+  absl::Status Tick(Trainer& tr) {
+    StepBatch b;
+    for (auto& [slot, s] : msg)
+      if (!waiting[slot]) b.envs.push_back(s);
+    auto r = tr.Act(b);
+    if (!r.ok()) return r.status();
+    for (size_t i = 0; i < r->slot.size(); ++i) {
+      log.push_back(r->total_reward[i]);
+      if (r->acted[i]) Apply(r->slot[i], r->actions[i]);
+      else waiting[r->slot[i]] = true;
+    }
+    if (tr.ReadyForUpdate()) {
+      auto u = tr.Update();
+      if (!u.ok()) return u.status();
+      updates.push_back(u->stats);
+      const auto& st = u->stats;
+      for (double v : {st.policy_loss, st.value_loss, st.kl, st.lr, st.cp_loss, st.mean_success})
+        log.push_back(static_cast<float>(v));
+      for (size_t i = 0; i < u->released.slot.size(); ++i) {
+        waiting[u->released.slot[i]] = false;
+        Apply(u->released.slot[i], u->released.actions[i]);
+      }
+    }
+    return absl::OkStatus();
+  }
+  absl::Status RunIterations(Trainer& tr, int n) {
+    const int64_t target = tr.iteration() + n;
+    for (int guard = 0; tr.iteration() < target && guard < 10000; ++guard) {
+      absl::Status st = Tick(tr);
+      if (!st.ok()) return st;
+    }
+    return absl::OkStatus();
+  }
+};
+
+std::unique_ptr<Trainer> MakeTrainer(const LearnerConfig& c, int objects = 2) {
+  auto t = Trainer::Create(c, testing::ToyObjects(objects, 300), testing::ToyFingers(c.observation.finger_points),
+                           {"hash_a", "hash_b"});
+  EXPECT_TRUE(t.ok()) << t.status();
+  return t.ok() ? std::move(*t) : nullptr;
+}
+
+TEST(Trainer, ProtocolWaitingJoiningDropping) {
+  LearnerConfig c = testing::TinyConfig();
+  auto tr = MakeTrainer(c);
+  ASSERT_TRUE(tr);
+  Driver d;
+  d.AddEnv(10, 0);
+  d.AddEnv(11, 1);
+  d.AddEnv(12, 0);
+  const int H = c.ppo.horizon;
+  for (int k = 0; k < H; ++k) {
+    ASSERT_TRUE(d.Tick(*tr).ok());
+    EXPECT_FALSE(tr->ReadyForUpdate());
+  }
+  // A step for slot 12 only would be fine; a waiting slot's step is not.
+  ASSERT_TRUE(d.Tick(*tr).ok());  // step H+1: all three wait, update runs
+  ASSERT_EQ(d.updates.size(), 1u);
+  EXPECT_EQ(d.updates[0].samples, 3 * H);
+  EXPECT_EQ(tr->iteration(), 1);
+  // A slot joins mid-iteration: acted for, recorded from the next iteration.
+  ASSERT_TRUE(d.Tick(*tr).ok());
+  d.AddEnv(99, 1);
+  ASSERT_TRUE(d.RunIterations(*tr, 1).ok());
+  EXPECT_EQ(d.updates.back().samples, 3 * H);
+  ASSERT_TRUE(d.RunIterations(*tr, 1).ok());
+  EXPECT_EQ(d.updates.back().samples, 4 * H);
+  // A worker dies mid-iteration: its slots' partial segments are dropped.
+  ASSERT_TRUE(d.Tick(*tr).ok());
+  tr->DropSlots({11});
+  d.envs.erase(11); d.msg.erase(11); d.waiting.erase(11);
+  ASSERT_TRUE(d.RunIterations(*tr, 1).ok());
+  EXPECT_EQ(d.updates.back().samples, 3 * H);
+  // Stepping a waiting slot is an error and changes nothing.
+  for (int k = 0; k < 200 && !d.waiting[10]; ++k) {
+    StepBatch b;
+    b.envs.push_back(d.msg[10]);
+    auto r = tr->Act(b);
+    ASSERT_TRUE(r.ok());
+    if (r->acted[0]) d.Apply(10, r->actions[0]); else d.waiting[10] = true;
+  }
+  ASSERT_TRUE(d.waiting[10]);
+  StepBatch again;
+  again.envs.push_back(d.msg[10]);
+  EXPECT_EQ(tr->Act(again).status().code(), absl::StatusCode::kFailedPrecondition);
+  // Bad input is rejected with the field named.
+  StepBatch bad;
+  bad.envs.push_back(d.msg[12]);
+  bad.envs[0].object = 7;
+  auto r = tr->Act(bad);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("envs[0].object"), std::string::npos);
+  bad.envs[0].object = 0;
+  bad.envs[0].now.part.position.x() = NAN;
+  r = tr->Act(bad);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("envs[0].now.part"), std::string::npos);
+  // Evaluation is deterministic and stateless.
+  StepBatch ev;
+  EnvStep es = d.msg[12];
+  es.slot = 500;
+  ev.envs.push_back(es);
+  auto e1 = tr->Act(ev, ActMode::kEvaluate), e2 = tr->Act(ev, ActMode::kEvaluate);
+  ASSERT_TRUE(e1.ok() && e2.ok());
+  EXPECT_EQ(e1->actions[0], e2->actions[0]);
+  // Maps and queries.
+  auto m = tr->ObjectMap(0);
+  ASSERT_TRUE(m.ok());
+  EXPECT_EQ(static_cast<int>(m->size()), c.observation.object_points);
+  auto pts = tr->ObjectPoints(0);
+  for (size_t i = 0; i < m->size(); ++i) {
+    EXPECT_GE((*m)[i], 0.f);
+    EXPECT_LE((*m)[i], 1.f);
+    if (!pts->on_target[i]) { EXPECT_EQ((*m)[i], 0.f); }
+  }
+  for (int n : {50, 400}) {
+    geometry::LabeledCloud q = testing::ToyCloud(n, 0.3f);
+    auto s = tr->QueryMap(q.points, q.on_target);
+    ASSERT_TRUE(s.ok()) << s.status();
+    ASSERT_EQ(static_cast<int>(s->size()), n);
+    for (int i = 0; i < n; ++i)
+      if (!q.on_target[i]) { EXPECT_EQ((*s)[i], 0.f); }
+  }
+  EXPECT_FALSE(tr->QueryMap({}, {}).ok());
+}
+
+TEST(Trainer, VariantsNoCpAndTwoStage) {
+  LearnerConfig c = testing::TinyConfig();
+  c.variant.mode = "no_cp";
+  auto tr = MakeTrainer(c);
+  Driver d;
+  d.AddEnv(0, 0);
+  d.AddEnv(1, 1);
+  ASSERT_TRUE(d.RunIterations(*tr, 2).ok());
+  EXPECT_FALSE(d.updates.back().cp_trained);
+  EXPECT_EQ(d.updates.back().stage, "no_cp");
+  c.variant.mode = "two_stage";
+  c.variant.two_stage_rl_iterations = 2;
+  c.variant.two_stage_cp_rounds = 2;
+  c.variant.multi_task = true;
+  auto t2 = MakeTrainer(c);
+  Driver d2;
+  d2.AddEnv(0, 0);
+  d2.AddEnv(1, 1);
+  EXPECT_EQ(t2->PolicyStateDim(), 53);
+  ASSERT_TRUE(d2.RunIterations(*t2, 1).ok());
+  EXPECT_EQ(d2.updates.back().stage, "two_stage_rl");
+  EXPECT_FALSE(d2.updates.back().cp_trained);
+  ASSERT_TRUE(d2.RunIterations(*t2, 1).ok());
+  EXPECT_EQ(d2.updates.back().stage, "two_stage_finetune");
+  EXPECT_TRUE(d2.updates.back().cp_trained);
+  EXPECT_EQ(d2.updates.back().cp_steps, 2);
+  ASSERT_TRUE(d2.RunIterations(*t2, 1).ok());
+  EXPECT_FALSE(d2.updates.back().cp_trained);  // frozen CP in stage 3
+}
+
+TEST(Trainer, CheckpointExactResume) {
+  LearnerConfig c = testing::TinyConfig();
+  const std::string dir = Tmp("resume");
+  auto a = MakeTrainer(c);
+  Driver da;
+  da.AddEnv(3, 0);
+  da.AddEnv(4, 1);
+  da.AddEnv(5, 1);
+  ASSERT_TRUE(da.RunIterations(*a, 3).ok());
+  // Save mid-iteration (partial segments included).
+  ASSERT_TRUE(da.Tick(*a).ok());
+  const std::string path = dir + "/mid.e2ck";
+  ASSERT_TRUE(a->Save(path).ok());
+  Driver db = da;
+  ASSERT_TRUE(da.RunIterations(*a, 4).ok());
+  bool any_cp = false;
+  for (const auto& u : da.updates) any_cp |= u.cp_trained;
+  EXPECT_TRUE(any_cp) << "the run should include CP updates";
+
+  auto b = MakeTrainer(c);
+  absl::Status ls = b->Load(path);
+  ASSERT_TRUE(ls.ok()) << ls;
+  EXPECT_EQ(b->iteration(), 3);
+  Driver dc = db;
+  dc.log.clear();
+  ASSERT_TRUE(dc.RunIterations(*b, 4).ok());
+  // The continuation equals the uninterrupted run bit for bit.
+  ASSERT_EQ(da.log.size(), db.log.size() + dc.log.size());
+  EXPECT_EQ(0, std::memcmp(da.log.data() + db.log.size(), dc.log.data(), dc.log.size() * sizeof(float)));
+  EXPECT_EQ(a->ObjectSuccessRates(), b->ObjectSuccessRates());
+  EXPECT_EQ(a->env_steps(), b->env_steps());
+  EXPECT_EQ(*a->ObjectMap(1), *b->ObjectMap(1));
+
+  // A checkpoint from a different catalogue is refused.
+  auto other = Trainer::Create(c, testing::ToyObjects(2, 300), testing::ToyFingers(c.observation.finger_points),
+                               {"hash_a", "other"});
+  ASSERT_TRUE(other.ok());
+  EXPECT_EQ((*other)->Load(path).code(), absl::StatusCode::kFailedPrecondition);
+}
+
+TEST(Trainer, CorruptedAndTruncatedCheckpointsAreSkipped) {
+  LearnerConfig c = testing::TinyConfig();
+  c.checkpoint.keep_last = 3;
+  const std::string dir = Tmp("corrupt");
+  auto a = MakeTrainer(c);
+  Driver d;
+  d.AddEnv(0, 0);
+  std::vector<std::string> files;
+  for (int k = 0; k < 4; ++k) {
+    ASSERT_TRUE(d.RunIterations(*a, 1).ok());
+    auto p = a->SaveToDirectory(dir);
+    ASSERT_TRUE(p.ok()) << p.status();
+    files.push_back(*p);
+  }
+  EXPECT_EQ(ListCheckpoints(dir).size(), 3u);  // last K kept
+  EXPECT_FALSE(std::filesystem::exists(files[0]));
+  // Truncate the newest, flip a byte in the second newest.
+  std::filesystem::resize_file(files[3], std::filesystem::file_size(files[3]) / 2);
+  {
+    std::fstream f(files[2], std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(100);
+    char ch = 0;
+    f.read(&ch, 1);
+    f.seekp(100);
+    ch ^= 0x5a;
+    f.write(&ch, 1);
+  }
+  auto rd = ReadCheckpointFile(files[3]);
+  ASSERT_FALSE(rd.ok());
+  EXPECT_NE(rd.status().message().find("truncated"), std::string::npos) << rd.status();
+  rd = ReadCheckpointFile(files[2]);
+  ASSERT_FALSE(rd.ok());
+  EXPECT_NE(rd.status().message().find("checksum"), std::string::npos) << rd.status();
+  auto b = MakeTrainer(c);
+  auto rep = b->LoadLatest(dir);
+  ASSERT_TRUE(rep.ok()) << rep.status();
+  EXPECT_EQ(rep->path, files[1]);
+  EXPECT_EQ(rep->skipped.size(), 2u);
+  EXPECT_EQ(b->iteration(), 2);
+  std::filesystem::remove(files[1]);
+  EXPECT_EQ(b->LoadLatest(dir).status().code(), absl::StatusCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace e2eaff::learner
