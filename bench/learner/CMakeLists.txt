@@ -1,1 +1,1 @@
-# placeholder
+e2eaff_executable(learner_bench SOURCES learner_bench.cc DEPS e2eaff_learner)

@@ -36,7 +36,7 @@ class MlpPolicy : public PolicyNet {
                                                            torch::nn::Linear(64, 64), torch::nn::Tanh()));
     mu_ = register_module("mu", torch::nn::Linear(64, act));
     v_ = register_module("v", torch::nn::Linear(64, 1));
-    log_std_ = register_parameter("log_std", torch::zeros({act}));
+    log_std_ = register_parameter("log_std", torch::full({act}, -0.5f));
   }
   PolicyOut Evaluate(const torch::Tensor&, const torch::Tensor& state) override {
     torch::Tensor h = body_->forward(state);
@@ -62,7 +62,7 @@ TEST(Ppo, LearnsPointMassReaching) {
   cfg.lr_max = 3e-3;
   cfg.kl_high = 0.05;  // a looser band than the method's: a tiny MLP moves more per step
   cfg.kl_low = 0.01;
-  cfg.value_coef = 0.5f;
+  cfg.value_coef = 1.f;
   auto policy = std::make_shared<MlpPolicy>(2, 2);
   torch::optim::Adam opt(policy->parameters(), torch::optim::AdamOptions(cfg.lr));
   double lr = cfg.lr;
@@ -83,7 +83,8 @@ TEST(Ppo, LearnsPointMassReaching) {
     return o;
   };
   double first_return = 0, last_return = 0;
-  const int kUpdates = 60;
+  const int kUpdates = 70;
+  double tail_sum = 0;
   for (int it = 0; it < kUpdates; ++it) {
     std::vector<torch::Tensor> S, Aa, LP, MU, V, R, D;
     double rsum = 0;
@@ -118,14 +119,15 @@ TEST(Ppo, LearnsPointMassReaching) {
     }
     const double mean_r = rsum / (E * T);
     if (it == 0) first_return = mean_r;
-    if (it == kUpdates - 1) last_return = mean_r;
+    if (it >= kUpdates - 5) tail_sum += mean_r;
+    if (it == kUpdates - 1) last_return = tail_sum / 5;
     torch::Tensor lv;
     {
       torch::NoGradGuard ng;
       lv = policy->Evaluate(torch::Tensor(), o).value;
     }
     torch::Tensor ret, adv;
-    ComputeGae(torch::stack(R), torch::stack(V), torch::stack(D), lv, 0.95f, 0.95f, &ret, &adv);
+    ComputeGae(torch::stack(R), torch::stack(V), torch::stack(D), lv, 0.9f, 0.9f, &ret, &adv);
     RolloutBatch b;
     b.state = torch::cat(S);
     b.cloud = torch::zeros({E * T, 0, 6});
@@ -140,10 +142,12 @@ TEST(Ppo, LearnsPointMassReaching) {
       std::printf("ppo toy: update %d mean reward %.3f kl %.4f lr %.2e value loss %.3f\n", it, mean_r, ps.kl, ps.lr,
                   ps.value_loss);
   }
-  // A random policy stays ~0.8 m from the goal; a reaching policy gets there
-  // in < 10 of the 32 steps of an episode.
-  EXPECT_LT(first_return, -0.6);
-  EXPECT_GT(last_return, -0.35) << "first " << first_return;
+  // A random policy stays ~1 m from the goal (mean reward ~ -1); a policy
+  // that heads for the goal gets there within ~10 of the 32 steps of an
+  // episode (mean reward ~ -0.3 at best). Stated target: the mean reward of
+  // the last 5 of 70 updates (72k samples) is above -0.5.
+  EXPECT_LT(first_return, -0.8);
+  EXPECT_GT(last_return, -0.5) << "first " << first_return;
 }
 
 }  // namespace

@@ -1,0 +1,179 @@
+// Learner throughput: acting (policy forward over a batch; and the full
+// Trainer::Act with observation assembly), PPO update per sample, CP forward
+// over 44 objects, CP update (one minibatch of 22 objects), each as FLOP/s
+// and as a share of this machine's dense FP32 matmul rate measured in the
+// same run. FLOPs are matmul FLOPs only (2*m*n*k), counted from the layer
+// shapes; backward = weight grads + input grads (none for the first layer,
+// whose input needs no grad).
+//
+// Usage: learner_bench [--config configs/learner_method.json] [--threads 2]
+//                      [--envs 88] [--minibatch 176] [--objects 44]
+//                      [--cp_batch 22] [--reps 3]
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <string>
+
+#include <torch/torch.h>
+
+#include "learner/config.h"
+#include "learner/networks.h"
+#include "learner/ppo.h"
+#include "learner/trainer.h"
+#include "tests/learner/toy_env.h"
+
+using namespace e2eaff::learner;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double Now() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
+
+template <typename F>
+double BestOf(int reps, F f) {
+  double best = 1e30;
+  for (int r = 0; r < reps; ++r) {
+    const double t0 = Now();
+    f();
+    best = std::min(best, Now() - t0);
+  }
+  return best;
+}
+
+double MatmulRate(int n, int reps) {
+  torch::Tensor a = torch::randn({n, n}), b = torch::randn({n, n});
+  torch::mm(a, b);
+  const double t = BestOf(reps, [&] { torch::mm(a, b); });
+  return 2.0 * n * n * n / t;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string config_path = "configs/learner_method.json";
+  int threads = 2, envs = 88, minibatch = 176, objects = 44, cp_batch = 22, reps = 3;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string k = argv[i];
+    const char* v = argv[i + 1];
+    if (k == "--config") config_path = v;
+    else if (k == "--threads") threads = std::atoi(v);
+    else if (k == "--envs") envs = std::atoi(v);
+    else if (k == "--minibatch") minibatch = std::atoi(v);
+    else if (k == "--objects") objects = std::atoi(v);
+    else if (k == "--cp_batch") cp_batch = std::atoi(v);
+    else if (k == "--reps") reps = std::atoi(v);
+    else { std::fprintf(stderr, "unknown flag %s\n", k.c_str()); return 2; }
+  }
+  std::ifstream in(config_path);
+  if (!in) { std::fprintf(stderr, "cannot open %s\n", config_path.c_str()); return 2; }
+  auto cfg_or = LearnerConfig::FromJson(nlohmann::json::parse(in));
+  if (!cfg_or.ok()) { std::fprintf(stderr, "%s\n", std::string(cfg_or.status().message()).c_str()); return 2; }
+  LearnerConfig cfg = *cfg_or;
+  cfg.threads = threads;
+  torch::set_num_threads(threads);
+  torch::manual_seed(1);
+  const int N = cfg.observation.object_points;
+  const int P = N + 2 * cfg.observation.finger_points;
+  const int S = cfg.PolicyStateDim();
+  std::printf("config %s: %d object + %d finger points, backbone %d wide, threads %d\n", config_path.c_str(), N,
+              2 * cfg.observation.finger_points, cfg.actor_critic.point_mlp.back(), threads);
+
+  double peak = 0;
+  for (int n : {1024, 2048}) {
+    const double r = MatmulRate(n, reps);
+    std::printf("dense fp32 matmul n=%d: %.1f GFLOP/s\n", n, r / 1e9);
+    peak = std::max(peak, r);
+  }
+  auto report = [&](const char* what, double flops, double seconds, const char* unit, double units) {
+    std::printf("%-34s %8.3f s  %10.1f %s/s  %7.1f GFLOP/s  %5.1f %% of matmul\n", what, seconds, units / seconds, unit,
+                flops / seconds / 1e9, 100.0 * flops / seconds / peak);
+  };
+
+  // --- acting: policy forward over a batch of envs ---
+  ActorCritic ac(cfg.actor_critic, P, S);
+  const double fwd = ac->ForwardFlopsPerSample();
+  const double first_layer = 2.0 * P * 9 * cfg.actor_critic.point_mlp[0];
+  {
+    torch::NoGradGuard ng;
+    ac->eval();
+    torch::Tensor cloud = torch::randn({envs, P, 6}), state = torch::randn({envs, S});
+    ac->Evaluate(cloud, state);
+    const double t = BestOf(reps, [&] { ac->Evaluate(cloud, state); });
+    report("act: policy forward", fwd * envs, t, "env", envs);
+  }
+  // --- PPO update: one minibatch forward + backward + Adam step ---
+  {
+    torch::optim::Adam opt(ac->parameters(), torch::optim::AdamOptions(3e-4));
+    ac->train();
+    torch::Tensor cloud = torch::randn({minibatch, P, 6}), state = torch::randn({minibatch, S});
+    torch::Tensor act = torch::randn({minibatch, 11});
+    auto step = [&] {
+      PolicyOut o = ac->Evaluate(cloud, state);
+      torch::Tensor loss = -GaussianLogProb(act, o.mean, o.log_std).mean() + o.value.pow(2).mean();
+      opt.zero_grad();
+      loss.backward();
+      torch::nn::utils::clip_grad_norm_(ac->parameters(), 1.0);
+      opt.step();
+    };
+    step();
+    const double t = BestOf(reps, step);
+    report("ppo: minibatch fwd+bwd+adam", (3 * fwd - first_layer) * minibatch, t, "sample", minibatch);
+  }
+  // --- CP forward over `objects` clouds (maps refresh) and CP update ---
+  ContactPredictor cp(cfg.contact_predictor);
+  const double cpf = cp->ForwardFlops(N);
+  {
+    torch::NoGradGuard ng;
+    cp->eval();
+    torch::Tensor pts = torch::cat({torch::rand({objects, N, 3}), (torch::rand({objects, N, 1}) > 0.5).to(torch::kFloat)}, -1);
+    const double t = BestOf(std::min(reps, 2), [&] {
+      for (int b = 0; b < objects; b += cp_batch) cp->forward(pts.narrow(0, b, std::min(cp_batch, objects - b)));
+    });
+    report("cp: forward (maps)", cpf * objects, t, "cloud", objects);
+  }
+  {
+    torch::optim::Adam opt(cp->parameters(), torch::optim::AdamOptions(5e-5).weight_decay(1e-5));
+    cp->train();
+    torch::Tensor pts = torch::cat({torch::rand({cp_batch, N, 3}), (torch::rand({cp_batch, N, 1}) > 0.5).to(torch::kFloat)}, -1);
+    torch::Tensor gt = torch::rand({cp_batch, N});
+    auto step = [&] {
+      torch::Tensor loss = (cp->forward(pts) - gt).pow(2).mean(1).sum();
+      opt.zero_grad();
+      loss.backward();
+      opt.step();
+    };
+    step();
+    const double t = BestOf(std::min(reps, 2), step);
+    // First SA layer input (grouped xyz + features) needs no grad.
+    const auto& sa0 = cfg.contact_predictor.sa[0];
+    const double first = 2.0 * sa0.npoint * sa0.k * 7 * sa0.mlp[0];
+    report("cp: update (22-object minibatch)", (3 * cpf - first) * cp_batch, t, "cloud", cp_batch);
+  }
+  // --- Trainer::Act end to end (assembly + forward + recording) ---
+  {
+    LearnerConfig tc = cfg;
+    tc.ppo.horizon = 1000000;  // never wait
+    const int nobj = std::max(1, envs / 8);
+    auto tr = Trainer::Create(tc, e2eaff::learner::testing::ToyObjects(nobj, std::max(N, 3000)),
+                              e2eaff::learner::testing::ToyFingers(tc.observation.finger_points), {});
+    if (!tr.ok()) { std::fprintf(stderr, "%s\n", std::string(tr.status().message()).c_str()); return 1; }
+    std::vector<e2eaff::learner::testing::ToyEnv> toy(envs);
+    StepBatch b;
+    for (int e = 0; e < envs; ++e) {
+      toy[e].object = e % nobj;
+      EnvStep s;
+      s.slot = e;
+      s.object = e % nobj;
+      s.now = toy[e].State();
+      b.envs.push_back(s);
+    }
+    (*tr)->Act(b).IgnoreError();
+    const double t = BestOf(reps, [&] {
+      auto r = (*tr)->Act(b);
+      for (int e = 0; e < envs; ++e) toy[e].Step(r->actions[e], &b.envs[e]);
+    });
+    report("act: Trainer::Act end to end", fwd * envs, t, "env", envs);
+  }
+  return 0;
+}
