@@ -1,2 +1,7 @@
 # bench: see DESIGN.md "Layout".
+
+# --- geometry (geom branch) ---
+add_subdirectory(geometry)
+
+# --- learner (learner branch) ---
 add_subdirectory(learner)
