@@ -5,4 +5,4 @@
 e2eaff_library(e2eaff_learner
   SOURCES config.cc observation.cc contact_buffer.cc checkpoint_file.cc
           point_ops.cc networks.cc ppo.cc trainer.cc
-  DEPS absl::status absl::statusor absl::strings absl::str_format Eigen3::Eigen nlohmann_json::nlohmann_json torch)
+  DEPS e2eaff_geometry absl::status absl::statusor absl::strings absl::str_format Eigen3::Eigen nlohmann_json::nlohmann_json torch)

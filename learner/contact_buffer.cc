@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "geometry/radius_count.h"
+
 namespace e2eaff::learner {
 
 void ContactBuffer::Add(const ContactRecord& r, const std::string& eviction, std::mt19937_64& rng) {
@@ -22,20 +24,27 @@ void ContactBuffer::Add(const ContactRecord& r, const std::string& eviction, std
 }
 
 std::vector<int32_t> ContactCounts(const PreparedObject& object, const ContactBuffer& buffer, float radius) {
-  const float r2 = radius * radius;
   std::vector<int32_t> counts(object.points.size(), 0);
-  const auto& recs = buffer.records();
-  for (size_t i = 0; i < object.points.size(); ++i) {
-    if (!object.on_target[i]) continue;
-    const Eigen::Vector3f& p = object.points[i];
-    int32_t c = 0;
-    for (const auto& q : recs) {
-      const float dx = p.x() - q.position_in_part.x(), dy = p.y() - q.position_in_part.y(),
-                  dz = p.z() - q.position_in_part.z();
-      if (dx * dx + dy * dy + dz * dz < r2) ++c;
+  if (buffer.size() == 0) return counts;
+  geometry::Points queries, refs;
+  std::vector<size_t> where;
+  for (size_t i = 0; i < object.points.size(); ++i)
+    if (object.on_target[i]) {
+      queries.push_back(object.points[i]);
+      where.push_back(i);
     }
-    counts[i] = c;
+  for (const auto& q : buffer.records()) refs.push_back(q.position_in_part);
+  auto c = geometry::RadiusCounts(queries, refs, radius);
+  if (c.ok()) {
+    for (size_t k = 0; k < where.size(); ++k) counts[where[k]] = (*c)[k];
+    return counts;
   }
+  // Inputs are validated upstream; should the library refuse them anyway,
+  // count by brute force with the same (<=) rule.
+  const float r2 = radius * radius;
+  for (size_t k = 0; k < where.size(); ++k)
+    for (const auto& q : refs)
+      if ((queries[k] - q).squaredNorm() <= r2) counts[where[k]]++;
   return counts;
 }
 

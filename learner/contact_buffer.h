@@ -8,7 +8,8 @@
 // rank-based overwrite, as options). The random choice draws from the
 // generator passed in, so a run is reproducible.
 // DynamicGroundTruth: GT(p) = count(p) / (max count + eps) * mask, count(p) =
-// #{q in buffer : |p - q| < r}, with p the object's prepared points (target
+// #{q in buffer : |p - q| <= r} (geometry::RadiusCounts; Eq. 1 writes < r,
+// which differs only on exact ties), with p the object's prepared points (target
 // points in the part frame). Normalisation per object (Eq. 1) or by the
 // maximum over all objects ("global", the reference).
 // Threading: not synchronised; one caller at a time.
@@ -45,8 +46,8 @@ class ContactBuffer {
   std::vector<ContactRecord> records_;
 };
 
-// Counts of buffer records strictly within r of each target point (0 for
-// fixed points). Brute force O(points * records).
+// Counts of buffer records within r (<=) of each target point (0 for fixed
+// points), via the geometry library's radius grid.
 std::vector<int32_t> ContactCounts(const PreparedObject& object, const ContactBuffer& buffer, float radius);
 
 // GT for every object (same order as objects/buffers).

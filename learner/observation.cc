@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "absl/strings/str_cat.h"
+#include "geometry/fps.h"
 
 namespace e2eaff::learner {
 namespace {
@@ -45,26 +46,10 @@ bool Finite(const Eigen::Vector3f& v) { return v.allFinite(); }
 }  // namespace
 
 std::vector<int32_t> FarthestPointIndices(const geometry::Points& pts, int k) {
-  std::vector<int32_t> out;
-  const int n = static_cast<int>(pts.size());
-  if (k <= 0 || n == 0) return out;
-  k = std::min(k, n);
-  std::vector<float> dist(n, std::numeric_limits<float>::max());
-  int far = 0;
-  for (int s = 0; s < k; ++s) {
-    out.push_back(far);
-    const Eigen::Vector3f c = pts[far];
-    float best = -1.f;
-    int bi = 0;
-    for (int i = 0; i < n; ++i) {
-      const float dx = pts[i].x() - c.x(), dy = pts[i].y() - c.y(), dz = pts[i].z() - c.z();
-      const float d = dx * dx + dy * dy + dz * dz;
-      if (d < dist[i]) dist[i] = d;
-      if (dist[i] > best) { best = dist[i]; bi = i; }
-    }
-    far = bi;
-  }
-  return out;
+  k = std::min<int>(k, static_cast<int>(pts.size()));
+  if (k <= 0) return {};
+  auto r = geometry::FarthestPointSample(pts, k);  // exact, start 0, ties -> lowest index
+  return r.ok() ? *r : std::vector<int32_t>();
 }
 
 absl::StatusOr<PreparedObject> PrepareObject(const geometry::LabeledCloud& cloud,
@@ -79,6 +64,8 @@ absl::StatusOr<PreparedObject> PrepareObject(const geometry::LabeledCloud& cloud
   for (size_t i = 0; i < cloud.points.size(); ++i)
     if (!Finite(cloud.points[i])) return absl::InvalidArgumentError(absl::StrCat("cloud.points[", i, "]: not finite"));
   std::vector<int32_t> idx = FarthestPointIndices(cloud.points, object_points);
+  if (static_cast<int>(idx.size()) != object_points)
+    return absl::InvalidArgumentError("cloud: farthest point sampling failed");
   PreparedObject p;
   for (int32_t i : idx) {
     p.points.push_back(cloud.points[i]);

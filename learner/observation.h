@@ -55,7 +55,8 @@ struct PreparedObject {
   std::vector<float> mask_f;        // on_target as float
 };
 
-// Deterministic O(N*k) farthest point sampling (start 0, ties -> lowest index).
+// Deterministic farthest point sampling (geometry::FarthestPointSample: start
+// 0, ties -> lowest index); empty on invalid input.
 std::vector<int32_t> FarthestPointIndices(const geometry::Points& points, int k);
 
 absl::StatusOr<PreparedObject> PrepareObject(const geometry::LabeledCloud& cloud,

@@ -164,7 +164,7 @@ TEST(DynamicGroundTruth, EqualsBruteForceEq1) {
     for (int o = 0; o < 2; ++o)
       for (int i = 0; i < 300; ++i) {
         double c = 0;
-        for (const auto& q : bufs[o].records()) c += (objs[o].points[i] - q.position_in_part).norm() < 0.1f ? 1 : 0;
+        for (const auto& q : bufs[o].records()) c += (objs[o].points[i] - q.position_in_part).squaredNorm() <= 0.1f * 0.1f ? 1 : 0;
         cnt[o].push_back(objs[o].on_target[i] ? c : 0);
         gmax = std::max(gmax, cnt[o].back());
       }
