@@ -82,6 +82,7 @@ struct PpoConfig {
   bool bootstrap_timeouts = true;  // method.md §12: V(s_T) at timeouts
   bool clip_actions = true;        // returned actions clipped to [-1, 1]
   int act_chunk = 0;               // envs per forward chunk when acting (0 = all)
+  int micro_batch = 0;             // samples per fwd/bwd chunk in an update (0 = whole minibatch)
 };
 
 struct ContactBufferConfig {

@@ -23,7 +23,7 @@ torch::Tensor SharedMlpImpl::forward(torch::Tensor x) {
   for (size_t i = 0; i < linears_.size(); ++i) {
     x = linears_[i]->forward(x);
     if (!norms_.empty()) x = norms_[i]->forward(x);
-    x = torch::relu(x);
+    x = torch::relu_(x);  // in place: neither Linear nor BN backward needs this tensor
   }
   return x;
 }

@@ -59,43 +59,58 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
       const int64_t len = (k == config.minibatches - 1) ? M - begin : mb;
       if (len <= 0) continue;
       torch::Tensor idx = ptensor.narrow(0, begin, len);
-      auto sel = [&](const torch::Tensor& t) { return t.index_select(0, idx).to(device); };
-      torch::Tensor cloud = sel(b.cloud), state = sel(b.state), act = sel(b.actions);
-      torch::Tensor old_logp = sel(b.old_logp), old_mean = sel(b.old_mean);
-      torch::Tensor ret = sel(b.returns), adv = sel(b.advantages);
-      torch::Tensor old_ls = b.old_log_std.to(device);
-      PolicyOut out = policy.Evaluate(cloud, state);
-      torch::Tensor logp = GaussianLogProb(act, out.mean, out.log_std);
-      torch::Tensor ratio = torch::exp(logp - old_logp);
-      torch::Tensor surr = -torch::min(ratio * adv, torch::clamp(ratio, 1 - config.clip, 1 + config.clip) * adv).mean();
-      torch::Tensor vloss = (ret - out.value).pow(2).mean();
-      const double kHalfLog2PiE = 0.5 + 0.5 * std::log(2.0 * M_PI);
-      torch::Tensor entropy = (out.log_std + kHalfLog2PiE).sum();
-      torch::Tensor loss = surr + config.value_coef * vloss - config.entropy_coef * entropy;
-      double kl = 0;
-      {
-        torch::NoGradGuard ng;
-        torch::Tensor ls = out.log_std.detach();
-        torch::Tensor k_t = (ls - old_ls + (torch::exp(2 * old_ls) + (old_mean - out.mean.detach()).pow(2)) /
-                                               (2 * torch::exp(2 * ls)) - 0.5)
-                                .sum(-1)
-                                .mean();
-        kl = k_t.item<double>();
-        stats.clip_fraction += ((ratio.detach() - 1).abs() > config.clip).to(torch::kFloat).mean().item<double>();
+      // Gradient accumulation over micro-batches (same math as one pass over
+      // the minibatch; only the float summation order differs). Losses are
+      // weighted by the micro-batch's share of the minibatch.
+      const int64_t micro = config.micro_batch > 0 ? std::min<int64_t>(config.micro_batch, len) : len;
+      optimizer.zero_grad();
+      double kl = 0, surr_sum = 0, v_sum = 0, ent = 0, clipfrac = 0;
+      for (int64_t m0 = 0; m0 < len; m0 += micro) {
+        const int64_t n = std::min(micro, len - m0);
+        const double share = static_cast<double>(n) / len;
+        torch::Tensor sub = idx.narrow(0, m0, n);
+        auto sel = [&](const torch::Tensor& t) { return t.index_select(0, sub).to(device); };
+        torch::Tensor cloud = sel(b.cloud), state = sel(b.state), act = sel(b.actions);
+        torch::Tensor old_logp = sel(b.old_logp), old_mean = sel(b.old_mean);
+        torch::Tensor ret = sel(b.returns), adv = sel(b.advantages);
+        torch::Tensor old_ls = b.old_log_std.to(device);
+        PolicyOut out = policy.Evaluate(cloud, state);
+        torch::Tensor logp = GaussianLogProb(act, out.mean, out.log_std);
+        torch::Tensor ratio = torch::exp(logp - old_logp);
+        torch::Tensor surr =
+            -torch::min(ratio * adv, torch::clamp(ratio, 1 - config.clip, 1 + config.clip) * adv).mean();
+        torch::Tensor vloss = (ret - out.value).pow(2).mean();
+        const double kHalfLog2PiE = 0.5 + 0.5 * std::log(2.0 * M_PI);
+        torch::Tensor entropy = (out.log_std + kHalfLog2PiE).sum();
+        torch::Tensor loss = (surr + config.value_coef * vloss) * share - config.entropy_coef * entropy * share;
+        {
+          torch::NoGradGuard ng;
+          torch::Tensor ls = out.log_std.detach();
+          torch::Tensor k_t = (ls - old_ls + (torch::exp(2 * old_ls) + (old_mean - out.mean.detach()).pow(2)) /
+                                                 (2 * torch::exp(2 * ls)) - 0.5)
+                                  .sum(-1)
+                                  .mean();
+          kl += k_t.item<double>() * share;
+          clipfrac += ((ratio.detach() - 1).abs() > config.clip).to(torch::kFloat).mean().item<double>() * share;
+        }
+        loss.backward();
+        surr_sum += surr.item<double>() * share;
+        v_sum += vloss.item<double>() * share;
+        ent = entropy.item<double>();
       }
+      // Adaptive lr from this minibatch's KL, applied to this step.
       if (config.adaptive_kl) {
         if (kl > config.kl_high) *lr = std::max(config.lr_min, *lr / config.lr_factor);
         else if (kl < config.kl_low && kl > 0.0) *lr = std::min(config.lr_max, *lr * config.lr_factor);
         for (auto& g : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(*lr);
       }
-      optimizer.zero_grad();
-      loss.backward();
       torch::nn::utils::clip_grad_norm_(policy.parameters(), config.max_grad_norm);
       optimizer.step();
-      stats.policy_loss += surr.item<double>();
-      stats.value_loss += vloss.item<double>();
-      stats.entropy += entropy.item<double>();
+      stats.policy_loss += surr_sum;
+      stats.value_loss += v_sum;
+      stats.entropy += ent;
       stats.kl += kl;
+      stats.clip_fraction += clipfrac;
       stats.minibatch_steps++;
     }
   }

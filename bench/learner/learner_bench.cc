@@ -85,9 +85,13 @@ int main(int argc, char** argv) {
     std::printf("dense fp32 matmul n=%d: %.1f GFLOP/s\n", n, r / 1e9);
     peak = std::max(peak, r);
   }
+  // The machine is shared: the matmul rate is re-measured right after each
+  // item and the share is taken against the better of that and the start.
   auto report = [&](const char* what, double flops, double seconds, const char* unit, double units) {
-    std::printf("%-34s %8.3f s  %10.1f %s/s  %7.1f GFLOP/s  %5.1f %% of matmul\n", what, seconds, units / seconds, unit,
-                flops / seconds / 1e9, 100.0 * flops / seconds / peak);
+    const double ref = std::max(peak, MatmulRate(1024, reps));
+    std::printf("%-36s %8.4f s  %10.1f %s/s  %7.1f GFLOP/s  %5.1f %% of matmul (%.1f)\n", what, seconds,
+                units / seconds, unit, flops / seconds / 1e9, 100.0 * flops / seconds / ref, ref / 1e9);
+    peak = MatmulRate(1024, reps);
   };
 
   // --- acting: policy forward over a batch of envs ---
@@ -101,6 +105,25 @@ int main(int argc, char** argv) {
     ac->Evaluate(cloud, state);
     const double t = BestOf(reps, [&] { ac->Evaluate(cloud, state); });
     report("act: policy forward", fwd * envs, t, "env", envs);
+    for (int chunk : {4, 8, 16}) {
+      if (chunk >= envs) break;
+      const double tc = BestOf(reps, [&] {
+        for (int b = 0; b < envs; b += chunk)
+          ac->Evaluate(cloud.narrow(0, b, std::min(chunk, envs - b)), state.narrow(0, b, std::min(chunk, envs - b)));
+      });
+      const std::string name = "act: policy forward, chunks of " + std::to_string(chunk);
+      report(name.c_str(), fwd * envs, tc, "env", envs);
+    }
+    // Where the time goes: the two point-MLP GEMMs alone at the same shapes.
+    const int64_t M = static_cast<int64_t>(envs) * P;
+    const int w0 = cfg.actor_critic.point_mlp[0], w1 = cfg.actor_critic.point_mlp.back();
+    torch::Tensor x9 = torch::randn({M, 9}), W0 = torch::randn({w0, 9}), h0 = torch::randn({M, w0});
+    torch::Tensor W1 = torch::randn({w1, w0}), b0 = torch::randn({w0}), b1 = torch::randn({w1});
+    const double t0 = BestOf(reps, [&] { torch::addmm(b0, x9, W0.t()); });
+    const double t1 = BestOf(reps, [&] { torch::addmm(b1, h0, W1.t()); });
+    const double tr = BestOf(reps, [&] { torch::relu_(h0); });
+    std::printf("  breakdown: layer 9->%d %.4f s (%.1f GFLOP/s), layer %d->%d %.4f s (%.1f GFLOP/s), one relu pass %.4f s\n",
+                w0, t0, 2.0 * M * 9 * w0 / t0 / 1e9, w0, w1, t1, 2.0 * M * w0 * w1 / t1 / 1e9, tr);
   }
   // --- PPO update: one minibatch forward + backward + Adam step ---
   {
@@ -108,17 +131,28 @@ int main(int argc, char** argv) {
     ac->train();
     torch::Tensor cloud = torch::randn({minibatch, P, 6}), state = torch::randn({minibatch, S});
     torch::Tensor act = torch::randn({minibatch, 11});
-    auto step = [&] {
-      PolicyOut o = ac->Evaluate(cloud, state);
-      torch::Tensor loss = -GaussianLogProb(act, o.mean, o.log_std).mean() + o.value.pow(2).mean();
+    auto step = [&](int micro) {
+      if (micro <= 0) micro = minibatch;
       opt.zero_grad();
-      loss.backward();
+      for (int m0 = 0; m0 < minibatch; m0 += micro) {
+        const int n = std::min(micro, minibatch - m0);
+        PolicyOut o = ac->Evaluate(cloud.narrow(0, m0, n), state.narrow(0, m0, n));
+        torch::Tensor a = act.narrow(0, m0, n);
+        torch::Tensor loss = (-GaussianLogProb(a, o.mean, o.log_std).mean() + o.value.pow(2).mean()) *
+                             (static_cast<double>(n) / minibatch);
+        loss.backward();
+      }
       torch::nn::utils::clip_grad_norm_(ac->parameters(), 1.0);
       opt.step();
     };
-    step();
-    const double t = BestOf(reps, step);
-    report("ppo: minibatch fwd+bwd+adam", (3 * fwd - first_layer) * minibatch, t, "sample", minibatch);
+    for (int micro : {0, 8, 16, 32}) {
+      if (micro >= minibatch) break;
+      step(micro);
+      const double t = BestOf(reps, [&] { step(micro); });
+      const std::string name = micro ? "ppo: minibatch, micro-batches of " + std::to_string(micro)
+                                     : std::string("ppo: minibatch fwd+bwd+adam");
+      report(name.c_str(), (3 * fwd - first_layer) * minibatch, t, "sample", minibatch);
+    }
   }
   // --- CP forward over `objects` clouds (maps refresh) and CP update ---
   ContactPredictor cp(cfg.contact_predictor);
