@@ -81,8 +81,11 @@ struct PpoConfig {
   bool normalize_advantages = true;
   bool bootstrap_timeouts = true;  // method.md §12: V(s_T) at timeouts
   bool clip_actions = true;        // returned actions clipped to [-1, 1]
-  int act_chunk = 0;               // envs per forward chunk when acting (0 = all)
-  int micro_batch = 0;             // samples per fwd/bwd chunk in an update (0 = whole minibatch)
+  // Implementation knobs (not method numbers): cache-sized chunks measured
+  // fastest here (docs/PERFORMANCE_learner.md); results equal up to float
+  // summation order.
+  int act_chunk = 4;               // envs per forward chunk when acting (0 = all)
+  int micro_batch = 8;             // samples per fwd/bwd chunk in an update (0 = whole minibatch)
 };
 
 struct ContactBufferConfig {

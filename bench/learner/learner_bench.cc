@@ -19,6 +19,7 @@
 
 #include "learner/config.h"
 #include "learner/networks.h"
+#include "learner/point_ops.h"
 #include "learner/ppo.h"
 #include "learner/trainer.h"
 #include "tests/learner/toy_env.h"
@@ -165,6 +166,23 @@ int main(int argc, char** argv) {
       for (int b = 0; b < objects; b += cp_batch) cp->forward(pts.narrow(0, b, std::min(cp_batch, objects - b)));
     });
     report("cp: forward (maps)", cpf * objects, t, "cloud", objects);
+  }
+  {
+    // Where the CP time goes: index computations (FPS, ball query, 3-NN) of
+    // one forward over cp_batch clouds, which carry no FLOPs in the count.
+    torch::Tensor xyz = torch::rand({cp_batch, N, 3});
+    const double ti = BestOf(1, [&] {
+      torch::Tensor px = xyz;
+      std::vector<torch::Tensor> levels = {px};
+      for (const auto& sa : cfg.contact_predictor.sa) {
+        torch::Tensor c = Gather(px, FarthestPointSample(px, sa.npoint));
+        BallQuery(px, c, sa.radius, sa.k);
+        px = c.contiguous();
+        levels.push_back(px);
+      }
+      for (size_t l = levels.size() - 1; l >= 1; --l) ThreeNN(levels[l - 1], levels[l]);
+    });
+    std::printf("  cp breakdown: FPS + ball query + 3-NN index work for %d clouds: %.4f s\n", cp_batch, ti);
   }
   {
     torch::optim::Adam opt(cp->parameters(), torch::optim::AdamOptions(5e-5).weight_decay(1e-5));
