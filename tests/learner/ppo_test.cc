@@ -56,6 +56,7 @@ TEST(Ppo, LearnsPointMassReaching) {
   const int E = 64, T = 16, kEpisode = 32;
   PpoConfig cfg;
   cfg.horizon = T;
+  cfg.micro_batch = 0;  // one pass per minibatch: the MLP is tiny
   cfg.minibatches = 4;
   cfg.epochs = 4;
   cfg.lr = 1e-3;

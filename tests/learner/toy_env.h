@@ -116,6 +116,8 @@ inline LearnerConfig TinyConfig() {
   c.ppo.horizon = 4;
   c.ppo.minibatches = 2;
   c.ppo.epochs = 2;
+  c.ppo.act_chunk = 2;  // exercise the chunked paths
+  c.ppo.micro_batch = 4;
   c.cp_training.minibatch_objects = 2;
   c.cp_training.epochs = 1;
   c.cp_training.success_gate = 0.f;
