@@ -623,7 +623,13 @@ struct Trainer::Impl {
     nlohmann::json meta = nlohmann::json::parse(sec.at("meta"), nullptr, false);
     if (fc.is_discarded() || meta.is_discarded()) return absl::DataLossError(absl::StrCat(path, ": bad JSON section"));
     nlohmann::json mine = cfg.ToJson();
-    for (const char* k : {"threads", "device"}) { fc.erase(k); mine.erase(k); }
+    // Settings that may differ on resume: placement, threads, chunking (float
+    // summation order only) and checkpoint retention.
+    for (nlohmann::json* j : {&fc, &mine}) {
+      for (const char* k : {"threads", "device", "checkpoint"}) j->erase(k);
+      if (j->contains("ppo") && (*j)["ppo"].is_object())
+        for (const char* k : {"act_chunk", "micro_batch"}) (*j)["ppo"].erase(k);
+    }
     if (fc != mine) {
       std::string key = "?";
       for (auto it = mine.begin(); it != mine.end(); ++it)

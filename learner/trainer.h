@@ -43,8 +43,10 @@
 // stage). Multi-task: ObjectInfo::task_index one-hot appended to the state.
 // Checkpoints: Save writes everything (networks, optimisers + lrs, buffers,
 // success EMAs, rollout storage, maps, counters, RNG states, config, the
-// catalogue hashes) atomically; Load restores it; a resumed run continues bit
-// for bit on the same thread count. SaveToDirectory / LoadLatest keep the
+// catalogue hashes) atomically; Load restores it (the file's configuration
+// must equal this trainer's except threads, device, ppo.act_chunk,
+// ppo.micro_batch and checkpoint.*; the catalogue hashes must be equal); a
+// resumed run continues bit for bit on the same thread count and chunking. SaveToDirectory / LoadLatest keep the
 // last checkpoint.keep_last files and skip corrupted or truncated ones with a
 // message.
 // Units: metres; frames as in EnvState (world) and contacts (target part).
