@@ -1,0 +1,168 @@
+// The rollout hub: joins workers, assigns environment slots to them, runs the
+// per-worker rollout streams and the synchronous PPO iteration schedule, and
+// batches every worker's environment reports into one PolicyBackend call
+// (SEED RL's central batched inference).
+//
+// Protocol per worker (strict ping-pong): after Join the worker opens the
+// Rollout stream and sends one WorkerStep for its assignment (episode_step 0
+// reports after reset, possibly empty). For every WorkerStep the hub answers
+// with exactly one ServerMessage: Actions for a subset of the worker's slots
+// (the worker steps only those, resets the ones in reset_slot_ids, and reports
+// exactly those), a new Assignment (the worker rebuilds all its environments
+// and reports their resets), or Stop. Slots that have closed `horizon`
+// transitions are held (no action) until the iteration's update has run.
+//
+// Iterations: an iteration ends when every participating slot has closed
+// `horizon` transitions; the hub then calls PolicyBackend::Update(), assigns
+// unassigned slots (e.g. of a worker that died) to workers, and releases the
+// held slots with actions of the new policy. Workers that join mid-iteration
+// get slots at the next boundary. A worker whose stream breaks, that sends an
+// invalid message, or that does not answer within `worker_timeout` is dropped:
+// its slots' partial segments are discarded (PolicyBackend::DropSlot) and the
+// iteration completes with the others.
+//
+// Threading: Join/ServeStream run on gRPC threads; Run() is the single
+// training thread, the only caller of the backend. Thread-safe.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/support/sync_stream.h>
+#include <nlohmann/json.hpp>
+
+#include "absl/status/statusor.h"
+#include "e2eaff/v1/learner.grpc.pb.h"
+#include "server/policy_backend.h"
+#include "server/step_validation.h"
+
+namespace e2eaff::server {
+
+struct SlotSpec {
+  int slot_id = 0;
+  int object_index = 0;
+  std::string object_id;
+  std::string asset_hash;
+  uint64_t seed = 0;
+};
+
+struct HubOptions {
+  v1::Task task = v1::TASK_UNSPECIFIED;
+  std::string env_config_json;  // sent to workers in every Assignment
+  int horizon = 16;
+  int max_slots_per_worker = 1024;
+  std::chrono::milliseconds max_batch_delay{20};
+  std::chrono::milliseconds worker_timeout{60000};
+  // The first iteration starts once this many workers are attached, or once
+  // start_grace has passed with at least one attached.
+  int min_workers_to_start = 1;
+  std::chrono::milliseconds start_grace{10000};
+  StepLimits limits;
+};
+
+struct WorkerSnapshot {
+  std::string id, name, hostname;
+  int slots = 0;
+  double seconds_since_heard = 0;
+  bool attached = false;
+};
+
+struct HubSnapshot {
+  int64_t iteration = 0;
+  int64_t env_steps = 0;
+  std::vector<WorkerSnapshot> workers;
+  int participating_slots = 0;
+};
+
+class RolloutHub {
+ public:
+  RolloutHub(HubOptions options, std::vector<SlotSpec> slots, PolicyBackend* backend);
+  ~RolloutHub();
+
+  // gRPC side.
+  absl::StatusOr<v1::JoinResponse> Join(const v1::JoinRequest& request, const std::string& peer);
+  grpc::Status ServeStream(
+      grpc::ServerContext* ctx,
+      grpc::ServerReaderWriter<v1::ServerMessage, v1::WorkerMessage>* stream);
+
+  // Training side. Runs iterations until `on_iteration` returns false or
+  // RequestStop() is called. `on_iteration` gets each iteration's metrics.
+  absl::Status Run(const std::function<bool(const nlohmann::json&)>& on_iteration);
+  void RequestStop(const std::string& reason);
+
+  HubSnapshot Snapshot() const;
+  void set_start_iteration(int64_t iteration, int64_t env_steps);
+
+ private:
+  enum class SlotState { kUnassigned, kAwaitingReset, kActive, kHeld };
+  struct Slot {
+    SlotSpec spec;
+    SlotState state = SlotState::kUnassigned;
+    std::string worker_id;
+    int closed = 0;            // transitions closed this iteration
+    bool participating = false;
+    bool held_needs_reset = false;
+    v1::EnvStep held;          // last report of a held slot
+  };
+  struct Worker {
+    std::string id, name, hostname;
+    int capacity = 0;
+    std::vector<int> slot_ids;
+    int64_t assignment_version = 0;
+    bool assignment_pending = true;  // send Assignment as the next message
+    bool attached = false;
+    bool awaiting_report = false;    // we answered; the worker owes a report
+    std::optional<v1::WorkerStep> inbox;
+    std::deque<v1::ServerMessage> outbox;
+    std::chrono::steady_clock::time_point last_heard;
+    std::chrono::steady_clock::time_point last_sent;
+    grpc::ServerContext* ctx = nullptr;
+    bool dropped = false;
+    grpc::Status drop_status;
+    int64_t policy_version_sent = 0;
+    std::condition_variable cv;
+  };
+
+  void DropWorkerLocked(Worker& w, grpc::Status why);
+  void AssignSlotsLocked();
+  v1::Assignment MakeAssignmentLocked(const Worker& w) const;
+  bool IterationCompleteLocked() const;
+  absl::Status ProcessInboxesLocked(std::unique_lock<std::mutex>& lock);
+  absl::Status ReleaseHeldLocked(std::unique_lock<std::mutex>& lock);
+  void CheckTimeoutsLocked();
+  void SendLocked(Worker& w, v1::ServerMessage msg);
+  absl::Status ApplyDropsLocked(std::unique_lock<std::mutex>& lock);
+  absl::Status HandleInboxLocked(Worker& w, const v1::WorkerStep& step,
+                                 std::vector<SlotReport>* reports,
+                                 std::vector<int>* resets);
+  void SendActionsLocked(const std::vector<SlotReport>& reports,
+                         const std::vector<std::vector<float>>& actions,
+                         const std::vector<int>& resets);
+  int AttachedWorkersLocked() const;
+
+  HubOptions options_;
+  PolicyBackend* backend_;
+  mutable std::mutex mu_;
+  std::condition_variable hub_cv_;
+  std::map<int, Slot> slots_;
+  std::map<std::string, std::unique_ptr<Worker>> workers_;
+  int64_t next_worker_ = 1;
+  int64_t assignment_counter_ = 0;
+  int64_t iteration_ = 0;
+  int64_t env_steps_ = 0;
+  std::vector<int> pending_drops_;
+  bool stop_ = false;
+  std::string stop_reason_;
+};
+
+}  // namespace e2eaff::server

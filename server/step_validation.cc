@@ -1,0 +1,112 @@
+#include "server/step_validation.h"
+
+#include <cmath>
+#include <string>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+
+namespace e2eaff::server {
+namespace {
+
+absl::Status Bad(int index, const std::string& what) {
+  return absl::InvalidArgumentError(absl::StrCat("envs[", index, "].", what));
+}
+
+absl::Status CheckPose(const v1::Pose& p, const char* name, int index, float max_abs) {
+  const float v[7] = {p.px(), p.py(), p.pz(), p.qw(), p.qx(), p.qy(), p.qz()};
+  const char* comp[7] = {"px", "py", "pz", "qw", "qx", "qy", "qz"};
+  for (int i = 0; i < 7; ++i) {
+    if (!std::isfinite(v[i])) return Bad(index, absl::StrCat(name, ".", comp[i], " is not finite"));
+  }
+  for (int i = 0; i < 3; ++i) {
+    if (std::fabs(v[i]) > max_abs) {
+      return Bad(index, absl::StrCat(name, ".", comp[i], " = ", v[i], " exceeds |", max_abs, "| m"));
+    }
+  }
+  double n2 = 0;
+  for (int i = 3; i < 7; ++i) n2 += double(v[i]) * v[i];
+  if (std::fabs(n2 - 1.0) > 1e-3) {
+    return Bad(index, absl::StrCat(name, " quaternion has norm ", std::sqrt(n2), ", expected 1"));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status ValidateEnvStep(const v1::EnvStep& s, const StepLimits& limits, int index) {
+  if (s.slot_id() < 0) return Bad(index, "slot_id is negative");
+  if (s.episode_step() < 0 || s.episode_step() > limits.max_episode_step) {
+    return Bad(index, absl::StrCat("episode_step = ", s.episode_step(), " outside [0, ",
+                                   limits.max_episode_step, "]"));
+  }
+  if (s.state_size() != limits.state_dim) {
+    return Bad(index, absl::StrCat("state has ", s.state_size(), " values, expected ",
+                                   limits.state_dim));
+  }
+  for (int i = 0; i < s.state_size(); ++i) {
+    if (!std::isfinite(s.state(i))) return Bad(index, absl::StrCat("state[", i, "] is not finite"));
+  }
+  struct NamedPose { const v1::Pose& pose; const char* name; };
+  for (const NamedPose& np : {NamedPose{s.object_pose(), "object_pose"},
+                              NamedPose{s.part_pose(), "part_pose"},
+                              NamedPose{s.hand_pose(), "hand_pose"},
+                              NamedPose{s.finger1_pose(), "finger1_pose"},
+                              NamedPose{s.finger2_pose(), "finger2_pose"}}) {
+    if (auto st = CheckPose(np.pose, np.name, index, limits.max_abs_coordinate_m); !st.ok()) {
+      return st;
+    }
+  }
+  const float scalars[] = {s.root_x(), s.root_y(), s.root_z(), s.hand_tip_x(), s.hand_tip_y(),
+                           s.hand_tip_z(), s.reward(), s.joint_q(), s.joint_qdot()};
+  const char* names[] = {"root_x", "root_y", "root_z", "hand_tip_x", "hand_tip_y",
+                         "hand_tip_z", "reward", "joint_q", "joint_qdot"};
+  for (int i = 0; i < 9; ++i) {
+    if (!std::isfinite(scalars[i])) return Bad(index, absl::StrCat(names[i], " is not finite"));
+    const float limit = (i == 6) ? limits.max_abs_reward : limits.max_abs_coordinate_m;
+    if (std::fabs(scalars[i]) > limit) {
+      return Bad(index, absl::StrCat(names[i], " = ", scalars[i], " exceeds |", limit, "|"));
+    }
+  }
+  if (s.timeout() && !s.done()) return Bad(index, "timeout is set but done is not");
+  const auto& c = s.contacts_in_part();
+  if (c.shape_size() != 0 || c.values_size() != 0) {
+    if (c.shape_size() != 2 || c.shape(1) != 3 || c.shape(0) < 0 ||
+        c.shape(0) > limits.max_contacts) {
+      return Bad(index, absl::StrCat("contacts_in_part.shape must be [n, 3] with n <= ",
+                                     limits.max_contacts, ", got [",
+                                     absl::StrJoin(c.shape(), ", "), "]"));
+    }
+    if (c.values_size() != c.shape(0) * 3) {
+      return Bad(index, absl::StrCat("contacts_in_part has ", c.values_size(),
+                                     " values for shape [", c.shape(0), ", 3]"));
+    }
+    for (int i = 0; i < c.values_size(); ++i) {
+      if (!std::isfinite(c.values(i)) || std::fabs(c.values(i)) > limits.max_abs_coordinate_m) {
+        return Bad(index, absl::StrCat("contacts_in_part.values[", i, "] = ", c.values(i),
+                                       " is not a finite coordinate within |",
+                                       limits.max_abs_coordinate_m, "| m"));
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ValidateFloatArray(const v1::FloatArray& a, const char* field, int rows, int cols) {
+  if (a.shape_size() != 2 || a.shape(0) != rows || a.shape(1) != cols) {
+    return absl::InvalidArgumentError(absl::StrCat(field, ".shape must be [", rows, ", ", cols,
+                                                   "], got [", absl::StrJoin(a.shape(), ", "), "]"));
+  }
+  if (a.values_size() != rows * cols) {
+    return absl::InvalidArgumentError(absl::StrCat(field, " has ", a.values_size(),
+                                                   " values, expected ", rows * cols));
+  }
+  for (int i = 0; i < a.values_size(); ++i) {
+    if (!std::isfinite(a.values(i))) {
+      return absl::InvalidArgumentError(absl::StrCat(field, ".values[", i, "] is not finite"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace e2eaff::server
