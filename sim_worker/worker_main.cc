@@ -1,0 +1,89 @@
+// sim_worker: a stateless simulation worker. Joins the server, fetches the
+// object assets it lacks, steps its environments and streams the results.
+//
+//   sim_worker --server HOST:PORT [--token-file F] [--tls-ca F] [--threads T]
+//              [--max-envs E] [--cache-dir DIR] [--name NAME]
+#include <signal.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <iostream>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+
+#include "e2eaff/version.h"
+#include "rpc/credentials.h"
+#include "sim_worker/sim_env_runner.h"
+#include "sim_worker/worker_client.h"
+
+namespace {
+
+std::string DefaultCacheDir() {
+  if (const char* x = std::getenv("XDG_CACHE_HOME"); x != nullptr && *x) {
+    return std::string(x) + "/e2eaff/assets";
+  }
+  if (const char* h = std::getenv("HOME"); h != nullptr && *h) {
+    return std::string(h) + "/.cache/e2eaff/assets";
+  }
+  return "/tmp/e2eaff-assets";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"e2eaff simulation worker: physics only, no learning state"};
+  e2eaff::sim::WorkerOptions opts;
+  std::string token_file;
+  opts.cache_dir = DefaultCacheDir();
+  char host[256] = {0};
+  gethostname(host, sizeof(host) - 1);
+  opts.name = std::string("sim_worker@") + host + ":" + std::to_string(getpid());
+  app.add_option("--server", opts.server_address, "server address HOST:PORT")
+      ->capture_default_str();
+  app.add_option("--token-file", token_file, "file holding the bearer token");
+  app.add_option("--tls-ca", opts.tls.ca_file, "PEM CA to verify the server (enables TLS)");
+  app.add_option("--tls-target-name", opts.tls.tls_target_name,
+                 "name expected in the server certificate (default: the host)");
+  app.add_option("--threads", opts.threads, "physics threads")->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  app.add_option("--max-envs", opts.max_envs, "most environments this worker takes")
+      ->check(CLI::Range(1, 1024))->capture_default_str();
+  app.add_option("--cache-dir", opts.cache_dir, "asset cache directory")->capture_default_str();
+  app.add_option("--name", opts.name, "name shown in server logs and status");
+  app.set_version_flag("--version", std::string("sim_worker ") + E2EAFF_VERSION);
+  CLI11_PARSE(app, argc, argv);
+
+  if (!token_file.empty()) {
+    auto token = e2eaff::rpc::ReadTokenFile(token_file);
+    if (!token.ok()) {
+      std::cerr << "sim_worker: " << token.status().message() << "\n";
+      return 2;
+    }
+    opts.token = *token;
+  }
+
+  // Signals are handled by a thread that waits for them, so the shutdown path
+  // can take locks and cancel the live RPC.
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+
+  auto runner = e2eaff::sim::MakeSimEnvRunner(opts.threads);
+  e2eaff::sim::WorkerClient client(opts, runner.get());
+  std::thread watcher([&] {
+    int sig = 0;
+    sigwait(&set, &sig);
+    std::cerr << "[" << opts.name << "] signal " << sig << ": shutting down\n";
+    client.Shutdown();
+  });
+  watcher.detach();
+  absl::Status st = client.Run();
+  if (!st.ok()) {
+    std::cerr << "sim_worker: " << st << "\n";
+    return 1;
+  }
+  return 0;
+}
