@@ -4,6 +4,7 @@ e2eaff_library(e2eaff_server
     asset_store.cc
     learner_service.cc
     metrics_log.cc
+    run_config.cc
     rollout_hub.cc
     step_validation.cc
     worker_supervisor.cc
