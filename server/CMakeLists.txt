@@ -1,6 +1,7 @@
 # The learner server: gRPC services, rollout hub, worker supervision.
 e2eaff_library(e2eaff_server
   SOURCES
+    admin_service.cc
     asset_store.cc
     learner_service.cc
     metrics_log.cc
