@@ -1,18 +1,22 @@
 // The seam between the rollout hub (which knows workers, slots and the wire
 // format) and the learner (which knows observations, networks and PPO).
 //
-// Contract: called from the hub's single training thread only. Process() is
-// given one batch of environment reports; for each report with
-// `opens_transition` it returns one action (action_dim floats) in the same
-// order. A report with `closes_transition` carries the reward/done/timeout of
-// the transition the slot opened last. `DropSlot` discards every transition of
-// the slot in the current iteration (a worker died or misbehaved), so no
-// partial segment reaches PPO. Update() runs once every active slot has closed
-// `horizon` transitions.
+// Contract: called from the hub's single training thread only.
+//  - Process() gets one batch of environment reports (already validated) and
+//    returns one Decision per report, in order: an action (action_dim floats)
+//    or "held" — the slot has closed its horizon of transitions for this
+//    iteration and waits for Update().
+//  - ReadyForUpdate() is true once every slot recording this iteration is held.
+//  - Update() runs PPO (and the CP update), returns the iteration's metrics
+//    and, for every held slot, its next action from the new policy.
+//  - DropSlots() discards every transition of those slots in the current
+//    iteration (a worker died or misbehaved), so no partial segment reaches
+//    PPO; a dropped slot id may reappear later as a new slot.
 #pragma once
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -27,8 +31,16 @@ struct SlotReport {
   int slot_id = 0;
   int object_index = 0;  // index into the run's object list
   const v1::EnvStep* step = nullptr;
-  bool closes_transition = false;
-  bool opens_transition = false;
+};
+
+struct Decision {
+  bool acted = false;
+  std::vector<float> action;
+};
+
+struct ReleasedAction {
+  int slot_id = 0;
+  std::vector<float> action;
 };
 
 class PolicyBackend {
@@ -36,10 +48,10 @@ class PolicyBackend {
   virtual ~PolicyBackend() = default;
   virtual int action_dim() const = 0;
   virtual absl::Status Process(const std::vector<SlotReport>& reports,
-                               std::vector<std::vector<float>>* actions) = 0;
-  // PPO (and CP) update; returns the iteration's metrics.
-  virtual absl::StatusOr<nlohmann::json> Update() = 0;
-  virtual void DropSlot(int slot_id) = 0;
+                               std::vector<Decision>* decisions) = 0;
+  virtual bool ReadyForUpdate() const = 0;
+  virtual absl::StatusOr<nlohmann::json> Update(std::vector<ReleasedAction>* released) = 0;
+  virtual void DropSlots(const std::vector<int>& slot_ids) = 0;
   virtual int64_t policy_version() const = 0;
 };
 

@@ -74,13 +74,12 @@ void RolloutHub::DropWorkerLocked(Worker& w, grpc::Status why) {
     auto it = slots_.find(sid);
     if (it == slots_.end()) continue;
     Slot& s = it->second;
-    if (s.participating) pending_drops_.push_back(sid);
+    pending_drops_.push_back(sid);
     s.state = SlotState::kUnassigned;
     s.worker_id.clear();
-    s.participating = false;
-    s.closed = 0;
   }
   w.slot_ids.clear();
+  w.pending.clear();
   if (w.ctx != nullptr) w.ctx->TryCancel();
   w.cv.notify_all();
   hub_cv_.notify_all();
@@ -194,7 +193,7 @@ HubSnapshot RolloutHub::Snapshot() const {
     ws.seconds_since_heard = std::chrono::duration<double>(now - w->last_heard).count();
     snap.workers.push_back(ws);
   }
-  for (const auto& [sid, s] : slots_) snap.participating_slots += s.participating ? 1 : 0;
+  for (const auto& [sid, s] : slots_) snap.assigned_slots += s.worker_id.empty() ? 0 : 1;
   return snap;
 }
 
@@ -214,79 +213,79 @@ v1::Assignment RolloutHub::MakeAssignmentLocked(const Worker& w) const {
   return a;
 }
 
-// Balances slots over the attached workers, keeping existing placements where
-// the fair share allows, and sends a new Assignment to every worker whose set
-// changed. Called only at iteration boundaries, when no worker owes a report.
-void RolloutHub::AssignSlotsLocked() {
+bool RolloutHub::AnyAssignedLocked() const {
+  for (const auto& [sid, s] : slots_) {
+    if (!s.worker_id.empty()) return true;
+  }
+  return false;
+}
+
+// Balances slots over the idle attached workers, keeping existing placements
+// where the fair share allows, and sends a new Assignment to every worker
+// whose set changed (its environments restart; their old slot ids are dropped
+// from the backend so they rejoin as new slots). Returns whether any
+// assignment changed.
+bool RolloutHub::AssignSlotsLocked() {
   std::vector<Worker*> live;
   for (auto& [id, w] : workers_) {
     if (w->attached && !w->dropped && !w->inbox.has_value() && !w->awaiting_report) {
       live.push_back(w.get());
     }
   }
-  if (live.empty()) return;
+  if (live.empty()) return false;
   const int total = static_cast<int>(slots_.size());
   std::vector<int> pool;
   for (auto& [sid, s] : slots_) {
-    if (s.state == SlotState::kUnassigned || workers_.count(s.worker_id) == 0) {
-      s.state = SlotState::kUnassigned;
-      pool.push_back(sid);
-    }
+    if (s.worker_id.empty()) pool.push_back(sid);
   }
   const int share = (total + static_cast<int>(live.size()) - 1) / static_cast<int>(live.size());
   std::set<Worker*> changed;
+  // Only take slots from a worker when another idle worker has none: moving
+  // slots restarts their episodes.
+  const bool someone_empty = std::any_of(live.begin(), live.end(),
+                                         [](Worker* w) { return w->slot_ids.empty(); });
   for (Worker* w : live) {
-    const int keep = std::min<int>({share, w->capacity, static_cast<int>(w->slot_ids.size())});
+    const int keep = someone_empty ? std::min(share, w->capacity) : w->capacity;
     while (static_cast<int>(w->slot_ids.size()) > keep) {
-      int sid = w->slot_ids.back();
+      const int sid = w->slot_ids.back();
       w->slot_ids.pop_back();
-      slots_[sid].state = SlotState::kUnassigned;
       slots_[sid].worker_id.clear();
+      slots_[sid].state = SlotState::kUnassigned;
       pool.push_back(sid);
       changed.insert(w);
     }
   }
+  if (pool.empty() && changed.empty()) return false;
   std::sort(pool.begin(), pool.end());
   size_t next = 0;
-  for (Worker* w : live) {
-    const int want = std::min(share, w->capacity);
-    while (static_cast<int>(w->slot_ids.size()) < want && next < pool.size()) {
-      int sid = pool[next++];
-      w->slot_ids.push_back(sid);
-      slots_[sid].worker_id = w->id;
-      changed.insert(w);
+  // Fill the emptiest workers first, up to the share, then up to capacity.
+  for (int pass = 0; pass < 2 && next < pool.size(); ++pass) {
+    std::sort(live.begin(), live.end(), [](Worker* a, Worker* b) {
+      return a->slot_ids.size() < b->slot_ids.size();
+    });
+    for (Worker* w : live) {
+      const int want = pass == 0 ? std::min(share, w->capacity) : w->capacity;
+      while (static_cast<int>(w->slot_ids.size()) < want && next < pool.size()) {
+        const int sid = pool[next++];
+        w->slot_ids.push_back(sid);
+        slots_[sid].worker_id = w->id;
+        changed.insert(w);
+      }
     }
-  }
-  for (Worker* w : live) {
-    if (w->assignment_pending && !w->slot_ids.empty()) changed.insert(w);
   }
   for (Worker* w : changed) {
     std::sort(w->slot_ids.begin(), w->slot_ids.end());
     w->assignment_version = ++assignment_counter_;
-    w->assignment_pending = false;
+    w->pending.clear();
     for (int sid : w->slot_ids) {
-      Slot& s = slots_[sid];
-      s.state = SlotState::kAwaitingReset;
-      s.closed = 0;
-      s.held_needs_reset = false;
+      slots_[sid].state = SlotState::kFresh;
+      pending_drops_.push_back(sid);  // a restarted environment is a new slot
     }
     v1::ServerMessage msg;
     *msg.mutable_assignment() = MakeAssignmentLocked(*w);
     SendLocked(*w, std::move(msg));
   }
-  for (auto& [sid, s] : slots_) {
-    s.participating = s.state != SlotState::kUnassigned;
-  }
-}
-
-bool RolloutHub::IterationCompleteLocked() const {
-  int participating = 0;
-  for (const auto& [sid, s] : slots_) {
-    if (!s.participating) continue;
-    ++participating;
-    if (s.state != SlotState::kHeld) return false;
-  }
-  return participating > 0;
+  return !changed.empty();
 }
 
 void RolloutHub::CheckTimeoutsLocked() {
@@ -301,136 +300,103 @@ void RolloutHub::CheckTimeoutsLocked() {
   }
 }
 
-absl::Status RolloutHub::ApplyDropsLocked(std::unique_lock<std::mutex>& lock) {
-  if (pending_drops_.empty()) return absl::OkStatus();
+void RolloutHub::ApplyDropsLocked(std::unique_lock<std::mutex>& lock) {
+  if (pending_drops_.empty()) return;
   std::vector<int> drops;
   drops.swap(pending_drops_);
   lock.unlock();
-  for (int sid : drops) backend_->DropSlot(sid);
+  backend_->DropSlots(drops);
   lock.lock();
-  return absl::OkStatus();
 }
 
-absl::Status RolloutHub::HandleInboxLocked(Worker& w, const v1::WorkerStep& step,
-                                           std::vector<SlotReport>* reports,
-                                           std::vector<int>* resets) {
+// Checks the whole message against the worker's slots before anything of it
+// is used; drops the worker (with a status naming the field) when invalid.
+bool RolloutHub::ValidateInboxLocked(Worker& w, const v1::WorkerStep& step) {
   auto reject = [&](grpc::StatusCode code, const std::string& why) {
     DropWorkerLocked(w, grpc::Status(code, why));
-    return absl::OkStatus();
+    return false;
   };
-  if (w.slot_ids.empty() || w.assignment_version == 0) {
-    // Hello (or a worker without slots): it waits for the next boundary.
-    w.awaiting_report = false;
-    return absl::OkStatus();
+  if (w.assignment_version == 0) {
+    if (step.envs_size() != 0) {
+      return reject(grpc::StatusCode::FAILED_PRECONDITION,
+                    "reports environments before any assignment");
+    }
+    return true;  // hello
   }
   if (step.assignment_version() != w.assignment_version) {
     return reject(grpc::StatusCode::FAILED_PRECONDITION,
                   absl::StrCat("assignment_version ", step.assignment_version(),
                                " is stale; current is ", w.assignment_version));
   }
-  if (step.policy_version() != 0 && step.policy_version() != w.policy_version_sent) {
+  std::set<int> expected;
+  bool expects_outcomes = false;
+  for (int sid : w.slot_ids) {
+    const Slot& s = slots_.at(sid);
+    if (s.state == SlotState::kFresh || s.state == SlotState::kInFlight) expected.insert(sid);
+    expects_outcomes |= s.state == SlotState::kInFlight;
+  }
+  if (expects_outcomes && step.policy_version() != w.policy_version_sent) {
     return reject(grpc::StatusCode::FAILED_PRECONDITION,
                   absl::StrCat("policy_version ", step.policy_version(),
                                " does not match the actions sent (", w.policy_version_sent, ")"));
   }
-  std::set<int> owned(w.slot_ids.begin(), w.slot_ids.end());
   std::set<int> seen;
   for (int i = 0; i < step.envs_size(); ++i) {
     const v1::EnvStep& e = step.envs(i);
     if (auto st = ValidateEnvStep(e, options_.limits, i); !st.ok()) {
       return reject(grpc::StatusCode::INVALID_ARGUMENT, std::string(st.message()));
     }
-    if (owned.count(e.slot_id()) == 0) {
+    if (expected.count(e.slot_id()) == 0) {
       return reject(grpc::StatusCode::INVALID_ARGUMENT,
-                    absl::StrCat("envs[", i, "].slot_id ", e.slot_id(), " is not assigned to ", w.id));
+                    absl::StrCat("envs[", i, "].slot_id ", e.slot_id(),
+                                 " was not expected to report (not assigned to ", w.id,
+                                 " or not sent an action)"));
     }
     if (!seen.insert(e.slot_id()).second) {
       return reject(grpc::StatusCode::INVALID_ARGUMENT,
                     absl::StrCat("envs[", i, "].slot_id ", e.slot_id(), " appears twice"));
     }
-    const Slot& s = slots_.at(e.slot_id());
-    if (s.state == SlotState::kHeld) {
+    const SlotState state = slots_.at(e.slot_id()).state;
+    if (state == SlotState::kFresh && e.has_outcome()) {
       return reject(grpc::StatusCode::INVALID_ARGUMENT,
-                    absl::StrCat("envs[", i, "].slot_id ", e.slot_id(), " was not sent an action"));
+                    absl::StrCat("envs[", i, "] is a first report but has_outcome is set"));
     }
-    if (s.state == SlotState::kAwaitingReset && e.episode_step() != 0) {
+    if (state == SlotState::kInFlight && !e.has_outcome()) {
       return reject(grpc::StatusCode::INVALID_ARGUMENT,
-                    absl::StrCat("envs[", i, "] of a reset slot has episode_step ",
-                                 e.episode_step(), ", expected 0"));
-    }
-    if (s.state == SlotState::kActive && e.episode_step() == 0) {
-      return reject(grpc::StatusCode::INVALID_ARGUMENT,
-                    absl::StrCat("envs[", i, "] reports a reset that was not asked for"));
+                    absl::StrCat("envs[", i, "] was sent an action but reports no outcome"));
     }
   }
-  // Every slot that was sent something must report.
-  for (int sid : w.slot_ids) {
-    const Slot& s = slots_.at(sid);
-    if (s.state != SlotState::kHeld && seen.count(sid) == 0) {
-      return reject(grpc::StatusCode::INVALID_ARGUMENT,
-                    absl::StrCat("slot ", sid, " was sent an action but did not report"));
-    }
-  }
-  // Valid: only now does anything touch learning state.
-  for (int i = 0; i < step.envs_size(); ++i) {
-    const v1::EnvStep& e = step.envs(i);
-    Slot& s = slots_.at(e.slot_id());
-    SlotReport r;
-    r.step = &e;
-    r.slot_id = e.slot_id();
-    r.object_index = s.spec.object_index;
-    if (s.state == SlotState::kAwaitingReset) {
-      s.state = SlotState::kActive;
-      r.opens_transition = true;
-    } else {
-      r.closes_transition = true;
-      ++s.closed;
-      ++env_steps_;
-      if (s.closed >= options_.horizon) {
-        s.state = SlotState::kHeld;
-        s.held = e;
-        s.held_needs_reset = e.done();
-      } else if (e.done()) {
-        s.state = SlotState::kAwaitingReset;
-        resets->push_back(e.slot_id());
-      } else {
-        r.opens_transition = true;
+  if (seen.size() != expected.size()) {
+    for (int sid : expected) {
+      if (seen.count(sid) == 0) {
+        return reject(grpc::StatusCode::INVALID_ARGUMENT,
+                      absl::StrCat("slot ", sid, " was sent an action but did not report"));
       }
     }
-    reports->push_back(r);
   }
-  return absl::OkStatus();
+  return true;
 }
 
-void RolloutHub::SendActionsLocked(const std::vector<SlotReport>& reports,
-                                   const std::vector<std::vector<float>>& actions,
-                                   const std::vector<int>& resets) {
-  std::map<std::string, v1::ServerMessage> per_worker;
-  const int64_t version = backend_->policy_version();
+void RolloutHub::FlushPendingLocked() {
   const int dim = backend_->action_dim();
-  size_t k = 0;
-  for (const SlotReport& r : reports) {
-    if (!r.opens_transition) continue;
-    const std::vector<float>& a = actions[k++];
-    const Slot& s = slots_.at(r.slot_id);
-    if (s.worker_id.empty()) continue;  // dropped meanwhile
-    v1::Actions* act = per_worker[s.worker_id].mutable_actions();
-    act->add_slot_ids(r.slot_id);
-    for (float v : a) act->mutable_actions()->add_values(v);
-  }
-  for (int sid : resets) {
-    const Slot& s = slots_.at(sid);
-    if (s.worker_id.empty()) continue;
-    per_worker[s.worker_id].mutable_actions()->add_reset_slot_ids(sid);
-  }
-  for (auto& [wid, msg] : per_worker) {
-    auto it = workers_.find(wid);
-    if (it == workers_.end() || it->second->dropped) continue;
+  const int64_t version = backend_->policy_version();
+  for (auto& [id, w] : workers_) {
+    if (w->dropped || !w->attached || w->awaiting_report || w->inbox.has_value() ||
+        w->pending.empty()) {
+      continue;
+    }
+    v1::ServerMessage msg;
     v1::Actions* act = msg.mutable_actions();
     act->set_policy_version(version);
+    for (auto& [sid, a] : w->pending) {
+      act->add_slot_ids(sid);
+      for (float v : a) act->mutable_actions()->add_values(v);
+      slots_[sid].state = SlotState::kInFlight;
+    }
     act->mutable_actions()->add_shape(act->slot_ids_size());
     act->mutable_actions()->add_shape(dim);
-    SendLocked(*it->second, std::move(msg));
+    w->pending.clear();
+    SendLocked(*w, std::move(msg));
   }
 }
 
@@ -440,65 +406,80 @@ absl::Status RolloutHub::ProcessInboxesLocked(std::unique_lock<std::mutex>& lock
   std::vector<Worker*> owners;
   for (auto& [id, w] : workers_) {
     if (!w->inbox.has_value() || w->dropped) continue;
-    batch.push_back(std::move(*w->inbox));
-    owners.push_back(w.get());
+    v1::WorkerStep step = std::move(*w->inbox);
     w->inbox.reset();
+    if (!ValidateInboxLocked(*w, step)) continue;
+    batch.push_back(std::move(step));
+    owners.push_back(w.get());
   }
   std::vector<SlotReport> reports;
-  std::vector<int> resets;
   for (size_t j = 0; j < batch.size(); ++j) {
-    const size_t before = reports.size();
-    const size_t resets_before = resets.size();
-    if (auto st = HandleInboxLocked(*owners[j], batch[j], &reports, &resets); !st.ok()) return st;
-    if (owners[j]->dropped) {  // rejected: nothing of it may be used
-      reports.resize(before);
-      resets.resize(resets_before);
+    for (const v1::EnvStep& e : batch[j].envs()) {
+      SlotReport r;
+      r.slot_id = e.slot_id();
+      r.object_index = slots_.at(e.slot_id()).spec.object_index;
+      r.step = &e;
+      reports.push_back(r);
+      if (e.has_outcome()) ++env_steps_;
     }
   }
-  if (reports.empty() && resets.empty()) return absl::OkStatus();
-  std::vector<std::vector<float>> actions;
-  lock.unlock();
-  absl::Status st = backend_->Process(reports, &actions);
-  lock.lock();
-  if (!st.ok()) return st;
-  SendActionsLocked(reports, actions, resets);
+  if (!reports.empty()) {
+    ApplyDropsLocked(lock);
+    std::vector<Decision> decisions;
+    lock.unlock();
+    absl::Status st = backend_->Process(reports, &decisions);
+    lock.lock();
+    if (!st.ok()) return st;
+    if (decisions.size() != reports.size()) {
+      return absl::InternalError("backend returned a decision count different from the reports");
+    }
+    for (size_t i = 0; i < reports.size(); ++i) {
+      auto it = slots_.find(reports[i].slot_id);
+      Slot& s = it->second;
+      if (s.worker_id.empty()) continue;  // its worker was dropped meanwhile
+      Worker& w = *workers_.at(s.worker_id);
+      if (decisions[i].acted) {
+        w.pending[s.spec.slot_id] = std::move(decisions[i].action);
+      } else {
+        s.state = SlotState::kHeld;
+      }
+    }
+  }
+  FlushPendingLocked();
   return absl::OkStatus();
 }
 
-absl::Status RolloutHub::ReleaseHeldLocked(std::unique_lock<std::mutex>& lock) {
-  std::vector<v1::EnvStep> held;
-  std::vector<int> held_ids;
-  std::vector<int> resets;
-  for (auto& [sid, s] : slots_) {
-    if (!s.participating || s.state != SlotState::kHeld) continue;
-    s.closed = 0;
-    if (s.held_needs_reset) {
-      s.state = SlotState::kAwaitingReset;
-      s.held_needs_reset = false;
-      resets.push_back(sid);
-    } else {
-      s.state = SlotState::kActive;
-      held.push_back(s.held);
-      held_ids.push_back(sid);
-    }
+absl::Status RolloutHub::UpdateLocked(std::unique_lock<std::mutex>& lock,
+                                      const std::function<bool(const nlohmann::json&)>& on_iteration,
+                                      bool* go_on) {
+  ApplyDropsLocked(lock);
+  std::vector<ReleasedAction> released;
+  lock.unlock();
+  auto metrics = backend_->Update(&released);
+  lock.lock();
+  if (!metrics.ok()) return metrics.status();
+  ++iteration_;
+  const double secs = std::chrono::duration<double>(Clock::now() - iteration_started_).count();
+  nlohmann::json row = *metrics;
+  row["iteration"] = iteration_;
+  row["env_steps"] = env_steps_;
+  row["iteration_seconds"] = secs;
+  row["env_steps_per_s"] = secs > 0 ? (env_steps_ - steps_at_iteration_start_) / secs : 0.0;
+  row["workers"] = AttachedWorkersLocked();
+  row["policy_version"] = backend_->policy_version();
+  for (ReleasedAction& r : released) {
+    auto it = slots_.find(r.slot_id);
+    if (it == slots_.end() || it->second.worker_id.empty()) continue;
+    workers_.at(it->second.worker_id)->pending[r.slot_id] = std::move(r.action);
   }
-  std::vector<SlotReport> reports;
-  for (size_t i = 0; i < held.size(); ++i) {
-    SlotReport r;
-    r.slot_id = held_ids[i];
-    r.object_index = slots_.at(held_ids[i]).spec.object_index;
-    r.step = &held[i];
-    r.opens_transition = true;
-    reports.push_back(r);
-  }
-  std::vector<std::vector<float>> actions;
-  if (!reports.empty()) {
-    lock.unlock();
-    absl::Status st = backend_->Process(reports, &actions);
-    lock.lock();
-    if (!st.ok()) return st;
-  }
-  SendActionsLocked(reports, actions, resets);
+  lock.unlock();
+  *go_on = on_iteration(row);
+  lock.lock();
+  iteration_started_ = Clock::now();
+  steps_at_iteration_start_ = env_steps_;
+  AssignSlotsLocked();
+  ApplyDropsLocked(lock);
+  FlushPendingLocked();
   return absl::OkStatus();
 }
 
@@ -507,59 +488,33 @@ absl::Status RolloutHub::Run(const std::function<bool(const nlohmann::json&)>& o
   const auto wait_start = Clock::now();
   // Wait for the first workers, so the first assignment spreads slots well.
   while (!stop_) {
+    if (auto st = ProcessInboxesLocked(lock); !st.ok()) return st;  // hellos
     const int attached = AttachedWorkersLocked();
     if (attached >= options_.min_workers_to_start) break;
     if (attached > 0 && Clock::now() - wait_start > options_.start_grace) break;
-    hub_cv_.wait_for(lock, std::chrono::milliseconds(100));
+    hub_cv_.wait_for(lock, std::chrono::milliseconds(50));
   }
-  bool have_iteration = false;
-  auto iteration_started = Clock::now();
-  int64_t steps_at_start = env_steps_;
+  iteration_started_ = Clock::now();
+  steps_at_iteration_start_ = env_steps_;
   while (!stop_) {
-    if (auto st = ApplyDropsLocked(lock); !st.ok()) return st;
-    if (!have_iteration) {
-      // No participating slots: start one as soon as a worker is idle.
-      if (auto st = ProcessInboxesLocked(lock); !st.ok()) return st;  // hellos
-      AssignSlotsLocked();
-      have_iteration = std::any_of(slots_.begin(), slots_.end(),
-                                   [](const auto& kv) { return kv.second.participating; });
-      if (!have_iteration) {
-        hub_cv_.wait_for(lock, std::chrono::milliseconds(100));
-        continue;
-      }
-      iteration_started = Clock::now();
-      steps_at_start = env_steps_;
-    }
-    if (IterationCompleteLocked()) {
-      lock.unlock();
-      auto metrics = backend_->Update();
-      lock.lock();
-      if (!metrics.ok()) return metrics.status();
-      ++iteration_;
-      const double secs = std::chrono::duration<double>(Clock::now() - iteration_started).count();
-      nlohmann::json row = *metrics;
-      row["iteration"] = iteration_;
-      row["env_steps"] = env_steps_;
-      row["iteration_seconds"] = secs;
-      row["env_steps_per_s"] = secs > 0 ? (env_steps_ - steps_at_start) / secs : 0.0;
-      row["workers"] = AttachedWorkersLocked();
-      row["policy_version"] = backend_->policy_version();
-      lock.unlock();
-      const bool go_on = on_iteration(row);
-      lock.lock();
+    CheckTimeoutsLocked();
+    ApplyDropsLocked(lock);
+    if (backend_->ReadyForUpdate()) {
+      bool go_on = true;
+      if (auto st = UpdateLocked(lock, on_iteration, &go_on); !st.ok()) return st;
       if (!go_on) break;
-      iteration_started = Clock::now();
-      steps_at_start = env_steps_;
-      if (auto st = ApplyDropsLocked(lock); !st.ok()) return st;
-      AssignSlotsLocked();
-      if (auto st = ReleaseHeldLocked(lock); !st.ok()) return st;
-      have_iteration = std::any_of(slots_.begin(), slots_.end(),
-                                   [](const auto& kv) { return kv.second.participating; });
       continue;
     }
-    if (std::none_of(slots_.begin(), slots_.end(),
-                     [](const auto& kv) { return kv.second.participating; })) {
-      have_iteration = false;  // every participating worker was dropped
+    if (!AnyAssignedLocked()) {
+      // Nothing running (start, or every worker was dropped): assign as soon
+      // as a worker is idle.
+      if (auto st = ProcessInboxesLocked(lock); !st.ok()) return st;
+      if (AssignSlotsLocked()) {
+        iteration_started_ = Clock::now();
+        steps_at_iteration_start_ = env_steps_;
+      }
+      ApplyDropsLocked(lock);
+      hub_cv_.wait_for(lock, std::chrono::milliseconds(50));
       continue;
     }
     // Wait for reports; then give the others up to max_batch_delay to join the batch.
@@ -570,7 +525,6 @@ absl::Status RolloutHub::Run(const std::function<bool(const nlohmann::json&)>& o
       }
       return false;
     });
-    CheckTimeoutsLocked();
     bool any = false;
     for (auto& [id, w] : workers_) any |= w->inbox.has_value();
     if (!any) continue;

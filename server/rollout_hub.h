@@ -4,22 +4,24 @@
 // (SEED RL's central batched inference).
 //
 // Protocol per worker (strict ping-pong): after Join the worker opens the
-// Rollout stream and sends one WorkerStep for its assignment (episode_step 0
-// reports after reset, possibly empty). For every WorkerStep the hub answers
-// with exactly one ServerMessage: Actions for a subset of the worker's slots
-// (the worker steps only those, resets the ones in reset_slot_ids, and reports
-// exactly those), a new Assignment (the worker rebuilds all its environments
-// and reports their resets), or Stop. Slots that have closed `horizon`
-// transitions are held (no action) until the iteration's update has run.
+// Rollout stream and sends one empty WorkerStep (hello). For every WorkerStep
+// the hub answers with exactly one ServerMessage: Actions for a subset of the
+// worker's slots (the worker steps only those, and reports exactly those), a
+// new Assignment (the worker rebuilds all its environments and reports their
+// first observations), or Stop. A slot whose horizon is complete is held (no
+// action) until the iteration's update; its released action then goes out
+// with the worker's next message. Workers reset an environment themselves when
+// its episode ends.
 //
-// Iterations: an iteration ends when every participating slot has closed
-// `horizon` transitions; the hub then calls PolicyBackend::Update(), assigns
-// unassigned slots (e.g. of a worker that died) to workers, and releases the
-// held slots with actions of the new policy. Workers that join mid-iteration
-// get slots at the next boundary. A worker whose stream breaks, that sends an
-// invalid message, or that does not answer within `worker_timeout` is dropped:
-// its slots' partial segments are discarded (PolicyBackend::DropSlot) and the
-// iteration completes with the others.
+// Iterations: the backend decides when every recording slot is held; the hub
+// then calls PolicyBackend::Update(), assigns unassigned slots (e.g. of a
+// worker that died, or to a worker that joined mid-iteration) and sends the
+// released actions. A worker whose stream breaks, that sends an invalid
+// message (it is answered INVALID_ARGUMENT / FAILED_PRECONDITION naming the
+// field), or that does not answer within `worker_timeout` is dropped: its
+// slots' partial segments are discarded (PolicyBackend::DropSlots) and the
+// iteration completes with the others. Nothing of an invalid message reaches
+// the backend.
 //
 // Threading: Join/ServeStream run on gRPC threads; Run() is the single
 // training thread, the only caller of the backend. Thread-safe.
@@ -81,7 +83,7 @@ struct HubSnapshot {
   int64_t iteration = 0;
   int64_t env_steps = 0;
   std::vector<WorkerSnapshot> workers;
-  int participating_slots = 0;
+  int assigned_slots = 0;
 };
 
 class RolloutHub {
@@ -104,26 +106,22 @@ class RolloutHub {
   void set_start_iteration(int64_t iteration, int64_t env_steps);
 
  private:
-  enum class SlotState { kUnassigned, kAwaitingReset, kActive, kHeld };
+  enum class SlotState { kUnassigned, kFresh, kInFlight, kHeld };
   struct Slot {
     SlotSpec spec;
     SlotState state = SlotState::kUnassigned;
     std::string worker_id;
-    int closed = 0;            // transitions closed this iteration
-    bool participating = false;
-    bool held_needs_reset = false;
-    v1::EnvStep held;          // last report of a held slot
   };
   struct Worker {
     std::string id, name, hostname;
     int capacity = 0;
     std::vector<int> slot_ids;
     int64_t assignment_version = 0;
-    bool assignment_pending = true;  // send Assignment as the next message
     bool attached = false;
     bool awaiting_report = false;    // we answered; the worker owes a report
     std::optional<v1::WorkerStep> inbox;
     std::deque<v1::ServerMessage> outbox;
+    std::map<int, std::vector<float>> pending;  // actions not yet sent
     std::chrono::steady_clock::time_point last_heard;
     std::chrono::steady_clock::time_point last_sent;
     grpc::ServerContext* ctx = nullptr;
@@ -134,21 +132,19 @@ class RolloutHub {
   };
 
   void DropWorkerLocked(Worker& w, grpc::Status why);
-  void AssignSlotsLocked();
+  bool AssignSlotsLocked();
   v1::Assignment MakeAssignmentLocked(const Worker& w) const;
-  bool IterationCompleteLocked() const;
-  absl::Status ProcessInboxesLocked(std::unique_lock<std::mutex>& lock);
-  absl::Status ReleaseHeldLocked(std::unique_lock<std::mutex>& lock);
   void CheckTimeoutsLocked();
   void SendLocked(Worker& w, v1::ServerMessage msg);
-  absl::Status ApplyDropsLocked(std::unique_lock<std::mutex>& lock);
-  absl::Status HandleInboxLocked(Worker& w, const v1::WorkerStep& step,
-                                 std::vector<SlotReport>* reports,
-                                 std::vector<int>* resets);
-  void SendActionsLocked(const std::vector<SlotReport>& reports,
-                         const std::vector<std::vector<float>>& actions,
-                         const std::vector<int>& resets);
+  void FlushPendingLocked();
+  void ApplyDropsLocked(std::unique_lock<std::mutex>& lock);
+  bool ValidateInboxLocked(Worker& w, const v1::WorkerStep& step);
+  absl::Status ProcessInboxesLocked(std::unique_lock<std::mutex>& lock);
+  absl::Status UpdateLocked(std::unique_lock<std::mutex>& lock,
+                            const std::function<bool(const nlohmann::json&)>& on_iteration,
+                            bool* go_on);
   int AttachedWorkersLocked() const;
+  bool AnyAssignedLocked() const;
 
   HubOptions options_;
   PolicyBackend* backend_;
@@ -161,6 +157,8 @@ class RolloutHub {
   int64_t iteration_ = 0;
   int64_t env_steps_ = 0;
   std::vector<int> pending_drops_;
+  std::chrono::steady_clock::time_point iteration_started_;
+  int64_t steps_at_iteration_start_ = 0;
   bool stop_ = false;
   std::string stop_reason_;
 };

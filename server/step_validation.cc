@@ -34,42 +34,65 @@ absl::Status CheckPose(const v1::Pose& p, const char* name, int index, float max
 
 }  // namespace
 
+absl::Status ValidateObservation(const v1::EnvObservation& o, const StepLimits& limits,
+                                 int index, const char* name) {
+  const std::string prefix = absl::StrCat(name, ".");
+  if (o.state_size() != limits.state_dim) {
+    return Bad(index, absl::StrCat(prefix, "state has ", o.state_size(), " values, expected ",
+                                   limits.state_dim));
+  }
+  for (int i = 0; i < o.state_size(); ++i) {
+    if (!std::isfinite(o.state(i))) return Bad(index, absl::StrCat(prefix, "state[", i, "] is not finite"));
+  }
+  struct NamedPose { const v1::Pose& pose; const char* name; };
+  for (const NamedPose& np : {NamedPose{o.object_pose(), "object_pose"},
+                              NamedPose{o.part_pose(), "part_pose"},
+                              NamedPose{o.hand_pose(), "hand_pose"},
+                              NamedPose{o.finger1_pose(), "finger1_pose"},
+                              NamedPose{o.finger2_pose(), "finger2_pose"}}) {
+    const std::string pname = prefix + np.name;
+    if (auto st = CheckPose(np.pose, pname.c_str(), index, limits.max_abs_coordinate_m); !st.ok()) {
+      return st;
+    }
+  }
+  const float scalars[] = {o.root_x(), o.root_y(), o.root_z(), o.hand_tip_x(), o.hand_tip_y(),
+                           o.hand_tip_z(), o.joint_q(), o.joint_qdot()};
+  const char* names[] = {"root_x", "root_y", "root_z", "hand_tip_x", "hand_tip_y",
+                         "hand_tip_z", "joint_q", "joint_qdot"};
+  for (int i = 0; i < 8; ++i) {
+    if (!std::isfinite(scalars[i])) return Bad(index, absl::StrCat(prefix, names[i], " is not finite"));
+    if (std::fabs(scalars[i]) > limits.max_abs_coordinate_m) {
+      return Bad(index, absl::StrCat(prefix, names[i], " = ", scalars[i], " exceeds |",
+                                     limits.max_abs_coordinate_m, "|"));
+    }
+  }
+  return absl::OkStatus();
+}
+
 absl::Status ValidateEnvStep(const v1::EnvStep& s, const StepLimits& limits, int index) {
   if (s.slot_id() < 0) return Bad(index, "slot_id is negative");
   if (s.episode_step() < 0 || s.episode_step() > limits.max_episode_step) {
     return Bad(index, absl::StrCat("episode_step = ", s.episode_step(), " outside [0, ",
                                    limits.max_episode_step, "]"));
   }
-  if (s.state_size() != limits.state_dim) {
-    return Bad(index, absl::StrCat("state has ", s.state_size(), " values, expected ",
-                                   limits.state_dim));
-  }
-  for (int i = 0; i < s.state_size(); ++i) {
-    if (!std::isfinite(s.state(i))) return Bad(index, absl::StrCat("state[", i, "] is not finite"));
-  }
-  struct NamedPose { const v1::Pose& pose; const char* name; };
-  for (const NamedPose& np : {NamedPose{s.object_pose(), "object_pose"},
-                              NamedPose{s.part_pose(), "part_pose"},
-                              NamedPose{s.hand_pose(), "hand_pose"},
-                              NamedPose{s.finger1_pose(), "finger1_pose"},
-                              NamedPose{s.finger2_pose(), "finger2_pose"}}) {
-    if (auto st = CheckPose(np.pose, np.name, index, limits.max_abs_coordinate_m); !st.ok()) {
-      return st;
+  if (!s.has_obs()) return Bad(index, "obs is missing");
+  if (auto st = ValidateObservation(s.obs(), limits, index, "obs"); !st.ok()) return st;
+  const auto& c = s.contacts_in_part();
+  if (!s.has_outcome()) {
+    if (s.done() || s.timeout() || s.success() || s.reward() != 0.0f || c.values_size() != 0) {
+      return Bad(index, "carries outcome fields but has_outcome is false");
     }
+    return absl::OkStatus();
   }
-  const float scalars[] = {s.root_x(), s.root_y(), s.root_z(), s.hand_tip_x(), s.hand_tip_y(),
-                           s.hand_tip_z(), s.reward(), s.joint_q(), s.joint_qdot()};
-  const char* names[] = {"root_x", "root_y", "root_z", "hand_tip_x", "hand_tip_y",
-                         "hand_tip_z", "reward", "joint_q", "joint_qdot"};
-  for (int i = 0; i < 9; ++i) {
-    if (!std::isfinite(scalars[i])) return Bad(index, absl::StrCat(names[i], " is not finite"));
-    const float limit = (i == 6) ? limits.max_abs_reward : limits.max_abs_coordinate_m;
-    if (std::fabs(scalars[i]) > limit) {
-      return Bad(index, absl::StrCat(names[i], " = ", scalars[i], " exceeds |", limit, "|"));
-    }
+  if (!std::isfinite(s.reward()) || std::fabs(s.reward()) > limits.max_abs_reward) {
+    return Bad(index, absl::StrCat("reward = ", s.reward(), " is not finite within |",
+                                   limits.max_abs_reward, "|"));
   }
   if (s.timeout() && !s.done()) return Bad(index, "timeout is set but done is not");
-  const auto& c = s.contacts_in_part();
+  if (s.done()) {
+    if (!s.has_terminal()) return Bad(index, "done is set but terminal is missing");
+    if (auto st = ValidateObservation(s.terminal(), limits, index, "terminal"); !st.ok()) return st;
+  }
   if (c.shape_size() != 0 || c.values_size() != 0) {
     if (c.shape_size() != 2 || c.shape(1) != 3 || c.shape(0) < 0 ||
         c.shape(0) > limits.max_contacts) {
