@@ -209,6 +209,8 @@ v1::Assignment RolloutHub::MakeAssignmentLocked(const Worker& w) const {
     es->set_object_id(spec.object_id);
     es->set_asset_hash(spec.asset_hash);
     es->set_seed(spec.seed);
+    es->set_target_link(spec.target_link);
+    es->set_scale(spec.scale);
   }
   return a;
 }

@@ -55,6 +55,8 @@ struct SlotSpec {
   int object_index = 0;
   std::string object_id;
   std::string asset_hash;
+  std::string target_link;
+  float scale = 0;
   uint64_t seed = 0;
 };
 
