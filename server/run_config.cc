@@ -136,6 +136,7 @@ absl::StatusOr<RunConfig> RunConfigFromJson(const nlohmann::json& doc) {
   E2EAFF_RETURN_IF_ERROR(top.Get("seed", &c.seed));
   E2EAFF_RETURN_IF_ERROR(top.Get("replicas", &c.replicas));
   E2EAFF_RETURN_IF_ERROR(top.Section("sim", &c.sim));
+  E2EAFF_RETURN_IF_ERROR(top.Section("clouds", &c.clouds));
   E2EAFF_RETURN_IF_ERROR(top.Section("learner", &c.learner));
   nlohmann::json cat = nlohmann::json::object(), srv = nlohmann::json::object();
   E2EAFF_RETURN_IF_ERROR(top.Section("catalogue", &cat));

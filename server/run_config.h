@@ -45,6 +45,7 @@ struct RunConfig {
   int learner_threads = 2;
   int max_query_points = 16384;
 
+  nlohmann::json clouds = nlohmann::json::object();  // assets::CanonicalCloudConfig
   nlohmann::json sim = nlohmann::json::object();
   nlohmann::json learner = nlohmann::json::object();
   nlohmann::json raw;  // the whole validated document, stored in checkpoints

@@ -1,0 +1,107 @@
+#include "server/affordance_service.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "rpc/credentials.h"
+#include "server/run_config.h"
+
+namespace e2eaff::server {
+
+namespace {
+grpc::Status Invalid(const std::string& what) {
+  return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, what);
+}
+}  // namespace
+
+grpc::Status AffordanceService::Query(grpc::ServerContext*, const v1::QueryRequest* req,
+                                      v1::QueryResponse* resp) {
+  if (req->task() != v1::TASK_UNSPECIFIED && req->task() != task_) {
+    return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                        absl::StrCat("task ", TaskName(req->task()), " is not served here; this server serves ",
+                                     TaskName(task_)));
+  }
+  const v1::FloatArray& pts = req->points();
+  if (pts.shape_size() != 2 || pts.shape(1) != 3) {
+    return Invalid(absl::StrCat("points.shape must be [n, 3], got [", absl::StrJoin(pts.shape(), ", "), "]"));
+  }
+  const int64_t n = pts.shape(0);
+  if (n < 16 || n > max_points_) {
+    return Invalid(absl::StrCat("points: n = ", n, " outside [16, ", max_points_, "]"));
+  }
+  if (pts.values_size() != n * 3) {
+    return Invalid(absl::StrCat("points has ", pts.values_size(), " values for shape [", n, ", 3]"));
+  }
+  geometry::Points points(n);
+  for (int64_t i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      const float v = pts.values(i * 3 + k);
+      if (!std::isfinite(v) || std::fabs(v) > 1e4f) {
+        return Invalid(absl::StrCat("points.values[", i * 3 + k, "] = ", v, " is not a finite coordinate"));
+      }
+      points[i][k] = v;
+    }
+  }
+  std::vector<uint8_t> mask;
+  if (req->target_mask_size() != 0) {
+    if (req->target_mask_size() != n) {
+      return Invalid(absl::StrCat("target_mask has ", req->target_mask_size(), " values for ", n, " points"));
+    }
+    mask.resize(n);
+    bool any = false;
+    for (int64_t i = 0; i < n; ++i) {
+      const float m = req->target_mask(i);
+      if (m != 0.f && m != 1.f) return Invalid(absl::StrCat("target_mask[", i, "] = ", m, " is not 0 or 1"));
+      mask[i] = m != 0.f;
+      any |= mask[i];
+    }
+    if (!any) return Invalid("target_mask marks no point as the target part");
+  }
+  std::lock_guard<std::mutex> lock(*mu_);
+  const int64_t version = trainer_->model_version();
+  if (req->model_version() != 0 && req->model_version() != version) {
+    return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                        absl::StrCat("model_version ", req->model_version(),
+                                     " is not held; the current version is ", version));
+  }
+  auto scores = trainer_->QueryMap(points, mask);
+  if (!scores.ok()) return rpc::ToGrpc(scores.status());
+  resp->set_task(task_);
+  resp->set_model_version(version);
+  for (float s : *scores) resp->add_scores(s);
+  return grpc::Status::OK;
+}
+
+grpc::Status AffordanceService::ObjectMap(grpc::ServerContext*, const v1::ObjectMapRequest* req,
+                                          v1::ObjectMapResponse* resp) {
+  int index = -1;
+  for (size_t i = 0; i < objects_.size(); ++i) {
+    if (objects_[i]->object.id == req->object_id()) index = static_cast<int>(i);
+  }
+  if (index < 0) {
+    return grpc::Status(grpc::StatusCode::NOT_FOUND,
+                        absl::StrCat("object_id '", req->object_id(), "' is not an object of this run"));
+  }
+  std::lock_guard<std::mutex> lock(*mu_);
+  auto map = trainer_->ObjectMap(index);
+  if (!map.ok()) return rpc::ToGrpc(map.status());
+  auto prepared = trainer_->ObjectPoints(index);
+  if (!prepared.ok()) return rpc::ToGrpc(prepared.status());
+  resp->set_object_id(req->object_id());
+  resp->set_task(task_);
+  resp->set_model_version(trainer_->model_version());
+  auto* p = resp->mutable_points();
+  p->add_shape(static_cast<int64_t>(prepared->closed_in_object.size()));
+  p->add_shape(3);
+  for (const auto& v : prepared->closed_in_object) {
+    p->add_values(v.x());
+    p->add_values(v.y());
+    p->add_values(v.z());
+  }
+  for (float m : prepared->mask_f) resp->add_target_mask(m);
+  for (float s : *map) resp->add_scores(s);
+  return grpc::Status::OK;
+}
+
+}  // namespace e2eaff::server

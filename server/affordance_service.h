@@ -1,0 +1,41 @@
+// gRPC front of the Affordance service: per-point contact scores from the
+// contact predictor for any point cloud, and the current map of a catalogue
+// object. Queries need no token (they can be opened to clients without the
+// training token).
+//
+// Contract: every request field is validated (shape [n, 3] with
+// 16 <= n <= max_points, finite coordinates, a mask of n zeros/ones or none,
+// the server's task, model_version 0 or the current one) before the model is
+// touched; errors are INVALID_ARGUMENT / FAILED_PRECONDITION / NOT_FOUND
+// naming the field. Thread-safe: the Trainer is used under `mu`.
+#pragma once
+
+#include <mutex>
+#include <vector>
+
+#include "assets/catalogue.h"
+#include "e2eaff/v1/affordance.grpc.pb.h"
+#include "learner/trainer.h"
+
+namespace e2eaff::server {
+
+class AffordanceService final : public v1::Affordance::Service {
+ public:
+  AffordanceService(learner::Trainer* trainer, std::mutex* mu, v1::Task task, int max_points,
+                    std::vector<const assets::CatalogueObject*> objects)
+      : trainer_(trainer), mu_(mu), task_(task), max_points_(max_points), objects_(std::move(objects)) {}
+
+  grpc::Status Query(grpc::ServerContext* ctx, const v1::QueryRequest* req,
+                     v1::QueryResponse* resp) override;
+  grpc::Status ObjectMap(grpc::ServerContext* ctx, const v1::ObjectMapRequest* req,
+                         v1::ObjectMapResponse* resp) override;
+
+ private:
+  learner::Trainer* trainer_;
+  std::mutex* mu_;
+  v1::Task task_;
+  int max_points_;
+  std::vector<const assets::CatalogueObject*> objects_;
+};
+
+}  // namespace e2eaff::server

@@ -1,0 +1,430 @@
+#include "server/server_app.h"
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <mutex>
+#include <thread>
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "assets/canonical_cloud.h"
+#include "assets/catalogue.h"
+#include "assets/robot_model.h"
+#include "assets/subcategory.h"
+#include "learner/trainer.h"
+#include "rpc/credentials.h"
+#include "server/admin_service.h"
+#include "server/affordance_service.h"
+#include "server/asset_store.h"
+#include "server/learner_service.h"
+#include "server/metrics_log.h"
+#include "server/rollout_hub.h"
+#include "server/run_config.h"
+#include "server/trainer_backend.h"
+#include "server/worker_supervisor.h"
+
+namespace e2eaff::server {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr int kExitBadInput = 2;
+constexpr int kExitFailure = 1;
+
+int Fail(int code, const absl::Status& st) {
+  std::cerr << "e2eaff-server: " << st.message() << "\n";
+  return code;
+}
+
+assets::TaskFamily FamilyOfTask(v1::Task task) {
+  return (task == v1::TASK_CLOSE_DOOR || task == v1::TASK_OPEN_DOOR) ? assets::TaskFamily::kDoor
+                                                                      : assets::TaskFamily::kDrawer;
+}
+
+absl::StatusOr<assets::Catalogue> LoadOrGenerateCatalogue(const RunConfig& cfg) {
+  if (!fs::exists(fs::path(cfg.catalogue_dir) / "catalogue.json") &&
+      !fs::exists(fs::path(cfg.catalogue_dir) / "splits.json") &&
+      !fs::exists(fs::path(cfg.catalogue_dir) / "train.txt")) {
+    std::cerr << "[server] no catalogue at " << cfg.catalogue_dir << ": generating (seed "
+              << cfg.catalogue_seed << ")\n";
+    auto gen = assets::GenerateCatalogue(cfg.catalogue_dir, cfg.catalogue_seed, {},
+                                         [](int done, int total, const std::string&) {
+                                           if (done == total || done % 20 == 0) {
+                                             std::cerr << "[server]   generated " << done << "/"
+                                                       << total << " objects\n";
+                                           }
+                                         });
+    if (!gen.ok()) return gen.status();
+  }
+  auto cat = assets::LoadCatalogue(cfg.catalogue_dir);
+  if (!cat.ok()) return cat.status();
+  for (const auto& p : cat->problems) {
+    std::cerr << "[server] catalogue: skipped " << p.object_dir << ": " << p.reason << "\n";
+  }
+  return cat;
+}
+
+// Everything one run needs about its objects, in object-index order.
+struct RunObjects {
+  std::vector<const assets::CatalogueObject*> objects;
+  std::vector<learner::ObjectInfo> infos;
+  std::vector<std::string> hashes;
+};
+
+absl::StatusOr<RunObjects> SelectObjects(const RunConfig& cfg, const assets::Catalogue& cat) {
+  std::optional<assets::Split> split;
+  if (cfg.train_split != "all") {
+    auto s = assets::ParseSplit(cfg.train_split);
+    if (!s.ok()) return s.status();
+    split = *s;
+  }
+  RunObjects run;
+  run.objects = cat.Select(FamilyOfTask(cfg.task), split);
+  if (cfg.max_objects > 0 && static_cast<int>(run.objects.size()) > cfg.max_objects) {
+    run.objects.resize(cfg.max_objects);
+  }
+  if (run.objects.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat("catalogue '", cfg.catalogue_dir, "' has no ",
+                                                   assets::FamilyName(FamilyOfTask(cfg.task)),
+                                                   " objects in split '", cfg.train_split, "'"));
+  }
+  auto cloud_cfg = assets::CanonicalCloudConfig::FromJson(cfg.clouds);
+  if (!cloud_cfg.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("clouds: ", cloud_cfg.status().message()));
+  }
+  const std::string cache = (fs::path(cfg.catalogue_dir) / ".clouds").string();
+  const auto t0 = std::chrono::steady_clock::now();
+  for (size_t i = 0; i < run.objects.size(); ++i) {
+    const assets::TaskObject& obj = run.objects[i]->object;
+    assets::CloudCacheStatus cs;
+    auto cloud = assets::GetCanonicalCloud(obj, *cloud_cfg, cache, &cs);
+    if (!cloud.ok()) {
+      return absl::Status(cloud.status().code(),
+                          absl::StrCat("canonical cloud of ", obj.id, ": ", cloud.status().message()));
+    }
+    if (!cs.hit) {
+      std::cerr << absl::StrFormat("[server] canonical cloud %zu/%zu (%s) built\n", i + 1,
+                                   run.objects.size(), obj.id);
+    }
+    learner::ObjectInfo info;
+    info.id = obj.id;
+    info.cloud = std::move(*cloud);
+    info.part_in_object_closed = obj.PartInObject(0.0).cast<float>();
+    info.has_handle = obj.has_handle;
+    info.family = FamilyOfTask(cfg.task) == assets::TaskFamily::kDoor ? learner::Family::kDoor
+                                                                       : learner::Family::kDrawer;
+    run.infos.push_back(std::move(info));
+    run.hashes.push_back(absl::StrCat(obj.id, "=", obj.content_hash));
+  }
+  std::cerr << absl::StrFormat("[server] %zu objects ready in %.1f s\n", run.objects.size(),
+                               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  return run;
+}
+
+learner::FingerClouds FingerCloudsOf(const assets::RobotModel& robot) {
+  learner::FingerClouds f;
+  for (const auto& p : robot.finger_cloud[0]) f.finger1.push_back(p.cast<float>());
+  for (const auto& p : robot.finger_cloud[1]) f.finger2.push_back(p.cast<float>());
+  return f;
+}
+
+std::string DefaultWorkerBinary(const std::string& self) {
+  std::error_code ec;
+  fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (ec) exe = fs::absolute(self);
+  // build/server/e2eaff-server -> build/sim_worker/sim_worker; installed: bin/sim_worker.
+  for (const fs::path& candidate : {exe.parent_path() / "sim_worker",
+                                    exe.parent_path().parent_path() / "sim_worker" / "sim_worker"}) {
+    if (fs::exists(candidate)) return candidate.string();
+  }
+  return (exe.parent_path() / "sim_worker").string();
+}
+
+}  // namespace
+
+int RunServer(const ServerFlags& flags) {
+  // ---- configuration
+  nlohmann::json doc = nlohmann::json::object();
+  if (!flags.config_path.empty()) {
+    auto read = ReadJsonFile(flags.config_path);
+    if (!read.ok()) return Fail(kExitBadInput, read.status());
+    doc = *read;
+  }
+  for (const auto& o : flags.overrides) {
+    if (auto st = ApplyOverride(doc, o); !st.ok()) return Fail(kExitBadInput, st);
+  }
+  auto cfg_or = RunConfigFromJson(doc);
+  if (!cfg_or.ok()) return Fail(kExitBadInput, cfg_or.status());
+  RunConfig cfg = std::move(*cfg_or);
+  if (!flags.listen.empty()) cfg.listen = flags.listen;
+  std::string token;
+  if (!flags.token_file.empty()) {
+    auto t = rpc::ReadTokenFile(flags.token_file);
+    if (!t.ok()) return Fail(kExitBadInput, t.status());
+    token = *t;
+  }
+  nlohmann::json learner_json = cfg.learner;
+  learner_json["task"] = cfg.task_name;
+  if (!learner_json.contains("seed")) learner_json["seed"] = cfg.seed;
+  if (!learner_json.contains("threads")) learner_json["threads"] = cfg.learner_threads;
+  auto lcfg = learner::LearnerConfig::FromJson(learner_json);
+  if (!lcfg.ok()) {
+    return Fail(kExitBadInput, absl::InvalidArgumentError(absl::StrCat("learner: ", lcfg.status().message())));
+  }
+  std::error_code ec;
+  fs::create_directories(flags.run_dir, ec);
+  if (ec) return Fail(kExitBadInput, absl::InvalidArgumentError(absl::StrCat("cannot create run dir '", flags.run_dir, "': ", ec.message())));
+  const std::string ckpt_dir = (fs::path(flags.run_dir) / "checkpoints").string();
+  std::ofstream(fs::path(flags.run_dir) / "config.json") << cfg.raw.dump(2) << "\n";
+
+  // ---- objects and learner
+  auto cat = LoadOrGenerateCatalogue(cfg);
+  if (!cat.ok()) return Fail(kExitBadInput, cat.status());
+  auto run = SelectObjects(cfg, *cat);
+  if (!run.ok()) return Fail(kExitBadInput, run.status());
+  const assets::RobotModel robot = assets::MakePandaModel();
+  auto trainer_or = learner::Trainer::Create(*lcfg, run->infos, FingerCloudsOf(robot), run->hashes);
+  if (!trainer_or.ok()) return Fail(kExitFailure, trainer_or.status());
+  std::unique_ptr<learner::Trainer> trainer = std::move(*trainer_or);
+  const std::string resume_from = flags.serve_checkpoint;
+  if (!resume_from.empty()) {
+    if (auto st = trainer->Load(resume_from); !st.ok()) return Fail(kExitBadInput, st);
+    std::cerr << "[server] serving " << resume_from << " (iteration " << trainer->iteration() << ")\n";
+  } else if (fs::exists(ckpt_dir)) {
+    auto loaded = trainer->LoadLatest(ckpt_dir);
+    if (loaded.ok()) {
+      for (const auto& s : loaded->skipped) std::cerr << "[server] skipped checkpoint " << s << "\n";
+      std::cerr << "[server] resumed from " << loaded->path << " (iteration " << trainer->iteration()
+                << ", " << trainer->env_steps() << " env steps)\n";
+    } else if (loaded.status().code() != absl::StatusCode::kNotFound) {
+      return Fail(kExitFailure, loaded.status());
+    } else {
+      std::cerr << "[server] no valid checkpoint in " << ckpt_dir << ": starting fresh\n";
+    }
+  }
+  std::mutex trainer_mu;  // serialises the training thread, queries and admin calls
+
+  // ---- hub, assets, services
+  AssetStore store;
+  std::vector<SlotSpec> slots;
+  for (size_t i = 0; i < run->objects.size(); ++i) {
+    const assets::TaskObject& obj = run->objects[i]->object;
+    store.Add(obj.content_hash, obj.asset_dir);
+    for (int r = 0; r < cfg.replicas; ++r) {
+      SlotSpec s;
+      s.slot_id = static_cast<int>(i) * cfg.replicas + r;
+      s.object_index = static_cast<int>(i);
+      s.object_id = obj.id;
+      s.asset_hash = obj.content_hash;
+      s.target_link = obj.target_link;
+      s.seed = cfg.seed * 1000003ull + static_cast<uint64_t>(s.slot_id);
+      slots.push_back(s);
+    }
+  }
+  HubOptions hub_opts;
+  hub_opts.task = cfg.task;
+  hub_opts.env_config_json = cfg.sim.dump();
+  hub_opts.horizon = lcfg->ppo.horizon;
+  hub_opts.max_batch_delay = std::chrono::milliseconds(cfg.max_batch_delay_ms);
+  hub_opts.worker_timeout = std::chrono::milliseconds(static_cast<int64_t>(cfg.worker_timeout_s * 1000));
+  hub_opts.min_workers_to_start = std::max(cfg.min_workers_to_start, flags.spawn_workers);
+  hub_opts.start_grace = std::chrono::milliseconds(static_cast<int64_t>(cfg.start_grace_s * 1000));
+  LockedTrainerBackend backend(trainer.get(), &trainer_mu);
+  RolloutHub hub(hub_opts, slots, &backend);
+  hub.set_start_iteration(trainer->iteration(), trainer->env_steps());
+
+  std::atomic<bool> stop_requested{false};
+  std::string last_checkpoint;
+  auto checkpoint = [&]() -> absl::StatusOr<std::string> {
+    std::lock_guard<std::mutex> lock(trainer_mu);
+    auto path = trainer->SaveToDirectory(ckpt_dir);
+    if (path.ok()) last_checkpoint = *path;
+    return path;
+  };
+  const auto started = std::chrono::steady_clock::now();
+
+  AdminHooks hooks;
+  hooks.status = [&]() {
+    v1::StatusResponse r;
+    HubSnapshot snap = hub.Snapshot();
+    r.set_task(cfg.task);
+    r.set_mode(flags.serve_checkpoint.empty() ? "train" : "serve");
+    r.set_iteration(snap.iteration);
+    r.set_env_steps(snap.env_steps);
+    r.set_run_dir(flags.run_dir);
+    r.set_uptime_seconds(std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
+    for (const auto& w : snap.workers) {
+      auto* ws = r.add_workers();
+      ws->set_worker_id(w.id);
+      ws->set_worker_name(w.name);
+      ws->set_hostname(w.hostname);
+      ws->set_slots(w.slots);
+      ws->set_seconds_since_heard(w.seconds_since_heard);
+    }
+    std::lock_guard<std::mutex> lock(trainer_mu);
+    r.set_policy_version(trainer->policy_version());
+    r.set_model_version(trainer->model_version());
+    r.set_last_checkpoint(last_checkpoint);
+    const std::vector<float> rates = trainer->ObjectSuccessRates();
+    double sum = 0;
+    for (size_t i = 0; i < run->objects.size(); ++i) {
+      auto* os = r.add_objects();
+      os->set_object_id(run->objects[i]->object.id);
+      os->set_split(assets::SplitName(run->objects[i]->split));
+      os->set_success_rate(i < rates.size() ? rates[i] : 0.f);
+      sum += os->success_rate();
+    }
+    r.set_mean_success_train(run->objects.empty() ? 0.f : static_cast<float>(sum / run->objects.size()));
+    return r;
+  };
+  hooks.checkpoint = [&]() -> absl::StatusOr<v1::CheckpointResponse> {
+    auto path = checkpoint();
+    if (!path.ok()) return path.status();
+    v1::CheckpointResponse r;
+    r.set_path(*path);
+    r.set_iteration(trainer->iteration());
+    return r;
+  };
+  hooks.shutdown = [&](bool) {
+    stop_requested = true;
+    hub.RequestStop("shutdown requested");
+  };
+
+  LearnerService learner_service(&hub, &store, token);
+  AdminService admin_service(hooks, token);
+  AffordanceService affordance_service(trainer.get(), &trainer_mu, cfg.task, cfg.max_query_points,
+                                       run->objects);
+  auto creds = rpc::MakeServerCredentials({flags.tls_cert, flags.tls_key});
+  if (!creds.ok()) return Fail(kExitBadInput, creds.status());
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  int bound_port = 0;
+  builder.AddListeningPort(cfg.listen, *creds, &bound_port);
+  builder.SetMaxReceiveMessageSize(16 << 20);
+  builder.SetMaxSendMessageSize(64 << 20);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 1000);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PING_STRIKES, 0);
+  if (flags.serve_checkpoint.empty()) builder.RegisterService(&learner_service);
+  builder.RegisterService(&admin_service);
+  builder.RegisterService(&affordance_service);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  if (!server || bound_port == 0) {
+    return Fail(kExitBadInput, absl::UnavailableError(absl::StrCat("cannot listen on '", cfg.listen, "'")));
+  }
+  std::cerr << "[server] listening on " << cfg.listen << (flags.tls_cert.empty() ? "" : " (TLS)")
+            << (token.empty() ? "" : " (token required)") << "; task " << cfg.task_name << ", "
+            << run->objects.size() << " objects x " << cfg.replicas << " replicas\n";
+
+  // ---- signals: a thread waits for them so the stop path can take locks
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  std::atomic<bool> exiting{false};
+  std::thread signal_thread([&] {
+    int sig = 0;
+    sigwait(&set, &sig);
+    if (exiting) return;
+    std::cerr << "[server] signal " << sig << ": stopping after a checkpoint\n";
+    stop_requested = true;
+    hub.RequestStop("server stopping");
+  });
+
+  int exit_code = 0;
+  if (!flags.serve_checkpoint.empty()) {
+    while (!stop_requested) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  } else {
+    std::unique_ptr<WorkerSupervisor> supervisor;
+    if (flags.spawn_workers > 0) {
+      const std::string worker_bin = flags.worker_binary.empty() ? DefaultWorkerBinary(flags.self_path)
+                                                                 : flags.worker_binary;
+      std::vector<std::vector<std::string>> argvs;
+      for (int i = 0; i < flags.spawn_workers; ++i) {
+        std::vector<std::string> argv = {worker_bin, "--server", absl::StrCat("127.0.0.1:", bound_port),
+                                         "--threads", std::to_string(cfg.worker_threads),
+                                         "--max-envs", std::to_string(cfg.envs_per_worker),
+                                         "--name", absl::StrCat("local-", i),
+                                         "--cache-dir", (fs::path(flags.run_dir) / "worker-cache").string()};
+        if (!flags.token_file.empty()) {
+          argv.push_back("--token-file");
+          argv.push_back(flags.token_file);
+        }
+        if (!flags.tls_cert.empty()) {
+          argv.push_back("--tls-ca");
+          argv.push_back(flags.tls_cert);
+          argv.push_back("--tls-target-name");
+          argv.push_back("localhost");
+        }
+        argvs.push_back(argv);
+      }
+      supervisor = std::make_unique<WorkerSupervisor>(argvs);
+      if (auto st = supervisor->Start(); !st.ok()) return Fail(kExitBadInput, st);
+      std::cerr << "[server] started " << flags.spawn_workers << " local workers (" << worker_bin << ")\n";
+    }
+    MetricsLog metrics;
+    if (auto st = metrics.Open((fs::path(flags.run_dir) / "metrics.jsonl").string()); !st.ok()) {
+      return Fail(kExitFailure, st);
+    }
+    double first_success = -1, last_success = 0;
+    auto on_iteration = [&](const nlohmann::json& row_in) {
+      nlohmann::json row = row_in;
+      row["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+      row["time"] = static_cast<int64_t>(std::time(nullptr));
+      const double success = row.value("mean_success_train", 0.0);
+      if (first_success < 0) first_success = success;
+      last_success = success;
+      if (auto st = metrics.Append(row); !st.ok()) std::cerr << "[server] " << st.message() << "\n";
+      std::cerr << FormatProgressLine(row) << "\n";
+      const int64_t it = row.value("iteration", int64_t{0});
+      if (it % cfg.checkpoint_every == 0) {
+        auto path = checkpoint();
+        if (!path.ok()) std::cerr << "[server] checkpoint failed: " << path.status().message() << "\n";
+      }
+      if (cfg.max_iterations > 0 && it >= cfg.max_iterations) return false;
+      if (cfg.time_budget_s > 0 && row.value("wall_seconds", 0.0) >= cfg.time_budget_s) return false;
+      return !stop_requested.load();
+    };
+    absl::Status st = hub.Run(on_iteration);
+    if (!st.ok()) {
+      std::cerr << "[server] training stopped: " << st.message() << "\n";
+      exit_code = kExitFailure;
+    }
+    hub.RequestStop("training finished");
+    auto path = checkpoint();
+    if (path.ok()) {
+      std::cerr << "[server] checkpoint " << *path << "\n";
+    } else {
+      std::cerr << "[server] final checkpoint failed: " << path.status().message() << "\n";
+      exit_code = kExitFailure;
+    }
+    if (supervisor) supervisor->Stop();
+    std::cout << absl::StrFormat(
+                     "training-object success rate: %.3f (first iteration %.3f) after %d iterations, "
+                     "%lld env steps, %.0f s\n",
+                     last_success, std::max(first_success, 0.0), static_cast<int>(trainer->iteration()),
+                     static_cast<long long>(trainer->env_steps()),
+                     std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count())
+              << std::flush;
+  }
+  server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  exiting = true;
+  pthread_kill(signal_thread.native_handle(), SIGTERM);
+  signal_thread.join();
+  return exit_code;
+}
+
+}  // namespace e2eaff::server

@@ -1,0 +1,30 @@
+// The e2eaff-server process: configuration, catalogue and clouds, the
+// learner, the gRPC services, local workers, the training loop, checkpoints.
+//
+// Contract: RunServer returns the process exit code (0 after a clean stop,
+// 2 for bad configuration or input, 1 for other failures) and prints every
+// error with what was wrong. SIGTERM / SIGINT / Admin.Shutdown stop training
+// at the next safe point, write a checkpoint and exit 0.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace e2eaff::server {
+
+struct ServerFlags {
+  std::string config_path;
+  std::string run_dir = "runs/default";
+  std::string listen;  // overrides server.listen when set
+  std::string token_file;
+  std::string tls_cert, tls_key;
+  int spawn_workers = 0;
+  std::string serve_checkpoint;  // serve-only mode
+  std::vector<std::string> overrides;  // "path=value"
+  std::string worker_binary;  // default: sim_worker beside this executable
+  std::string self_path;      // argv[0]
+};
+
+int RunServer(const ServerFlags& flags);
+
+}  // namespace e2eaff::server

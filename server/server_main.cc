@@ -1,0 +1,25 @@
+// e2eaff-server: the learner server. See server/server_app.h and README.md.
+#include <CLI/CLI.hpp>
+
+#include "e2eaff/version.h"
+#include "server/server_app.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"e2eaff learner server: trains the contact predictor and the policy, serves affordance maps"};
+  e2eaff::server::ServerFlags f;
+  f.self_path = argv[0];
+  app.add_option("--config", f.config_path, "run configuration (JSON, see configs/)");
+  app.add_option("--run-dir", f.run_dir, "run directory: checkpoints, metrics, logs")->capture_default_str();
+  app.add_option("--listen", f.listen, "listen address (default from config: 127.0.0.1:50051)");
+  app.add_option("--token-file", f.token_file, "bearer token required for Learner and Admin calls");
+  app.add_option("--tls-cert", f.tls_cert, "PEM certificate chain (enables TLS)");
+  app.add_option("--tls-key", f.tls_key, "PEM private key");
+  app.add_option("--spawn-workers", f.spawn_workers, "launch and supervise N local sim_worker processes")
+      ->check(CLI::Range(0, 64));
+  app.add_option("--worker-binary", f.worker_binary, "sim_worker executable for --spawn-workers");
+  app.add_option("--serve", f.serve_checkpoint, "serve affordance queries from CHECKPOINT, no training");
+  app.add_option("--set", f.overrides, "override a config value: path=value (repeatable)");
+  app.set_version_flag("--version", std::string("e2eaff-server ") + E2EAFF_VERSION);
+  CLI11_PARSE(app, argc, argv);
+  return e2eaff::server::RunServer(f);
+}
