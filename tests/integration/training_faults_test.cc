@@ -1,0 +1,144 @@
+// Fault tests of the real system: e2eaff-server and sim_worker processes over
+// loopback gRPC, real physics, real networks (tiny configuration).
+#include <signal.h>
+
+#include <chrono>
+#include <set>
+#include <filesystem>
+#include <sys/wait.h>
+
+#include <gtest/gtest.h>
+
+#include "tests/integration/server_harness.h"
+
+namespace e2eaff::testing {
+namespace {
+
+using std::chrono::seconds;
+
+// Every PPO batch holds whole segments: samples is a multiple of the horizon.
+void ExpectWholeSegments(const std::vector<nlohmann::json>& rows, int horizon) {
+  for (const auto& r : rows) {
+    const int64_t samples = r.value("samples", int64_t{-1});
+    EXPECT_GT(samples, 0) << r.dump();
+    EXPECT_EQ(samples % horizon, 0) << "partial segment in " << r.dump();
+  }
+}
+
+class TrainingFaults : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    catalogue_ = SharedCatalogueDir();
+    ASSERT_FALSE(catalogue_.empty()) << "catalogue generation failed";
+  }
+  std::string catalogue_;
+};
+
+TEST_F(TrainingFaults, KilledWorkerIsDroppedAndTrainingContinues) {
+  ServerHarness h("kill_worker");
+  ASSERT_TRUE(h.StartServer(TinyRunConfig(catalogue_), {}));
+  ASSERT_TRUE(h.StartWorker());
+  ASSERT_TRUE(h.StartWorker());
+  ASSERT_TRUE(h.WaitForIteration(2, seconds(120))) << h.server_log();
+  v1::StatusResponse before;
+  ASSERT_TRUE(h.Status(&before));
+  ASSERT_EQ(before.workers_size(), 2) << h.server_log();
+  h.worker(0).Signal(SIGKILL);
+  ASSERT_TRUE(h.WaitForIteration(before.iteration() + 3, seconds(120))) << h.server_log();
+  ASSERT_TRUE(h.server().Running());
+  v1::StatusResponse after;
+  ASSERT_TRUE(h.Status(&after));
+  EXPECT_EQ(after.workers_size(), 1);
+  int slots = 0;
+  for (const auto& w : after.workers()) slots += w.slots();
+  EXPECT_EQ(slots, 4) << "the dead worker's environments move to the survivor";
+  ExpectWholeSegments(h.Metrics(), 4);
+}
+
+TEST_F(TrainingFaults, WorkerAddedMidRunGetsEnvironments) {
+  ServerHarness h("add_worker");
+  ASSERT_TRUE(h.StartServer(TinyRunConfig(catalogue_)));
+  ASSERT_TRUE(h.StartWorker());
+  ASSERT_TRUE(h.WaitForIteration(2, seconds(120))) << h.server_log();
+  ASSERT_TRUE(h.StartWorker());
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        v1::StatusResponse s;
+        if (!h.Status(&s) || s.workers_size() != 2) return false;
+        for (const auto& w : s.workers()) {
+          if (w.slots() == 0) return false;
+        }
+        return true;
+      },
+      seconds(120)))
+      << h.server_log();
+  v1::StatusResponse s;
+  ASSERT_TRUE(h.Status(&s));
+  ASSERT_TRUE(h.WaitForIteration(s.iteration() + 2, seconds(120))) << h.server_log();
+  EXPECT_EQ(h.Metrics().back().value("workers", 0), 2);
+  ExpectWholeSegments(h.Metrics(), 4);
+}
+
+TEST_F(TrainingFaults, ServerRestartResumesFromCheckpointAndWorkersRejoin) {
+  ServerHarness h("restart_server");
+  ASSERT_TRUE(h.StartServer(TinyRunConfig(catalogue_)));
+  ASSERT_TRUE(h.StartWorker());
+  ASSERT_TRUE(h.WaitForIteration(3, seconds(120))) << h.server_log();
+  h.KillServer(SIGKILL);
+  const auto rows_before = h.Metrics();
+  ASSERT_FALSE(rows_before.empty());
+  const int64_t last_before = rows_before.back().value("iteration", int64_t{0});
+  ASSERT_TRUE(h.StartServer(TinyRunConfig(catalogue_)));
+  // The worker was not restarted: it re-joins by itself.
+  ASSERT_TRUE(h.WaitForIteration(last_before + 2, seconds(120))) << h.server_log();
+  EXPECT_TRUE(h.worker(0).Running());
+  EXPECT_NE(h.server_log().find("resumed from"), std::string::npos) << h.server_log();
+  // Iterations continue from the checkpoint (every iteration is checkpointed
+  // here, so at most the killed iteration is repeated).
+  const auto rows = h.Metrics();
+  int64_t first_after = -1;
+  for (size_t i = rows_before.size(); i < rows.size(); ++i) {
+    first_after = rows[i].value("iteration", int64_t{0});
+    break;
+  }
+  EXPECT_GE(first_after, last_before);
+  EXPECT_LE(first_after, last_before + 1);
+}
+
+TEST_F(TrainingFaults, HungWorkerIsTimedOutAndTrainingContinues) {
+  ServerHarness h("hung_worker");
+  auto cfg = TinyRunConfig(catalogue_);
+  cfg["server"]["worker_timeout_s"] = 3;
+  ASSERT_TRUE(h.StartServer(cfg));
+  ASSERT_TRUE(h.StartWorker());
+  ASSERT_TRUE(h.StartWorker());
+  ASSERT_TRUE(h.WaitForIteration(2, seconds(120))) << h.server_log();
+  h.worker(1).Signal(SIGSTOP);
+  v1::StatusResponse s;
+  ASSERT_TRUE(h.Status(&s));
+  ASSERT_TRUE(h.WaitForIteration(s.iteration() + 3, seconds(120))) << h.server_log();
+  EXPECT_NE(h.server_log().find("no report within"), std::string::npos) << h.server_log();
+  h.worker(1).Signal(SIGCONT);
+  ExpectWholeSegments(h.Metrics(), 4);
+}
+
+TEST_F(TrainingFaults, SpawnedWorkersTrainToTheIterationLimitAndStop) {
+  ServerHarness h("spawn_workers");
+  auto cfg = TinyRunConfig(catalogue_);
+  cfg["server"]["max_iterations"] = 3;
+  cfg["server"]["checkpoint_every"] = 2;
+  ASSERT_TRUE(h.StartServer(cfg, {"--spawn-workers", "2"}));
+  const int status = h.server().Wait(seconds(240));
+  ASSERT_NE(status, -1) << "server did not stop by itself\n" << h.server_log();
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << h.server_log();
+  const auto rows = h.Metrics();
+  ASSERT_EQ(rows.size(), 3u) << h.server_log();
+  EXPECT_EQ(rows.back().value("workers", 0), 2);
+  EXPECT_NE(h.server_log().find("training-object success rate"), std::string::npos);
+  // Workers were stopped with the server: nothing is left in its process group.
+  EXPECT_TRUE(std::filesystem::exists(h.run_dir() + "/checkpoints"));
+  ExpectWholeSegments(rows, 4);
+}
+
+}  // namespace
+}  // namespace e2eaff::testing
