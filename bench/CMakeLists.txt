@@ -1,4 +1,6 @@
-# bench: see DESIGN.md "Layout".
-
-# --- geometry (geom branch) ---
-add_subdirectory(geometry)
+# Benchmarks: each prints measured figures (recorded in docs/PERFORMANCE.md).
+foreach(area geometry assets sim learner server)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
+    add_subdirectory(${area})
+  endif()
+endforeach()
