@@ -13,3 +13,9 @@ e2eaff_library(e2eaff_assets
   DEPS e2eaff_geometry urdfdom::urdfdom_model absl::status absl::statusor absl::strings
        nlohmann_json::nlohmann_json Eigen3::Eigen
   PRIVATE_DEPS OpenSSL::Crypto)
+
+# --- robot model (sim engineer) ---------------------------------------------
+e2eaff_library(e2eaff_robot_model
+  SOURCES robot_model.cc
+  DEPS Eigen3::Eigen)
+# --- end robot model ---------------------------------------------------------
