@@ -2,12 +2,18 @@
 e2eaff_library(e2eaff_server
   SOURCES
     admin_service.cc
+    affordance_service.cc
     asset_store.cc
     learner_service.cc
     metrics_log.cc
-    run_config.cc
     rollout_hub.cc
+    run_config.cc
+    server_app.cc
     step_validation.cc
+    trainer_backend.cc
     worker_supervisor.cc
-  DEPS e2eaff_rpc e2eaff_proto nlohmann_json::nlohmann_json
+  DEPS e2eaff_rpc e2eaff_proto e2eaff_learner e2eaff_assets e2eaff_robot_model
+       gRPC::grpc++_reflection nlohmann_json::nlohmann_json
        absl::status absl::statusor absl::strings absl::str_format Threads::Threads)
+
+e2eaff_executable(e2eaff-server SOURCES server_main.cc DEPS e2eaff_server CLI11::CLI11)

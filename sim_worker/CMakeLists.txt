@@ -24,3 +24,9 @@ e2eaff_executable(e2eaff-sim
 # includes Simbody.h with -DNDEBUG gets inline State code that crashes inside
 # the library (ODR violation). Compile the Simbody translation unit without it.
 set_source_files_properties(env.cc PROPERTIES COMPILE_OPTIONS "-UNDEBUG")
+
+# The worker executable: the network loop around the environments.
+e2eaff_library(e2eaff_worker
+  SOURCES asset_cache.cc worker_client.cc sim_env_runner.cc
+  DEPS e2eaff_sim e2eaff_assets e2eaff_rpc e2eaff_proto)
+e2eaff_executable(sim_worker SOURCES worker_main.cc DEPS e2eaff_worker CLI11::CLI11)

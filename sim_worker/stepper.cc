@@ -46,12 +46,13 @@ int Stepper::action_dim() const { return envs_.front()->action_dim(); }
 void Stepper::RunJobs() {
   const int dim = action_dim();
   for (;;) {
-    const int i = next_.fetch_add(1);
-    if (i >= size()) break;
-    StepResult& r = (*results_)[i];
+    const int k = next_.fetch_add(1);
+    if (k >= jobs_) break;
+    const int i = indices_ != nullptr ? (*indices_)[k] : k;
+    StepResult& r = (*results_)[k];
     r.next_episode.reset();
-    statuses_[i] = envs_[i]->Step(actions_->data() + static_cast<size_t>(i) * dim, dim, &r);
-    if (statuses_[i].ok() && r.done && options_.auto_reset) r.next_episode = envs_[i]->Reset();
+    statuses_[k] = envs_[i]->Step(actions_->data() + static_cast<size_t>(k) * dim, dim, &r);
+    if (statuses_[k].ok() && r.done && options_.auto_reset) r.next_episode = envs_[i]->Reset();
   }
 }
 
@@ -73,13 +74,34 @@ void Stepper::Worker() {
 }
 
 absl::Status Stepper::Step(const std::vector<double>& actions, std::vector<StepResult>* results) {
+  return Run(nullptr, size(), actions, results);
+}
+
+absl::Status Stepper::StepSome(const std::vector<int>& envs, const std::vector<double>& actions,
+                               std::vector<StepResult>* results) {
+  std::vector<bool> seen(size(), false);
+  for (int i : envs) {
+    if (i < 0 || i >= size()) {
+      return absl::InvalidArgumentError(absl::StrCat("Stepper::StepSome: env index ", i, " outside [0, ", size(), ")"));
+    }
+    if (seen[i]) return absl::InvalidArgumentError(absl::StrCat("Stepper::StepSome: env ", i, " given twice"));
+    seen[i] = true;
+  }
+  return Run(&envs, static_cast<int>(envs.size()), actions, results);
+}
+
+absl::Status Stepper::Run(const std::vector<int>* indices, int jobs, const std::vector<double>& actions,
+                          std::vector<StepResult>* results) {
   if (results == nullptr) return absl::InvalidArgumentError("Stepper::Step: results is null");
-  const size_t want = static_cast<size_t>(size()) * action_dim();
+  const size_t want = static_cast<size_t>(jobs) * action_dim();
   if (actions.size() != want)
-    return absl::InvalidArgumentError(absl::StrCat("Stepper::Step: actions must hold ", size(), " x ", action_dim(), " = ", want, " values, got ", actions.size()));
-  results->resize(size());
+    return absl::InvalidArgumentError(absl::StrCat("Stepper::Step: actions must hold ", jobs, " x ", action_dim(), " = ", want, " values, got ", actions.size()));
+  results->resize(jobs);
+  statuses_.assign(jobs, absl::OkStatus());
   actions_ = &actions;
   results_ = results;
+  indices_ = indices;
+  jobs_ = jobs;
   next_.store(0);
   {
     std::lock_guard<std::mutex> l(mu_);
@@ -92,9 +114,12 @@ absl::Status Stepper::Step(const std::vector<double>& actions, std::vector<StepR
     std::unique_lock<std::mutex> l(mu_);
     cv_done_.wait(l, [&] { return active_workers_ == 0; });
   }
-  for (int i = 0; i < size(); ++i) {
-    if (!statuses_[i].ok())
-      return absl::Status(statuses_[i].code(), absl::StrCat("env ", i, ": ", statuses_[i].message()));
+  indices_ = nullptr;
+  for (int k = 0; k < jobs; ++k) {
+    if (!statuses_[k].ok()) {
+      const int i = indices != nullptr ? (*indices)[k] : k;
+      return absl::Status(statuses_[k].code(), absl::StrCat("env ", i, ": ", statuses_[k].message()));
+    }
   }
   return absl::OkStatus();
 }

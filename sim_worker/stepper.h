@@ -47,6 +47,10 @@ class Stepper {
   int size() const { return static_cast<int>(envs_.size()); }
   int action_dim() const;
   absl::Status Step(const std::vector<double>& actions, std::vector<StepResult>* results);
+  // Steps only the envs listed (distinct indices); row k of actions and
+  // results[k] belong to envs[k].
+  absl::Status StepSome(const std::vector<int>& envs, const std::vector<double>& actions,
+                        std::vector<StepResult>* results);
   void ResetAll();
   Env& env(int i) { return *envs_[i]; }
   const Env& env(int i) const { return *envs_[i]; }
@@ -55,6 +59,8 @@ class Stepper {
   Stepper() = default;
   void Worker();
   void RunJobs();
+  absl::Status Run(const std::vector<int>* indices, int jobs, const std::vector<double>& actions,
+                   std::vector<StepResult>* results);
 
   std::vector<std::unique_ptr<Env>> envs_;
   StepperOptions options_;
@@ -68,6 +74,8 @@ class Stepper {
   const std::vector<double>* actions_ = nullptr;
   std::vector<StepResult>* results_ = nullptr;
   std::vector<absl::Status> statuses_;
+  const std::vector<int>* indices_ = nullptr;  // null: every env, in order
+  int jobs_ = 0;
   std::atomic<int> next_{0};
 };
 
