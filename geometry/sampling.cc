@@ -13,6 +13,12 @@ absl::StatusOr<SurfaceSamples> SampleSurface(const TriangleMesh& mesh, int64_t n
     return absl::InvalidArgumentError(absl::StrCat("num_points ", num_points, " < 0"));
   }
   if (absl::Status s = ValidateMesh(mesh); !s.ok()) return s;
+  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+    if (mesh.vertices[i].cwiseAbs().maxCoeff() > 1e30) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("mesh vertex ", i, " has a coordinate beyond 1e30 (float output range)"));
+    }
+  }
   SurfaceSamples out;
   if (num_points == 0) return out;
   const size_t nt = mesh.triangles.size();
@@ -24,7 +30,7 @@ absl::StatusOr<SurfaceSamples> SampleSurface(const TriangleMesh& mesh, int64_t n
   }
   if (!(total > 0.0) || !std::isfinite(total)) {
     return absl::InvalidArgumentError(
-        absl::StrCat("mesh has zero total area (", nt, " triangles); cannot sample"));
+        absl::StrCat("mesh total area ", total, " (", nt, " triangles) is zero or not finite; cannot sample"));
   }
   std::mt19937_64 rng(seed);
   out.points.reserve(num_points);
