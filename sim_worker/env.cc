@@ -1,6 +1,7 @@
 #include "sim_worker/env.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <random>
@@ -92,7 +93,7 @@ Isometry3d JointMotion(bool revolute, const Vector3d& axis, double q) {
 
 // Pose of `link` in the robot root frame for the actuated positions q (action
 // order), from the RobotModel's joint table.
-Isometry3d LinkInRoot(const assets::RobotModel& robot, const std::string& link,
+[[maybe_unused]] Isometry3d LinkInRoot(const assets::RobotModel& robot, const std::string& link,
                       const std::array<double, 11>& q) {
   std::map<std::string, double> qmap;
   for (int i = 0; i < 11; ++i) qmap[robot.actuated_joints[i]] = q[i];
@@ -231,6 +232,7 @@ struct Env::Impl {
     }
   };
   mutable SubstepContacts sub;
+  Env::Timing timing;
 
   absl::Status Build(uint64_t seed);
   void ComputeForces(const SimTK::State& s, SimTK::Vector_<SimTK::SpatialVec>& body_forces,
@@ -487,15 +489,12 @@ absl::Status Env::Impl::Build(uint64_t seed) {
   const Vector3d axis = obj.joint_axis.normalized();
   const Isometry3d part_start = object_in_world * obj.joint_in_object * JointMotion(revolute, axis, cfg.task.start_q);
   const Vector3d handle_start = part_start * handle_in_part;
-  const Isometry3d tip_in_root = LinkInRoot(robot, robot.hand_link, robot.DefaultPose()) *
-                                 Eigen::Translation3d(0, 0, robot.hand_tip_offset_m);
   root_in_world = Isometry3d::Identity();
   root_in_world.linear() = Eigen::AngleAxisd(kPi, Vector3d::UnitZ()).toRotationMatrix();
-  const Vector3d tip_world_rel = root_in_world.linear() * tip_in_root.translation();
   root_in_world.translation() = handle_start +
-                                Vector3d(cfg.placement.standoff_m + cfg.placement.offset_x_m,
-                                         cfg.placement.offset_y_m, cfg.placement.offset_z_m) -
-                                tip_world_rel;
+                                Vector3d(cfg.placement.reach_m + cfg.placement.offset_x_m,
+                                         cfg.placement.offset_y_m,
+                                         -cfg.placement.handle_height_m + cfg.placement.offset_z_m);
 
   // Robot from its URDF text.
   const std::string urdf_text = assets::PandaUrdf(robot);
@@ -832,6 +831,7 @@ absl::Status Env::Impl::Advance(StepResult* out) {
   out->num_contacts = 0;
   struct Last { bool touched = false; Vector3d point_in_part; double fn = 0; } last[3];
   state.invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
+  const auto t0 = std::chrono::steady_clock::now();
   for (int k = 0; k < n; ++k) {
     sub.Clear();
     system.realize(state, SimTK::Stage::Acceleration);
@@ -862,6 +862,7 @@ absl::Status Env::Impl::Advance(StepResult* out) {
       return absl::InternalError(absl::StrCat("physics diverged at step ", step + 1, " of object ", object->id));
   }
   ++step;
+  const auto t1 = std::chrono::steady_clock::now();
   RefreshObservation();
   const bool moving = std::abs(obs.qdot) > cfg.contacts.moving_qdot_threshold;
   if (!cfg.contacts.only_while_moving || moving) {
@@ -880,6 +881,10 @@ absl::Status Env::Impl::Advance(StepResult* out) {
   done = step >= cfg.task.episode_length;
   out->done = done;
   out->timeout = done;
+  const auto t2 = std::chrono::steady_clock::now();
+  timing.physics_s += std::chrono::duration<double>(t1 - t0).count();
+  timing.outputs_s += std::chrono::duration<double>(t2 - t1).count();
+  timing.steps += 1;
   return absl::OkStatus();
 }
 
@@ -958,8 +963,13 @@ absl::Status Env::Step(const double* action, int size, StepResult* out) {
       }
       const Eigen::Matrix<double, 6, 6> A = Ja * Ja.transpose() + c.ik_damping * c.ik_damping * Eigen::Matrix<double, 6, 6>::Identity();
       const Eigen::Matrix<double, 7, 1> dq = Ja.transpose() * A.ldlt().solve(dx);
-      for (int k = 0; k < 7; ++k)
-        m.targets[2 + k] = std::clamp(m.targets[2 + k] + dq(k), m.dofs[2 + k].lo, m.dofs[2 + k].hi);
+      const SimTK::Vector& qs = m.state.getQ();
+      for (int k = 0; k < 7; ++k) {
+        const Dof& d = m.dofs[2 + k];
+        const double qk = qs[d.q_index], lead = c.ee_max_target_lead;
+        const double t = std::clamp(m.targets[2 + k] + dq(k), qk - lead, qk + lead);
+        m.targets[2 + k] = std::clamp(t, d.lo, d.hi);
+      }
       for (int i = 0; i < 9; ++i) m.prev_actions[i] = a[i];
       m.finger_actions[0] = m.finger_actions[1] = a[8];
     }
@@ -1030,6 +1040,8 @@ absl::Status Env::SetTargetJoint(double qv, double qdot) {
   m.RefreshObservation();
   return absl::OkStatus();
 }
+
+const Env::Timing& Env::timing() const { return impl_->timing; }
 
 std::vector<Pose> Env::LinkPoses() const {
   std::vector<Pose> out;
