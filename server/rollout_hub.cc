@@ -504,7 +504,10 @@ absl::Status RolloutHub::Run(const std::function<bool(const nlohmann::json&)>& o
     if (backend_->ReadyForUpdate()) {
       bool go_on = true;
       if (auto st = UpdateLocked(lock, on_iteration, &go_on); !st.ok()) return st;
-      if (!go_on) break;
+      if (!go_on) {
+        stop_reason_ = "training finished";
+        break;
+      }
       continue;
     }
     if (!AnyAssignedLocked()) {

@@ -37,12 +37,30 @@ std::string SharedCatalogueDir() {
 }
 
 nlohmann::json TinyRunConfig(const std::string& catalogue_dir) {
+  // Small but real: the method's networks shrunk (PointNet++ with 4 SA and 4
+  // FP levels, PointNet actor-critic), 256 + 64 points per observation.
+  nlohmann::json learner = {
+      {"observation", {{"object_points", 256}, {"finger_points", 32}}},
+      {"contact_predictor",
+       {{"sa",
+         {{{"npoint", 128}, {"radius", 0.1}, {"k", 16}, {"mlp", {16, 16, 32}}},
+          {{"npoint", 32}, {"radius", 0.2}, {"k", 16}, {"mlp", {32, 32, 64}}},
+          {{"npoint", 16}, {"radius", 0.4}, {"k", 16}, {"mlp", {64, 64, 128}}},
+          {{"npoint", 8}, {"radius", 0.8}, {"k", 8}, {"mlp", {128, 128, 256}}}}},
+        {"fp", {{128, 128}, {128, 128}, {128, 64}, {64, 64, 64}}},
+        {"head_width", 64}}},
+      {"actor_critic",
+       {{"point_mlp", {64, 64}}, {"pool_max_channels", 32}, {"global_mlp", {64, 64}},
+        {"head_mlp", {128, 128, 64}}}},
+      {"ppo", {{"horizon", 4}, {"minibatches", 2}, {"epochs", 1}}},
+      {"cp_training", {{"minibatch_objects", 2}}},
+  };
   nlohmann::json c = {
       {"task", "push_drawer"},
       {"seed", 7},
       {"replicas", 2},
       {"catalogue", {{"dir", catalogue_dir}, {"split", "train"}, {"max_objects", 2}}},
-      {"clouds", {{"samples_per_part", 8192}, {"fps_points", 2048}, {"num_points", 1024}}},
+      {"clouds", {{"samples_per_part", 16384}, {"fps_points", 4096}, {"num_points", 1024}}},
       {"server",
        {{"checkpoint_every", 1},
         {"keep_checkpoints", 2},
@@ -51,9 +69,7 @@ nlohmann::json TinyRunConfig(const std::string& catalogue_dir) {
         {"envs_per_worker", 8},
         {"learner_threads", 1},
         {"max_batch_delay_ms", 5}}},
-      {"learner",
-       {{"observation", {{"object_points", 128}, {"finger_points", 8}}},
-        {"ppo", {{"horizon", 4}, {"minibatches", 2}, {"epochs", 1}}}}},
+      {"learner", learner},
   };
   return c;
 }
