@@ -80,7 +80,9 @@ void RolloutHub::DropWorkerLocked(Worker& w, grpc::Status why) {
   }
   w.slot_ids.clear();
   w.pending.clear();
-  if (w.ctx != nullptr) w.ctx->TryCancel();
+  // A handler blocked in Read (the worker owes a report) must be woken by a
+  // cancel; one waiting for our answer returns drop_status by itself.
+  if (w.ctx != nullptr && w.awaiting_report) w.ctx->TryCancel();
   w.cv.notify_all();
   hub_cv_.notify_all();
 }
@@ -230,7 +232,7 @@ bool RolloutHub::AnyAssignedLocked() const {
 bool RolloutHub::AssignSlotsLocked() {
   std::vector<Worker*> live;
   for (auto& [id, w] : workers_) {
-    if (w->attached && !w->dropped && !w->inbox.has_value() && !w->awaiting_report) {
+    if (w->attached && w->ready && !w->dropped && !w->inbox.has_value() && !w->awaiting_report) {
       live.push_back(w.get());
     }
   }
@@ -323,6 +325,7 @@ bool RolloutHub::ValidateInboxLocked(Worker& w, const v1::WorkerStep& step) {
       return reject(grpc::StatusCode::FAILED_PRECONDITION,
                     "reports environments before any assignment");
     }
+    w.ready = true;
     return true;  // hello
   }
   if (step.assignment_version() != w.assignment_version) {

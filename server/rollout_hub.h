@@ -120,6 +120,7 @@ class RolloutHub {
     std::vector<int> slot_ids;
     int64_t assignment_version = 0;
     bool attached = false;
+    bool ready = false;              // its hello was processed: may get slots
     bool awaiting_report = false;    // we answered; the worker owes a report
     std::optional<v1::WorkerStep> inbox;
     std::deque<v1::ServerMessage> outbox;
