@@ -1,0 +1,554 @@
+#include "server/rollout_hub.h"
+
+#include <algorithm>
+#include <iostream>
+#include <set>
+
+#include "absl/strings/str_cat.h"
+#include "rpc/credentials.h"
+
+namespace e2eaff::server {
+
+using Clock = std::chrono::steady_clock;
+
+RolloutHub::RolloutHub(HubOptions options, std::vector<SlotSpec> slots, PolicyBackend* backend)
+    : options_(std::move(options)), backend_(backend) {
+  for (auto& spec : slots) {
+    Slot s;
+    s.spec = spec;
+    slots_.emplace(spec.slot_id, std::move(s));
+  }
+}
+
+RolloutHub::~RolloutHub() { RequestStop("server shutting down"); }
+
+void RolloutHub::set_start_iteration(int64_t iteration, int64_t env_steps) {
+  std::lock_guard<std::mutex> lock(mu_);
+  iteration_ = iteration;
+  env_steps_ = env_steps;
+}
+
+absl::StatusOr<v1::JoinResponse> RolloutHub::Join(const v1::JoinRequest& req,
+                                                  const std::string& peer) {
+  if (req.protocol_version() != v1::PROTOCOL_VERSION_1) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "protocol_version ", req.protocol_version(), " is not supported; server speaks 1"));
+  }
+  if (req.max_environments() < 1 || req.max_environments() > 1024) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "max_environments = ", req.max_environments(), " outside [1, 1024]"));
+  }
+  if (req.worker_name().size() > 128) return absl::InvalidArgumentError("worker_name longer than 128 bytes");
+  if (req.hostname().size() > 256) return absl::InvalidArgumentError("hostname longer than 256 bytes");
+  std::lock_guard<std::mutex> lock(mu_);
+  auto w = std::make_unique<Worker>();
+  w->id = absl::StrCat("w", next_worker_++);
+  w->name = req.worker_name();
+  w->hostname = req.hostname().empty() ? peer : req.hostname();
+  w->capacity = std::min(req.max_environments(), options_.max_slots_per_worker);
+  w->last_heard = Clock::now();
+  v1::JoinResponse resp;
+  resp.set_worker_id(w->id);
+  resp.mutable_assignment()->set_task(options_.task);
+  resp.mutable_assignment()->set_env_config_json(options_.env_config_json);
+  std::cerr << "[hub] worker " << w->id << " joined (" << w->name << "@" << w->hostname
+            << ", capacity " << w->capacity << ")\n";
+  workers_.emplace(w->id, std::move(w));
+  return resp;
+}
+
+void RolloutHub::SendLocked(Worker& w, v1::ServerMessage msg) {
+  if (msg.has_actions()) w.policy_version_sent = msg.actions().policy_version();
+  w.outbox.push_back(std::move(msg));
+  w.awaiting_report = true;
+  w.last_sent = Clock::now();
+  w.cv.notify_all();
+}
+
+void RolloutHub::DropWorkerLocked(Worker& w, grpc::Status why) {
+  if (w.dropped) return;
+  w.dropped = true;
+  w.drop_status = why;
+  std::cerr << "[hub] dropping worker " << w.id << ": " << why.error_message() << "\n";
+  for (int sid : w.slot_ids) {
+    auto it = slots_.find(sid);
+    if (it == slots_.end()) continue;
+    Slot& s = it->second;
+    pending_drops_.push_back(sid);
+    s.state = SlotState::kUnassigned;
+    s.worker_id.clear();
+  }
+  w.slot_ids.clear();
+  w.pending.clear();
+  // A handler blocked in Read (the worker owes a report) must be woken by a
+  // cancel; one waiting for our answer returns drop_status by itself.
+  if (w.ctx != nullptr && w.awaiting_report) w.ctx->TryCancel();
+  w.cv.notify_all();
+  hub_cv_.notify_all();
+}
+
+grpc::Status RolloutHub::ServeStream(
+    grpc::ServerContext* ctx,
+    grpc::ServerReaderWriter<v1::ServerMessage, v1::WorkerMessage>* stream) {
+  v1::WorkerMessage msg;
+  if (!stream->Read(&msg)) return grpc::Status::OK;
+  Worker* w = nullptr;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = workers_.find(msg.worker_id());
+    if (it == workers_.end()) {
+      return grpc::Status(grpc::StatusCode::NOT_FOUND,
+                          absl::StrCat("worker_id '", msg.worker_id(), "' is unknown; call Join"));
+    }
+    w = it->second.get();
+    if (w->attached || w->dropped) {
+      return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                          absl::StrCat("worker_id '", msg.worker_id(), "' already has a stream"));
+    }
+    w->attached = true;
+    w->ctx = ctx;
+    hub_cv_.notify_all();
+  }
+  grpc::Status result = grpc::Status::OK;
+  while (true) {
+    std::unique_lock<std::mutex> lock(mu_);
+    if (w->dropped) {
+      result = w->drop_status;
+      break;
+    }
+    if (msg.worker_id() != w->id) {
+      DropWorkerLocked(*w, grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                                        "worker_id changed within a stream"));
+      continue;
+    }
+    if (!msg.has_step()) {
+      DropWorkerLocked(*w, grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                                        "WorkerMessage carries no step"));
+      continue;
+    }
+    w->inbox = msg.step();
+    w->awaiting_report = false;
+    w->last_heard = Clock::now();
+    hub_cv_.notify_all();
+    w->cv.wait(lock, [&] { return !w->outbox.empty() || w->dropped || stop_; });
+    if (w->dropped) continue;
+    if (w->outbox.empty() && stop_) {
+      v1::ServerMessage stop;
+      stop.mutable_stop()->set_reason(stop_reason_);
+      lock.unlock();
+      stream->Write(stop);
+      lock.lock();
+      break;
+    }
+    v1::ServerMessage out = std::move(w->outbox.front());
+    w->outbox.pop_front();
+    const bool is_stop = out.has_stop();
+    lock.unlock();
+    const bool wrote = stream->Write(out);
+    if (is_stop) break;
+    if (!wrote || !stream->Read(&msg)) {
+      lock.lock();
+      DropWorkerLocked(*w, grpc::Status(grpc::StatusCode::UNAVAILABLE, "stream closed by worker"));
+      result = grpc::Status::OK;
+      break;
+    }
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!w->dropped) DropWorkerLocked(*w, grpc::Status(grpc::StatusCode::CANCELLED, "stream ended"));
+  w->ctx = nullptr;
+  w->attached = false;
+  const std::string id = w->id;
+  workers_.erase(id);
+  hub_cv_.notify_all();
+  return result;
+}
+
+void RolloutHub::RequestStop(const std::string& reason) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (stop_) return;
+  stop_ = true;
+  stop_reason_ = reason;
+  for (auto& [id, w] : workers_) w->cv.notify_all();
+  hub_cv_.notify_all();
+}
+
+int RolloutHub::AttachedWorkersLocked() const {
+  int n = 0;
+  for (const auto& [id, w] : workers_) n += (w->attached && !w->dropped) ? 1 : 0;
+  return n;
+}
+
+HubSnapshot RolloutHub::Snapshot() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  HubSnapshot snap;
+  snap.iteration = iteration_;
+  snap.env_steps = env_steps_;
+  const auto now = Clock::now();
+  for (const auto& [id, w] : workers_) {
+    if (w->dropped) continue;
+    WorkerSnapshot ws;
+    ws.id = w->id;
+    ws.name = w->name;
+    ws.hostname = w->hostname;
+    ws.slots = static_cast<int>(w->slot_ids.size());
+    ws.attached = w->attached;
+    ws.seconds_since_heard = std::chrono::duration<double>(now - w->last_heard).count();
+    snap.workers.push_back(ws);
+  }
+  for (const auto& [sid, s] : slots_) snap.assigned_slots += s.worker_id.empty() ? 0 : 1;
+  return snap;
+}
+
+v1::Assignment RolloutHub::MakeAssignmentLocked(const Worker& w) const {
+  v1::Assignment a;
+  a.set_assignment_version(w.assignment_version);
+  a.set_task(options_.task);
+  a.set_env_config_json(options_.env_config_json);
+  for (int sid : w.slot_ids) {
+    const SlotSpec& spec = slots_.at(sid).spec;
+    auto* es = a.add_slots();
+    es->set_slot_id(spec.slot_id);
+    es->set_object_id(spec.object_id);
+    es->set_asset_hash(spec.asset_hash);
+    es->set_seed(spec.seed);
+    es->set_target_link(spec.target_link);
+    es->set_scale(spec.scale);
+  }
+  return a;
+}
+
+bool RolloutHub::AnyAssignedLocked() const {
+  for (const auto& [sid, s] : slots_) {
+    if (!s.worker_id.empty()) return true;
+  }
+  return false;
+}
+
+// Balances slots over the idle attached workers, keeping existing placements
+// where the fair share allows, and sends a new Assignment to every worker
+// whose set changed (its environments restart; their old slot ids are dropped
+// from the backend so they rejoin as new slots). Returns whether any
+// assignment changed.
+bool RolloutHub::AssignSlotsLocked() {
+  std::vector<Worker*> live;
+  for (auto& [id, w] : workers_) {
+    if (w->attached && w->ready && !w->dropped && !w->inbox.has_value() && !w->awaiting_report) {
+      live.push_back(w.get());
+    }
+  }
+  if (live.empty()) return false;
+  const int total = static_cast<int>(slots_.size());
+  std::vector<int> pool;
+  for (auto& [sid, s] : slots_) {
+    if (s.worker_id.empty()) pool.push_back(sid);
+  }
+  const int share = (total + static_cast<int>(live.size()) - 1) / static_cast<int>(live.size());
+  std::set<Worker*> changed;
+  // Only take slots from a worker when another idle worker has none: moving
+  // slots restarts their episodes.
+  const bool someone_empty = std::any_of(live.begin(), live.end(),
+                                         [](Worker* w) { return w->slot_ids.empty(); });
+  for (Worker* w : live) {
+    const int keep = someone_empty ? std::min(share, w->capacity) : w->capacity;
+    while (static_cast<int>(w->slot_ids.size()) > keep) {
+      const int sid = w->slot_ids.back();
+      w->slot_ids.pop_back();
+      slots_[sid].worker_id.clear();
+      slots_[sid].state = SlotState::kUnassigned;
+      pool.push_back(sid);
+      changed.insert(w);
+    }
+  }
+  if (pool.empty() && changed.empty()) return false;
+  std::sort(pool.begin(), pool.end());
+  size_t next = 0;
+  // Fill the emptiest workers first, up to the share, then up to capacity.
+  for (int pass = 0; pass < 2 && next < pool.size(); ++pass) {
+    std::sort(live.begin(), live.end(), [](Worker* a, Worker* b) {
+      return a->slot_ids.size() < b->slot_ids.size();
+    });
+    for (Worker* w : live) {
+      const int want = pass == 0 ? std::min(share, w->capacity) : w->capacity;
+      while (static_cast<int>(w->slot_ids.size()) < want && next < pool.size()) {
+        const int sid = pool[next++];
+        w->slot_ids.push_back(sid);
+        slots_[sid].worker_id = w->id;
+        changed.insert(w);
+      }
+    }
+  }
+  for (Worker* w : changed) {
+    std::sort(w->slot_ids.begin(), w->slot_ids.end());
+    w->assignment_version = ++assignment_counter_;
+    w->pending.clear();
+    for (int sid : w->slot_ids) {
+      slots_[sid].state = SlotState::kFresh;
+      pending_drops_.push_back(sid);  // a restarted environment is a new slot
+    }
+    v1::ServerMessage msg;
+    *msg.mutable_assignment() = MakeAssignmentLocked(*w);
+    SendLocked(*w, std::move(msg));
+  }
+  return !changed.empty();
+}
+
+void RolloutHub::CheckTimeoutsLocked() {
+  const auto now = Clock::now();
+  for (auto& [id, w] : workers_) {
+    if (w->dropped || !w->attached || !w->awaiting_report) continue;
+    if (now - w->last_sent > options_.worker_timeout) {
+      DropWorkerLocked(*w, grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                                        absl::StrCat("no report within ",
+                                                     options_.worker_timeout.count(), " ms")));
+    }
+  }
+}
+
+void RolloutHub::ApplyDropsLocked(std::unique_lock<std::mutex>& lock) {
+  if (pending_drops_.empty()) return;
+  std::vector<int> drops;
+  drops.swap(pending_drops_);
+  lock.unlock();
+  backend_->DropSlots(drops);
+  lock.lock();
+}
+
+// Checks the whole message against the worker's slots before anything of it
+// is used; drops the worker (with a status naming the field) when invalid.
+bool RolloutHub::ValidateInboxLocked(Worker& w, const v1::WorkerStep& step) {
+  auto reject = [&](grpc::StatusCode code, const std::string& why) {
+    DropWorkerLocked(w, grpc::Status(code, why));
+    return false;
+  };
+  if (w.assignment_version == 0) {
+    if (step.envs_size() != 0) {
+      return reject(grpc::StatusCode::FAILED_PRECONDITION,
+                    "reports environments before any assignment");
+    }
+    w.ready = true;
+    return true;  // hello
+  }
+  if (step.assignment_version() != w.assignment_version) {
+    return reject(grpc::StatusCode::FAILED_PRECONDITION,
+                  absl::StrCat("assignment_version ", step.assignment_version(),
+                               " is stale; current is ", w.assignment_version));
+  }
+  std::set<int> expected;
+  bool expects_outcomes = false;
+  for (int sid : w.slot_ids) {
+    const Slot& s = slots_.at(sid);
+    if (s.state == SlotState::kFresh || s.state == SlotState::kInFlight) expected.insert(sid);
+    expects_outcomes |= s.state == SlotState::kInFlight;
+  }
+  if (expects_outcomes && step.policy_version() != w.policy_version_sent) {
+    return reject(grpc::StatusCode::FAILED_PRECONDITION,
+                  absl::StrCat("policy_version ", step.policy_version(),
+                               " does not match the actions sent (", w.policy_version_sent, ")"));
+  }
+  std::set<int> seen;
+  for (int i = 0; i < step.envs_size(); ++i) {
+    const v1::EnvStep& e = step.envs(i);
+    if (auto st = ValidateEnvStep(e, options_.limits, i); !st.ok()) {
+      return reject(grpc::StatusCode::INVALID_ARGUMENT, std::string(st.message()));
+    }
+    if (expected.count(e.slot_id()) == 0) {
+      return reject(grpc::StatusCode::INVALID_ARGUMENT,
+                    absl::StrCat("envs[", i, "].slot_id ", e.slot_id(),
+                                 " was not expected to report (not assigned to ", w.id,
+                                 " or not sent an action)"));
+    }
+    if (!seen.insert(e.slot_id()).second) {
+      return reject(grpc::StatusCode::INVALID_ARGUMENT,
+                    absl::StrCat("envs[", i, "].slot_id ", e.slot_id(), " appears twice"));
+    }
+    const SlotState state = slots_.at(e.slot_id()).state;
+    if (state == SlotState::kFresh && e.has_outcome()) {
+      return reject(grpc::StatusCode::INVALID_ARGUMENT,
+                    absl::StrCat("envs[", i, "] is a first report but has_outcome is set"));
+    }
+    if (state == SlotState::kInFlight && !e.has_outcome()) {
+      return reject(grpc::StatusCode::INVALID_ARGUMENT,
+                    absl::StrCat("envs[", i, "] was sent an action but reports no outcome"));
+    }
+  }
+  if (seen.size() != expected.size()) {
+    for (int sid : expected) {
+      if (seen.count(sid) == 0) {
+        return reject(grpc::StatusCode::INVALID_ARGUMENT,
+                      absl::StrCat("slot ", sid, " was sent an action but did not report"));
+      }
+    }
+  }
+  return true;
+}
+
+void RolloutHub::FlushPendingLocked() {
+  const int dim = backend_->action_dim();
+  const int64_t version = backend_->policy_version();
+  for (auto& [id, w] : workers_) {
+    if (w->dropped || !w->attached || w->awaiting_report || w->inbox.has_value() ||
+        w->pending.empty()) {
+      continue;
+    }
+    v1::ServerMessage msg;
+    v1::Actions* act = msg.mutable_actions();
+    act->set_policy_version(version);
+    for (auto& [sid, a] : w->pending) {
+      act->add_slot_ids(sid);
+      for (float v : a) act->mutable_actions()->add_values(v);
+      slots_[sid].state = SlotState::kInFlight;
+    }
+    act->mutable_actions()->add_shape(act->slot_ids_size());
+    act->mutable_actions()->add_shape(dim);
+    w->pending.clear();
+    SendLocked(*w, std::move(msg));
+  }
+}
+
+absl::Status RolloutHub::ProcessInboxesLocked(std::unique_lock<std::mutex>& lock) {
+  // The messages live here for the whole backend call: reports point into them.
+  std::vector<v1::WorkerStep> batch;
+  std::vector<Worker*> owners;
+  for (auto& [id, w] : workers_) {
+    if (!w->inbox.has_value() || w->dropped) continue;
+    v1::WorkerStep step = std::move(*w->inbox);
+    w->inbox.reset();
+    if (!ValidateInboxLocked(*w, step)) continue;
+    batch.push_back(std::move(step));
+    owners.push_back(w.get());
+  }
+  std::vector<SlotReport> reports;
+  for (size_t j = 0; j < batch.size(); ++j) {
+    for (const v1::EnvStep& e : batch[j].envs()) {
+      SlotReport r;
+      r.slot_id = e.slot_id();
+      r.object_index = slots_.at(e.slot_id()).spec.object_index;
+      r.step = &e;
+      reports.push_back(r);
+      if (e.has_outcome()) ++env_steps_;
+    }
+  }
+  if (!reports.empty()) {
+    ApplyDropsLocked(lock);
+    std::vector<Decision> decisions;
+    lock.unlock();
+    absl::Status st = backend_->Process(reports, &decisions);
+    lock.lock();
+    if (!st.ok()) return st;
+    if (decisions.size() != reports.size()) {
+      return absl::InternalError("backend returned a decision count different from the reports");
+    }
+    for (size_t i = 0; i < reports.size(); ++i) {
+      auto it = slots_.find(reports[i].slot_id);
+      Slot& s = it->second;
+      if (s.worker_id.empty()) continue;  // its worker was dropped meanwhile
+      Worker& w = *workers_.at(s.worker_id);
+      if (decisions[i].acted) {
+        w.pending[s.spec.slot_id] = std::move(decisions[i].action);
+      } else {
+        s.state = SlotState::kHeld;
+      }
+    }
+  }
+  FlushPendingLocked();
+  return absl::OkStatus();
+}
+
+absl::Status RolloutHub::UpdateLocked(std::unique_lock<std::mutex>& lock,
+                                      const std::function<bool(const nlohmann::json&)>& on_iteration,
+                                      bool* go_on) {
+  ApplyDropsLocked(lock);
+  std::vector<ReleasedAction> released;
+  lock.unlock();
+  auto metrics = backend_->Update(&released);
+  lock.lock();
+  if (!metrics.ok()) return metrics.status();
+  ++iteration_;
+  const double secs = std::chrono::duration<double>(Clock::now() - iteration_started_).count();
+  nlohmann::json row = *metrics;
+  row["iteration"] = iteration_;
+  row["env_steps"] = env_steps_;
+  row["iteration_seconds"] = secs;
+  row["env_steps_per_s"] = secs > 0 ? (env_steps_ - steps_at_iteration_start_) / secs : 0.0;
+  row["workers"] = AttachedWorkersLocked();
+  row["policy_version"] = backend_->policy_version();
+  for (ReleasedAction& r : released) {
+    auto it = slots_.find(r.slot_id);
+    if (it == slots_.end() || it->second.worker_id.empty()) continue;
+    workers_.at(it->second.worker_id)->pending[r.slot_id] = std::move(r.action);
+  }
+  lock.unlock();
+  *go_on = on_iteration(row);
+  lock.lock();
+  iteration_started_ = Clock::now();
+  steps_at_iteration_start_ = env_steps_;
+  AssignSlotsLocked();
+  ApplyDropsLocked(lock);
+  FlushPendingLocked();
+  return absl::OkStatus();
+}
+
+absl::Status RolloutHub::Run(const std::function<bool(const nlohmann::json&)>& on_iteration) {
+  std::unique_lock<std::mutex> lock(mu_);
+  const auto wait_start = Clock::now();
+  // Wait for the first workers, so the first assignment spreads slots well.
+  while (!stop_) {
+    if (auto st = ProcessInboxesLocked(lock); !st.ok()) return st;  // hellos
+    const int attached = AttachedWorkersLocked();
+    if (attached >= options_.min_workers_to_start) break;
+    if (attached > 0 && Clock::now() - wait_start > options_.start_grace) break;
+    hub_cv_.wait_for(lock, std::chrono::milliseconds(50));
+  }
+  iteration_started_ = Clock::now();
+  steps_at_iteration_start_ = env_steps_;
+  while (!stop_) {
+    CheckTimeoutsLocked();
+    ApplyDropsLocked(lock);
+    if (backend_->ReadyForUpdate()) {
+      bool go_on = true;
+      if (auto st = UpdateLocked(lock, on_iteration, &go_on); !st.ok()) return st;
+      if (!go_on) {
+        stop_reason_ = "training finished";
+        break;
+      }
+      continue;
+    }
+    if (!AnyAssignedLocked()) {
+      // Nothing running (start, or every worker was dropped): assign as soon
+      // as a worker is idle.
+      if (auto st = ProcessInboxesLocked(lock); !st.ok()) return st;
+      if (AssignSlotsLocked()) {
+        iteration_started_ = Clock::now();
+        steps_at_iteration_start_ = env_steps_;
+      }
+      ApplyDropsLocked(lock);
+      hub_cv_.wait_for(lock, std::chrono::milliseconds(50));
+      continue;
+    }
+    // Wait for reports; then give the others up to max_batch_delay to join the batch.
+    hub_cv_.wait_for(lock, std::chrono::milliseconds(100), [&] {
+      if (stop_ || !pending_drops_.empty()) return true;
+      for (auto& [id, w] : workers_) {
+        if (w->inbox.has_value()) return true;
+      }
+      return false;
+    });
+    bool any = false;
+    for (auto& [id, w] : workers_) any |= w->inbox.has_value();
+    if (!any) continue;
+    const auto deadline = Clock::now() + options_.max_batch_delay;
+    hub_cv_.wait_until(lock, deadline, [&] {
+      if (stop_) return true;
+      for (auto& [id, w] : workers_) {
+        if (!w->dropped && w->attached && w->awaiting_report && !w->inbox.has_value()) return false;
+      }
+      return true;
+    });
+    if (auto st = ProcessInboxesLocked(lock); !st.ok()) return st;
+  }
+  stop_ = true;
+  for (auto& [id, w] : workers_) w->cv.notify_all();
+  return absl::OkStatus();
+}
+
+}  // namespace e2eaff::server
