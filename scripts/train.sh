@@ -1,12 +1,25 @@
 #!/usr/bin/env bash
 # The main job. Installs what is missing, builds, generates the default object
-# catalogue (deterministic from one seed) and prints its inventory.
+# catalogue if it is not there yet (deterministic from one seed), prints its
+# inventory, then trains the method end to end on one machine: e2eaff-server
+# with two local sim_worker processes, the one-machine preset of
+# configs/train_push_drawer.json (bounded by its time budget), checkpoints in
+# the run directory, and a final line with the training-object success rate.
+#
+# Extra arguments go to e2eaff-server, e.g. --set server.time_budget_s=120
+# or --config configs/<other preset>.json.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 bash "$root/scripts/install-deps.sh"
 bash "$root/scripts/build.sh"
 build=${E2EAFF_BUILD_DIR:-$root/build}
-run=${E2EAFF_RUN_DIR:-$root/runs/default}
+catalogue=${E2EAFF_CATALOGUE:-$root/runs/catalogue}
+run=${E2EAFF_RUN_DIR:-$root/runs/push_drawer}
+workers=${E2EAFF_WORKERS:-2}
+if [ ! -f "$catalogue/catalogue.json" ]; then
+  "$build/cli/e2eaffctl" dataset generate --out "$catalogue"
+fi
+"$build/cli/e2eaffctl" dataset inspect "$catalogue"
 mkdir -p "$run"
-"$build/cli/e2eaffctl" dataset generate --out "$run/catalogue" "$@"
-"$build/cli/e2eaffctl" dataset inspect "$run/catalogue"
+exec "$build/server/e2eaff-server" --config "$root/configs/train_push_drawer.json" \
+  --set "catalogue.dir=$catalogue" --run-dir "$run" --spawn-workers "$workers" "$@"
