@@ -54,3 +54,8 @@ endif()
 if(E2EAFF_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
+
+# `cmake --install build --prefix /opt/e2eaff`: the three entry points, the
+# simulator tool and the configuration presets (deploy/ relies on this layout).
+install(TARGETS e2eaff-server sim_worker e2eaffctl e2eaff-sim RUNTIME DESTINATION bin)
+install(DIRECTORY configs/ DESTINATION share/e2eaff/configs)
