@@ -1,1 +1,6 @@
-# bench: see DESIGN.md "Layout".
+# Benchmarks: each prints measured figures (recorded in docs/PERFORMANCE.md).
+foreach(area geometry assets sim learner server)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
+    add_subdirectory(${area})
+  endif()
+endforeach()
