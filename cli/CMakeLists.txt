@@ -4,4 +4,5 @@ e2eaff_executable(e2eaffctl
   SOURCES
     main.cc
     dataset_command.cc
-  DEPS e2eaff_assets e2eaff_geometry CLI11::CLI11 nlohmann_json::nlohmann_json absl::strings absl::str_format)
+    admin_command.cc
+  DEPS e2eaff_rpc e2eaff_proto e2eaff_assets e2eaff_geometry CLI11::CLI11 nlohmann_json::nlohmann_json absl::strings absl::str_format)

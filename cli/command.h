@@ -19,5 +19,6 @@ inline constexpr int kExitFailure = 1;
 inline constexpr int kExitUsage = 2;
 
 void RegisterDatasetCommand(CLI::App& app, Action* action);
+void RegisterAdminCommands(CLI::App& app, Action* action);  // status, checkpoint
 
 }  // namespace e2eaff::cli

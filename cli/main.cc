@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   e2eaff::cli::Action action;
   e2eaff::cli::RegisterDatasetCommand(app, &action);
+  e2eaff::cli::RegisterAdminCommands(app, &action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
