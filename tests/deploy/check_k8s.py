@@ -264,9 +264,9 @@ class Checker:
             if not any("nvidia.com/gpu" in t.get("key", "")
                        for t in pod.get("tolerations", [])):
                 self.fail(where, "GPU learner without a nvidia.com/gpu toleration")
-            dev = getattr(self, "config", {}).get("device", "")
+            dev = getattr(self, "config", {}).get("learner", {}).get("device", "")
             if not str(dev).startswith("cuda"):
-                self.fail(where, f"config device is {dev!r}, expected cuda")
+                self.fail(where, f"config learner.device is {dev!r}, expected cuda")
 
         return {"port": port, "token": token,
                 "labels": spec["template"]["metadata"].get("labels", {})}
