@@ -21,5 +21,14 @@ if [ ! -f "$catalogue/catalogue.json" ]; then
 fi
 "$build/cli/e2eaffctl" dataset inspect "$catalogue"
 mkdir -p "$run"
+# Debian's OpenBLAS does not recognise some virtual CPUs and falls back to its
+# SSE3 "Prescott" kernels, 4-8x slower here (docs/PERFORMANCE_learner.md).
+# Pick the kernel family from the CPU flags unless the caller chose one.
+if [ -z "${OPENBLAS_CORETYPE:-}" ]; then
+  if grep -qw avx512f /proc/cpuinfo; then export OPENBLAS_CORETYPE=SkylakeX
+  elif grep -qw avx2 /proc/cpuinfo; then export OPENBLAS_CORETYPE=Haswell
+  fi
+fi
+export OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
 exec "$build/server/e2eaff-server" --config "$root/configs/train_push_drawer.json" \
   --set "catalogue.dir=$catalogue" --run-dir "$run" --spawn-workers "$workers" "$@"
