@@ -32,7 +32,10 @@ grpc::Status AdminService::Checkpoint(grpc::ServerContext* ctx, const v1::Checkp
 grpc::Status AdminService::Evaluate(grpc::ServerContext* ctx, const v1::EvaluateRequest* req,
                                     v1::EvaluateResponse* resp) {
   if (auto st = rpc::CheckToken(*ctx, token_); !st.ok()) return st;
-  if (!hooks_.evaluate) return Unimplemented("Evaluate");
+  if (!hooks_.evaluate) {
+    return grpc::Status(grpc::StatusCode::UNIMPLEMENTED,
+                        "Evaluate is not implemented in this version of e2eaff-server");
+  }
   if (req->split() != "train" && req->split() != "test") {
     return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "split must be 'train' or 'test'");
   }

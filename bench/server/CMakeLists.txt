@@ -1,0 +1,1 @@
+e2eaff_executable(wire_size_bench SOURCES wire_size_bench.cc DEPS e2eaff_proto)
