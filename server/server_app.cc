@@ -23,6 +23,7 @@
 #include "assets/subcategory.h"
 #include "learner/trainer.h"
 #include "rpc/credentials.h"
+#include "rpc/stop_signals.h"
 #include "server/admin_service.h"
 #include "server/affordance_service.h"
 #include "server/asset_store.h"
@@ -328,17 +329,11 @@ int RunServer(const ServerFlags& flags) {
             << (token.empty() ? "" : " (token required)") << "; task " << cfg.task_name << ", "
             << run->objects.size() << " objects x " << cfg.replicas << " replicas\n";
 
-  // ---- signals: a thread waits for them so the stop path can take locks
-  sigset_t set;
-  sigemptyset(&set);
-  sigaddset(&set, SIGTERM);
-  sigaddset(&set, SIGINT);
-  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  // ---- signals: a thread waits for them so the stop path can take locks.
   std::atomic<bool> exiting{false};
   std::thread signal_thread([&] {
-    int sig = 0;
-    sigwait(&set, &sig);
-    if (exiting) return;
+    const int sig = rpc::WaitForStopSignal();
+    if (exiting || sig == 0) return;
     std::cerr << "[server] signal " << sig << ": stopping after a checkpoint\n";
     stop_requested = true;
     hub.RequestStop("server stopping");
@@ -358,7 +353,8 @@ int RunServer(const ServerFlags& flags) {
                                          "--threads", std::to_string(cfg.worker_threads),
                                          "--max-envs", std::to_string(cfg.envs_per_worker),
                                          "--name", absl::StrCat("local-", i),
-                                         "--cache-dir", (fs::path(flags.run_dir) / "worker-cache").string()};
+                                         "--cache-dir", (fs::path(flags.run_dir) / "worker-cache").string(),
+                                         "--parent-pid", std::to_string(getpid())};
         if (!flags.token_file.empty()) {
           argv.push_back("--token-file");
           argv.push_back(flags.token_file);
@@ -422,7 +418,7 @@ int RunServer(const ServerFlags& flags) {
   }
   server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
   exiting = true;
-  pthread_kill(signal_thread.native_handle(), SIGTERM);
+  rpc::WakeStopSignalWaiter();
   signal_thread.join();
   return exit_code;
 }

@@ -2,9 +2,11 @@
 #include <CLI/CLI.hpp>
 
 #include "e2eaff/version.h"
+#include "rpc/stop_signals.h"
 #include "server/server_app.h"
 
 int main(int argc, char** argv) {
+  e2eaff::rpc::InstallStopSignalHandlers();  // before anything starts threads
   CLI::App app{"e2eaff learner server: trains the contact predictor and the policy, serves affordance maps"};
   e2eaff::server::ServerFlags f;
   f.self_path = argv[0];

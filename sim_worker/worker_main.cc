@@ -4,6 +4,7 @@
 //   sim_worker --server HOST:PORT [--token-file F] [--tls-ca F] [--threads T]
 //              [--max-envs E] [--cache-dir DIR] [--name NAME]
 #include <signal.h>
+#include <sys/prctl.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -14,6 +15,7 @@
 
 #include "e2eaff/version.h"
 #include "rpc/credentials.h"
+#include "rpc/stop_signals.h"
 #include "sim_worker/sim_env_runner.h"
 #include "sim_worker/worker_client.h"
 
@@ -51,8 +53,17 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 1024))->capture_default_str();
   app.add_option("--cache-dir", opts.cache_dir, "asset cache directory")->capture_default_str();
   app.add_option("--name", opts.name, "name shown in server logs and status");
+  int parent_pid = 0;
+  app.add_option("--parent-pid", parent_pid,
+                 "exit when this process (the supervising server) goes away");
   app.set_version_flag("--version", std::string("sim_worker ") + E2EAFF_VERSION);
   CLI11_PARSE(app, argc, argv);
+  if (parent_pid > 0) {
+    // A server killed with SIGKILL cannot stop its spawned workers: let the
+    // kernel send SIGTERM (handled below like any shutdown) when it dies.
+    prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (getppid() != parent_pid) return 0;  // already orphaned
+  }
 
   if (!token_file.empty()) {
     auto token = e2eaff::rpc::ReadTokenFile(token_file);
@@ -65,17 +76,11 @@ int main(int argc, char** argv) {
 
   // Signals are handled by a thread that waits for them, so the shutdown path
   // can take locks and cancel the live RPC.
-  sigset_t set;
-  sigemptyset(&set);
-  sigaddset(&set, SIGTERM);
-  sigaddset(&set, SIGINT);
-  pthread_sigmask(SIG_BLOCK, &set, nullptr);
-
+  e2eaff::rpc::InstallStopSignalHandlers();
   auto runner = e2eaff::sim::MakeSimEnvRunner(opts.threads);
   e2eaff::sim::WorkerClient client(opts, runner.get());
   std::thread watcher([&] {
-    int sig = 0;
-    sigwait(&set, &sig);
+    const int sig = e2eaff::rpc::WaitForStopSignal();
     std::cerr << "[" << opts.name << "] signal " << sig << ": shutting down\n";
     client.Shutdown();
   });
