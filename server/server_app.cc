@@ -247,10 +247,14 @@ int RunServer(const ServerFlags& flags) {
 
   std::atomic<bool> stop_requested{false};
   std::string last_checkpoint;
+  int64_t last_checkpoint_iteration = 0;
   auto checkpoint = [&]() -> absl::StatusOr<std::string> {
     std::lock_guard<std::mutex> lock(trainer_mu);
     auto path = trainer->SaveToDirectory(ckpt_dir);
-    if (path.ok()) last_checkpoint = *path;
+    if (path.ok()) {
+      last_checkpoint = *path;
+      last_checkpoint_iteration = trainer->iteration();
+    }
     return path;
   };
   const auto started = std::chrono::steady_clock::now();
@@ -294,7 +298,8 @@ int RunServer(const ServerFlags& flags) {
     if (!path.ok()) return path.status();
     v1::CheckpointResponse r;
     r.set_path(*path);
-    r.set_iteration(trainer->iteration());
+    std::lock_guard<std::mutex> lock(trainer_mu);
+    r.set_iteration(last_checkpoint_iteration);
     return r;
   };
   hooks.shutdown = [&](bool) {

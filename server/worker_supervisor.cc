@@ -10,7 +10,6 @@
 #include <iostream>
 
 #include "absl/strings/str_cat.h"
-#include "absl/strings/str_join.h"
 
 extern char** environ;
 
