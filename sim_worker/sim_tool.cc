@@ -4,11 +4,16 @@
 //   e2eaff-sim episode --task pull_drawer --builtin drawer_no_door
 //                      --controller scripted --out ep.json
 //   e2eaff-sim urdf --out panda.urdf
+#include <cmath>
 #include <fstream>
 #include <iostream>
 #include <string>
 
 #include <CLI/CLI.hpp>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
 
 #include "assets/partnet_loader.h"
 #include "assets/robot_model.h"
@@ -38,6 +43,37 @@ int Fail(const absl::Status& s) {
 
 }  // namespace
 
+namespace {
+
+// The same action every step: probes reach and placement ("does driving the
+// base forward close this drawer?").
+class ConstantController final : public sim::Controller {
+ public:
+  explicit ConstantController(std::vector<double> a) : a_(std::move(a)) {}
+  std::vector<double> Act(const sim::Env&) override { return a_; }
+
+ private:
+  std::vector<double> a_;
+};
+
+absl::StatusOr<std::vector<double>> ParseConstantAction(const std::string& text, int dim) {
+  std::vector<double> a;
+  for (absl::string_view part : absl::StrSplit(text, ',', absl::SkipWhitespace())) {
+    double v = 0;
+    if (!absl::SimpleAtod(part, &v) || !std::isfinite(v) || v < -1 || v > 1) {
+      return absl::InvalidArgumentError(absl::StrCat("--action: '", part, "' is not a number in [-1, 1]"));
+    }
+    a.push_back(v);
+  }
+  if (static_cast<int>(a.size()) != dim) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--action: ", a.size(), " values given, the action has ", dim));
+  }
+  return a;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{"e2eaff simulator tool"};
   app.require_subcommand(1);
@@ -50,7 +86,10 @@ int main(int argc, char** argv) {
   ep->add_option("--object", object_dir, "object directory (PartNet-Mobility layout, generated or real)");
   ep->add_option("--link", link, "target link in --object (default: the first that fits the task)");
   ep->add_option("--builtin", builtin, "built-in cabinet subcategory (one_door_left, ..., drawer_with_door)");
-  ep->add_option("--controller", controller, "scripted | random | zero");
+  ep->add_option("--controller", controller, "scripted | random | zero | constant");
+  std::string constant_action;
+  ep->add_option("--action", constant_action,
+                 "constant controller: comma-separated action (action_dim values in [-1, 1])");
   ep->add_option("--script", script, "push | grasp_pull | hook_pull (default by task)");
   ep->add_option("--mode", mode, "joint | end_effector (scripted needs end_effector)");
   ep->add_option("--config", config_path, "EnvConfig JSON (overrides the task defaults)");
@@ -148,8 +187,12 @@ int main(int argc, char** argv) {
     ctl = sim::MakeRandomController(seed);
   } else if (controller == "zero") {
     ctl = sim::MakeRandomController(seed, 0.0);
+  } else if (controller == "constant") {
+    auto a = ParseConstantAction(constant_action, (*env)->action_dim());
+    if (!a.ok()) return Fail(a.status());
+    ctl = std::make_unique<ConstantController>(*std::move(a));
   } else {
-    return Fail(absl::InvalidArgumentError("--controller: scripted | random | zero"));
+    return Fail(absl::InvalidArgumentError("--controller: scripted | random | zero | constant"));
   }
   auto rec = sim::RunEpisode(**env, *ctl, seed);
   if (!rec.ok()) return Fail(rec.status());
