@@ -342,6 +342,9 @@ struct Trainer::Impl {
         s.object = e.object;
         s.recording = fresh;
         it = slots.emplace(e.slot, std::move(s)).first;
+      } else if (!it->second.recording && fresh) {
+        it->second.ClearSegment();  // a dropped (dormant) slot rejoins like a new one
+        it->second.recording = true;
       }
       Slot& s = it->second;
       if (outcome) {
@@ -808,8 +811,22 @@ absl::StatusOr<UpdateResult> Trainer::Update() {
   return impl_->Update();
   E2_TORCH_GUARD_END("Trainer::Update")
 }
+// A dropped slot loses its segment but keeps its object and success EMA: the
+// hub drops every slot it (re)assigns, and the success rate of an object must
+// survive a worker restart or a server resume. The slot rejoins recording the
+// next time the iteration is fresh (or at the next Update).
 void Trainer::DropSlots(const std::vector<int32_t>& ids) {
-  for (int32_t id : ids) impl_->slots.erase(id);
+  for (int32_t id : ids) {
+    auto it = impl_->slots.find(id);
+    if (it == impl_->slots.end()) continue;
+    it->second.ClearSegment();
+    it->second.recording = false;
+  }
+}
+void Trainer::RestartAllSlots() {
+  std::vector<int32_t> ids;
+  for (const auto& [id, s] : impl_->slots) ids.push_back(id);
+  DropSlots(ids);
 }
 absl::StatusOr<std::vector<float>> Trainer::ObjectMap(int o) const {
   if (o < 0 || o >= num_objects())

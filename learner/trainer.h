@@ -29,7 +29,9 @@
 // env lives). A slot that first appears while an iteration is under way is
 // acted for but not recorded until the next iteration ("joining"). If a
 // worker dies, DropSlots(ids) discards those slots' partial segments of this
-// iteration (never mixed into a batch); they rejoin as new slots. A slot that
+// iteration (never mixed into a batch); they keep their object and success
+// EMA and rejoin recording like new slots. RestartAllSlots() drops every
+// slot (a resumed server, whose environments all restart). A slot that
 // reappears with a different object index is dropped and rejoins. A step for
 // a waiting slot is an error (FailedPrecondition).
 // Timeouts: with ppo.bootstrap_timeouts, a done step with timeout adds
@@ -157,6 +159,7 @@ class Trainer {
   bool ReadyForUpdate() const;
   absl::StatusOr<UpdateResult> Update();
   void DropSlots(const std::vector<int32_t>& slots);
+  void RestartAllSlots();
 
   // The current map of object i (object_points scores in [0,1], x mask) and
   // the prepared points it refers to (target points in the part frame).

@@ -205,6 +205,9 @@ int RunServer(const ServerFlags& flags) {
   } else if (fs::exists(ckpt_dir)) {
     auto loaded = trainer->LoadLatest(ckpt_dir);
     if (loaded.ok()) {
+      // Every environment restarts with the new assignment: no segment of
+      // the checkpoint can continue, but the success EMAs carry over.
+      trainer->RestartAllSlots();
       for (const auto& s : loaded->skipped) std::cerr << "[server] skipped checkpoint " << s << "\n";
       std::cerr << "[server] resumed from " << loaded->path << " (iteration " << trainer->iteration()
                 << ", " << trainer->env_steps() << " env steps)\n";
@@ -381,6 +384,7 @@ int RunServer(const ServerFlags& flags) {
       return Fail(kExitFailure, st);
     }
     double first_success = -1, last_success = 0;
+    EpisodeWindows episode_windows(static_cast<int>(slots.size()));
     auto on_iteration = [&](const nlohmann::json& row_in) {
       nlohmann::json row = row_in;
       row["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
@@ -388,6 +392,7 @@ int RunServer(const ServerFlags& flags) {
       const double success = row.value("mean_success_train", 0.0);
       if (first_success < 0) first_success = success;
       last_success = success;
+      episode_windows.Add(row);
       if (auto st = metrics.Append(row); !st.ok()) std::cerr << "[server] " << st.message() << "\n";
       std::cerr << FormatProgressLine(row) << "\n";
       const int64_t it = row.value("iteration", int64_t{0});
@@ -413,10 +418,22 @@ int RunServer(const ServerFlags& flags) {
       exit_code = kExitFailure;
     }
     if (supervisor) supervisor->Stop();
+    // Two views of the same episodes: the EMA of final-step success the
+    // learner tracks (method.md §2) and the share of episodes in which the
+    // criterion held at some step (the evaluation criterion, §10).
+    std::string episodes;
+    if (!episode_windows.empty()) {
+      const EpisodeWindows::Rates first = episode_windows.first(), last = episode_windows.last();
+      episodes = absl::StrFormat(
+          "; training episodes successful at the end: %.0f%% of the last %d (first %d: %.0f%%), "
+          "at some step: %.0f%% (first: %.0f%%)",
+          100 * last.final_step, last.episodes, first.episodes, 100 * first.final_step, 100 * last.any_step,
+          100 * first.any_step);
+    }
     std::cout << absl::StrFormat(
-                     "training-object success rate: %.3f (first iteration %.3f) after %d iterations, "
-                     "%lld env steps, %.0f s\n",
-                     last_success, std::max(first_success, 0.0), static_cast<int>(trainer->iteration()),
+                     "training-object success rate: %.3f (final-step EMA; first iteration %.3f)%s; "
+                     "after %d iterations, %lld env steps, %.0f s\n",
+                     last_success, std::max(first_success, 0.0), episodes, static_cast<int>(trainer->iteration()),
                      static_cast<long long>(trainer->env_steps()),
                      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count())
               << std::flush;

@@ -358,6 +358,36 @@ TEST(Trainer, VariantsNoCpAndTwoStage) {
   EXPECT_FALSE(d2.updates.back().cp_trained);  // frozen CP in stage 3
 }
 
+// A resumed server restarts its environments and may assign only some of the
+// checkpoint's slots: RestartAllSlots() must keep the success EMAs and must
+// not leave the next update waiting for slots that never report again.
+TEST(Trainer, RestartAllSlotsKeepsSuccessAndUnblocks) {
+  LearnerConfig c = testing::TinyConfig();
+  const std::string dir = Tmp("restart");
+  auto a = MakeTrainer(c);
+  Driver da;
+  da.AddEnv(3, 0);
+  da.AddEnv(4, 1);
+  da.AddEnv(5, 1);
+  ASSERT_TRUE(da.RunIterations(*a, 2).ok());
+  ASSERT_TRUE(da.Tick(*a).ok());  // mid-iteration: slots 3-5 hold partial segments
+  const std::string path = dir + "/mid.e2ck";
+  ASSERT_TRUE(a->Save(path).ok());
+
+  auto b = MakeTrainer(c);
+  ASSERT_TRUE(b->Load(path).ok());
+  const std::vector<float> rates = b->ObjectSuccessRates();
+  b->RestartAllSlots();
+  EXPECT_EQ(b->ObjectSuccessRates(), rates);
+  EXPECT_FALSE(b->ReadyForUpdate());
+  // Only slot 4 comes back (one worker); its environment starts afresh.
+  Driver db;
+  db.AddEnv(4, 1);
+  ASSERT_TRUE(db.RunIterations(*b, 1).ok());
+  EXPECT_EQ(b->iteration(), 3);
+  EXPECT_EQ(db.updates.back().samples, c.ppo.horizon);
+}
+
 TEST(Trainer, CheckpointExactResume) {
   LearnerConfig c = testing::TinyConfig();
   const std::string dir = Tmp("resume");
