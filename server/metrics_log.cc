@@ -40,12 +40,58 @@ std::string Compact(double v) {
 }  // namespace
 
 std::string FormatProgressLine(const nlohmann::json& row) {
+  // Episodes that ended this iteration: share successful at any step.
+  std::string episodes;
+  if (Num(row, "episodes") > 0) {
+    episodes = absl::StrFormat(" | episodes %d (%.0f%% reached)", static_cast<int>(Num(row, "episodes")),
+                               100.0 * Num(row, "episode_success_any"));
+  }
   return absl::StrFormat(
       "it %d | steps %s | %.0f steps/s | success %.3f | reward %.3f | cp loss %.4g | "
       "buffer %.0f%% | workers %d",
       static_cast<int>(Num(row, "iteration")), Compact(Num(row, "env_steps")),
       Num(row, "env_steps_per_s"), Num(row, "mean_success_train"), Num(row, "mean_reward"),
-      Num(row, "cp_loss"), 100.0 * Num(row, "buffer_fill"), static_cast<int>(Num(row, "workers")));
+      Num(row, "cp_loss"), 100.0 * Num(row, "buffer_fill"), static_cast<int>(Num(row, "workers"))) +
+         episodes;
+}
+
+EpisodeWindows::Rates EpisodeWindows::Counts::ToRates() const {
+  Rates r;
+  r.episodes = static_cast<int64_t>(n);
+  if (n > 0) {
+    r.final_step = final_hits / n;
+    r.any_step = any_hits / n;
+  }
+  return r;
+}
+
+void EpisodeWindows::Add(const nlohmann::json& row) {
+  Counts c;
+  c.n = Num(row, "episodes");
+  if (c.n <= 0) return;
+  c.final_hits = c.n * Num(row, "episode_success_final");
+  c.any_hits = c.n * Num(row, "episode_success_any");
+  if (first_.n < window_) {
+    first_.n += c.n;
+    first_.final_hits += c.final_hits;
+    first_.any_hits += c.any_hits;
+  }
+  recent_.push_back(c);
+  // Keep just enough iterations to cover the window.
+  double kept = 0;
+  size_t keep_from = recent_.size();
+  while (keep_from > 0 && kept < window_) kept += recent_[--keep_from].n;
+  recent_.erase(recent_.begin(), recent_.begin() + static_cast<std::ptrdiff_t>(keep_from));
+}
+
+EpisodeWindows::Rates EpisodeWindows::last() const {
+  Counts sum;
+  for (const Counts& c : recent_) {
+    sum.n += c.n;
+    sum.final_hits += c.final_hits;
+    sum.any_hits += c.any_hits;
+  }
+  return sum.ToRates();
 }
 
 }  // namespace e2eaff::server

@@ -9,6 +9,7 @@
 
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -31,7 +32,36 @@ class MetricsLog {
   std::string path_;
 };
 
-// "it 12 | steps 67.6k | 812 steps/s | success 0.31 | cp loss 0.0123 | buffer 37% | workers 2"
+// "it 12 | steps 67.6k | 812 steps/s | success 0.31 | reward -0.4 | cp loss 0.0123 | buffer 37% |
+//  workers 2 | episodes 32 (41% reached)"
 std::string FormatProgressLine(const nlohmann::json& row);
+
+// Success of the training episodes over the first and the most recent
+// `window` episodes this process saw, from the rows' `episodes`,
+// `episode_success_final` (criterion held at the last step, what the success
+// EMA tracks) and `episode_success_any` (held at some step, method.md §10's
+// evaluation criterion). Counts whole iterations, so a window may hold
+// slightly more than `window` episodes.
+class EpisodeWindows {
+ public:
+  struct Rates {
+    int64_t episodes = 0;
+    double final_step = 0, any_step = 0;
+  };
+  explicit EpisodeWindows(int window) : window_(window < 1 ? 1 : window) {}
+  void Add(const nlohmann::json& row);
+  bool empty() const { return first_.n == 0; }
+  Rates first() const { return first_.ToRates(); }
+  Rates last() const;
+
+ private:
+  struct Counts {
+    double n = 0, final_hits = 0, any_hits = 0;
+    Rates ToRates() const;
+  };
+  int window_;
+  Counts first_;
+  std::vector<Counts> recent_;  // per iteration, newest last
+};
 
 }  // namespace e2eaff::server

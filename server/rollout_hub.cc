@@ -283,6 +283,7 @@ bool RolloutHub::AssignSlotsLocked() {
     w->pending.clear();
     for (int sid : w->slot_ids) {
       slots_[sid].state = SlotState::kFresh;
+      episode_any_success_[sid] = false;
       pending_drops_.push_back(sid);  // a restarted environment is a new slot
     }
     v1::ServerMessage msg;
@@ -414,6 +415,7 @@ absl::Status RolloutHub::ProcessInboxesLocked(std::unique_lock<std::mutex>& lock
     v1::WorkerStep step = std::move(*w->inbox);
     w->inbox.reset();
     if (!ValidateInboxLocked(*w, step)) continue;
+    timing_.worker_physics_seconds += step.physics_seconds();
     batch.push_back(std::move(step));
     owners.push_back(w.get());
   }
@@ -425,16 +427,25 @@ absl::Status RolloutHub::ProcessInboxesLocked(std::unique_lock<std::mutex>& lock
       r.object_index = slots_.at(e.slot_id()).spec.object_index;
       r.step = &e;
       reports.push_back(r);
-      if (e.has_outcome()) ++env_steps_;
+      if (e.has_outcome()) {
+        ++env_steps_;
+        CountEpisodeLocked(e);
+      }
     }
   }
   if (!reports.empty()) {
     ApplyDropsLocked(lock);
     std::vector<Decision> decisions;
     lock.unlock();
+    const auto act_start = Clock::now();
     absl::Status st = backend_->Process(reports, &decisions);
+    const double act_s = std::chrono::duration<double>(Clock::now() - act_start).count();
     lock.lock();
     if (!st.ok()) return st;
+    ++timing_.inference_calls;
+    timing_.inference_reports += static_cast<int64_t>(reports.size());
+    timing_.inference_seconds += act_s;
+    timing_.inference_latency_s.push_back(act_s);
     if (decisions.size() != reports.size()) {
       return absl::InternalError("backend returned a decision count different from the reports");
     }
@@ -452,6 +463,53 @@ absl::Status RolloutHub::ProcessInboxesLocked(std::unique_lock<std::mutex>& lock
   }
   FlushPendingLocked();
   return absl::OkStatus();
+}
+
+// Episodes that ended in this iteration, as the training loop saw them:
+// success at the final step (what the success EMA uses) and at any step (the
+// evaluation criterion of method.md §10), without the EMA's lag.
+void RolloutHub::CountEpisodeLocked(const v1::EnvStep& e) {
+  auto& any = episode_any_success_[e.slot_id()];
+  any = any || e.success();
+  if (!e.done()) return;
+  ++timing_.episodes;
+  timing_.episodes_final_success += e.success() ? 1 : 0;
+  timing_.episodes_any_success += any ? 1 : 0;
+  any = false;
+}
+
+// Shares are of this iteration's wall time (the time from one update's end
+// to the next's end, which includes that update): inference and the update
+// run on the training thread, physics on the workers, so physics_share is
+// the mean busy fraction of one attached worker.
+void RolloutHub::AddTimingLocked(double iteration_s, nlohmann::json* row) const {
+  const IterationTiming& t = timing_;
+  std::vector<double> lat = t.inference_latency_s;
+  std::sort(lat.begin(), lat.end());
+  auto quantile_ms = [&](double q) {
+    if (lat.empty()) return 0.0;
+    return 1e3 * lat[std::min(lat.size() - 1, static_cast<size_t>(q * static_cast<double>(lat.size())))];
+  };
+  const int workers = std::max(1, AttachedWorkersLocked());
+  auto share = [&](double s) { return iteration_s > 0 ? s / iteration_s : 0.0; };
+  (*row)["episodes"] = t.episodes;
+  if (t.episodes > 0) {
+    (*row)["episode_success_final"] = static_cast<double>(t.episodes_final_success) / t.episodes;
+    (*row)["episode_success_any"] = static_cast<double>(t.episodes_any_success) / t.episodes;
+  }
+  (*row)["inference_calls"] = t.inference_calls;
+  (*row)["inference_batch_mean"] =
+      t.inference_calls > 0 ? static_cast<double>(t.inference_reports) / t.inference_calls : 0.0;
+  (*row)["inference_seconds"] = t.inference_seconds;
+  (*row)["inference_latency_p50_ms"] = quantile_ms(0.5);
+  (*row)["inference_latency_p99_ms"] = quantile_ms(0.99);
+  (*row)["inference_share"] = share(t.inference_seconds);
+  (*row)["worker_physics_seconds"] = t.worker_physics_seconds;
+  (*row)["physics_share"] = share(t.worker_physics_seconds / workers);
+  const double ppo = row->value("ppo_seconds", 0.0);
+  const double cp = row->value("cp_seconds", 0.0) + row->value("map_seconds", 0.0);
+  (*row)["ppo_share"] = share(ppo);
+  (*row)["cp_share"] = share(cp);
 }
 
 absl::Status RolloutHub::UpdateLocked(std::unique_lock<std::mutex>& lock,
@@ -472,6 +530,8 @@ absl::Status RolloutHub::UpdateLocked(std::unique_lock<std::mutex>& lock,
   row["env_steps_per_s"] = secs > 0 ? (env_steps_ - steps_at_iteration_start_) / secs : 0.0;
   row["workers"] = AttachedWorkersLocked();
   row["policy_version"] = backend_->policy_version();
+  AddTimingLocked(secs, &row);
+  timing_ = IterationTiming{};
   for (ReleasedAction& r : released) {
     auto it = slots_.find(r.slot_id);
     if (it == slots_.end() || it->second.worker_id.empty()) continue;

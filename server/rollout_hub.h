@@ -148,6 +148,8 @@ class RolloutHub {
                             bool* go_on);
   int AttachedWorkersLocked() const;
   bool AnyAssignedLocked() const;
+  void AddTimingLocked(double iteration_s, nlohmann::json* row) const;
+  void CountEpisodeLocked(const v1::EnvStep& e);
 
   HubOptions options_;
   PolicyBackend* backend_;
@@ -162,6 +164,21 @@ class RolloutHub {
   std::vector<int> pending_drops_;
   std::chrono::steady_clock::time_point iteration_started_;
   int64_t steps_at_iteration_start_ = 0;
+  // Where this iteration's time went, reset at every update: central
+  // inference (backend Process calls: count, reports, wall seconds and each
+  // call's latency) and the workers' own physics time as they report it.
+  struct IterationTiming {
+    int64_t inference_calls = 0;
+    int64_t inference_reports = 0;
+    double inference_seconds = 0;
+    std::vector<double> inference_latency_s;
+    double worker_physics_seconds = 0;
+    int64_t episodes = 0, episodes_final_success = 0, episodes_any_success = 0;
+  };
+  // Per slot: has the running episode met the success criterion yet? Reset
+  // when the slot is (re)assigned, since its environment restarts then.
+  std::map<int, bool> episode_any_success_;
+  IterationTiming timing_;
   bool stop_ = false;
   std::string stop_reason_;
 };
