@@ -5,4 +5,7 @@ e2eaff_executable(e2eaffctl
     main.cc
     dataset_command.cc
     admin_command.cc
-  DEPS e2eaff_rpc e2eaff_proto e2eaff_assets e2eaff_geometry CLI11::CLI11 nlohmann_json::nlohmann_json absl::strings absl::str_format)
+    eval_command.cc
+    experiment_command.cc
+    local_runs.cc
+  DEPS e2eaff_eval_metrics e2eaff_viz e2eaff_rpc e2eaff_proto e2eaff_assets e2eaff_geometry CLI11::CLI11 nlohmann_json::nlohmann_json absl::strings absl::str_format)

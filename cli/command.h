@@ -20,5 +20,7 @@ inline constexpr int kExitUsage = 2;
 
 void RegisterDatasetCommand(CLI::App& app, Action* action);
 void RegisterAdminCommands(CLI::App& app, Action* action);  // status, checkpoint
+void RegisterEvalCommand(CLI::App& app, Action* action);        // eval
+void RegisterExperimentCommand(CLI::App& app, Action* action);  // experiment run|table|figures
 
 }  // namespace e2eaff::cli

@@ -15,6 +15,8 @@ int main(int argc, char** argv) {
   e2eaff::cli::Action action;
   e2eaff::cli::RegisterDatasetCommand(app, &action);
   e2eaff::cli::RegisterAdminCommands(app, &action);
+  e2eaff::cli::RegisterEvalCommand(app, &action);
+  e2eaff::cli::RegisterExperimentCommand(app, &action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

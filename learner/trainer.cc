@@ -734,6 +734,55 @@ struct Trainer::Impl {
     }
     return absl::OkStatus();
   }
+
+  // Networks only (for evaluation on other objects): the checkpoint's
+  // configuration must equal this trainer's (same exclusions as Deserialize);
+  // its objects and catalogue hashes may differ. Loads the CP and the
+  // actor-critic, the stage and the counters, recomputes this trainer's maps;
+  // buffers, slots, optimisers and RNG states keep their fresh values.
+  absl::Status DeserializePolicy(const Sections& sec, const std::string& path) {
+    for (const char* k : {"config", "meta", "torch"})
+      if (!sec.count(k)) return absl::DataLossError(absl::StrCat(path, ": missing section \"", k, "\""));
+    nlohmann::json fc = nlohmann::json::parse(sec.at("config"), nullptr, false);
+    nlohmann::json meta = nlohmann::json::parse(sec.at("meta"), nullptr, false);
+    if (fc.is_discarded() || meta.is_discarded()) return absl::DataLossError(absl::StrCat(path, ": bad JSON section"));
+    nlohmann::json mine = cfg.ToJson();
+    for (nlohmann::json* j : {&fc, &mine}) {
+      for (const char* k : {"threads", "device", "checkpoint"}) j->erase(k);
+      if (j->contains("ppo") && (*j)["ppo"].is_object())
+        for (const char* k : {"act_chunk", "micro_batch", "num_envs"}) (*j)["ppo"].erase(k);
+    }
+    if (fc != mine) {
+      std::string key = "?";
+      for (auto it = mine.begin(); it != mine.end(); ++it)
+        if (!fc.contains(it.key()) || fc[it.key()] != it.value()) { key = it.key(); break; }
+      return absl::FailedPreconditionError(
+          absl::StrCat(path, ": configuration differs from this trainer's (first at \"", key, "\")"));
+    }
+    ContactPredictor ncp(cfg.contact_predictor);
+    ActorCritic nac(cfg.actor_critic, P, S);
+    torch::serialize::InputArchive ar;
+    const std::string& tb = sec.at("torch");
+    ar.load_from(tb.data(), tb.size(), device);
+    torch::serialize::InputArchive a1, a2;
+    ar.read("cp", a1);
+    ar.read("ac", a2);
+    ncp->load(a1);
+    nac->load(a2);
+    ncp->to(device);
+    nac->to(device);
+    cp = ncp; ac = nac;
+    cp_opt = std::make_unique<torch::optim::Adam>(
+        cp->parameters(), torch::optim::AdamOptions(cfg.cp_training.lr).weight_decay(cfg.cp_training.weight_decay));
+    ac_opt = std::make_unique<torch::optim::Adam>(ac->parameters(), torch::optim::AdamOptions(cfg.ppo.lr));
+    slots.clear();
+    iteration = meta.value("iteration", int64_t{0});
+    env_steps = meta.value("env_steps", int64_t{0});
+    stage = static_cast<Stage>(meta.value("stage", 0));
+    RefreshMaps();
+    model_version = meta.value("model_version", int64_t{0});
+    return absl::OkStatus();
+  }
 };
 
 #define E2_TORCH_GUARD_BEGIN try {
@@ -870,6 +919,14 @@ absl::Status Trainer::Load(const std::string& path) {
   E2_TORCH_GUARD_BEGIN
   return impl_->Deserialize(*sec, path);
   E2_TORCH_GUARD_END(absl::StrCat("Trainer::Load ", path))
+}
+
+absl::Status Trainer::LoadPolicy(const std::string& path) {
+  auto sec = ReadCheckpointFile(path);
+  if (!sec.ok()) return sec.status();
+  E2_TORCH_GUARD_BEGIN
+  return impl_->DeserializePolicy(*sec, path);
+  E2_TORCH_GUARD_END(absl::StrCat("Trainer::LoadPolicy ", path))
 }
 
 absl::StatusOr<std::string> Trainer::SaveToDirectory(const std::string& dir) const {

@@ -185,6 +185,11 @@ class Trainer {
 
   absl::Status Save(const std::string& path) const;
   absl::Status Load(const std::string& path);
+  // Loads only the networks, stage and counters of a checkpoint (for
+  // evaluating a policy on other objects, e.g. the test split): the
+  // configuration must match (ppo.num_envs may differ), objects and catalogue
+  // hashes may not; the maps are recomputed for this trainer's objects.
+  absl::Status LoadPolicy(const std::string& path);
   // Writes dir/ckpt-<iteration>.e2ck and prunes to checkpoint.keep_last.
   absl::StatusOr<std::string> SaveToDirectory(const std::string& dir) const;
   // Loads the newest valid checkpoint of dir (NotFound when none is valid).

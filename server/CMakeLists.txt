@@ -1,7 +1,13 @@
 # The learner server: gRPC services, rollout hub, worker supervision.
+# AR / MP arithmetic and result tables, shared with e2eaffctl (no LibTorch).
+e2eaff_library(e2eaff_eval_metrics
+  SOURCES eval_metrics.cc
+  DEPS nlohmann_json::nlohmann_json absl::status absl::statusor absl::strings absl::str_format)
+
 e2eaff_library(e2eaff_server
   SOURCES
     admin_service.cc
+    evaluation_backend.cc
     affordance_service.cc
     asset_store.cc
     learner_service.cc
@@ -12,7 +18,7 @@ e2eaff_library(e2eaff_server
     step_validation.cc
     trainer_backend.cc
     worker_supervisor.cc
-  DEPS e2eaff_rpc e2eaff_proto e2eaff_learner e2eaff_assets e2eaff_robot_model
+  DEPS e2eaff_eval_metrics e2eaff_rpc e2eaff_proto e2eaff_learner e2eaff_assets e2eaff_robot_model
        gRPC::grpc++_reflection nlohmann_json::nlohmann_json
        absl::status absl::statusor absl::strings absl::str_format Threads::Threads)
 

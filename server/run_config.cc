@@ -167,8 +167,9 @@ absl::StatusOr<RunConfig> RunConfigFromJson(const nlohmann::json& doc) {
   E2EAFF_RETURN_IF_ERROR(rs.Get("max_query_points", &c.max_query_points));
   E2EAFF_RETURN_IF_ERROR(rs.NoUnknownKeys());
 
-  E2EAFF_RETURN_IF_ERROR(Check(c.train_split == "train" || c.train_split == "test" || c.train_split == "all",
-                               "catalogue.split must be train, test or all"));
+  E2EAFF_RETURN_IF_ERROR(Check(c.train_split == "train" || c.train_split == "test" || c.train_split == "all" ||
+                                   c.train_split == "train+test",
+                               "catalogue.split must be train, test, all or train+test"));
   E2EAFF_RETURN_IF_ERROR(Check(c.max_objects >= 0, "catalogue.max_objects must be >= 0"));
   E2EAFF_RETURN_IF_ERROR(Check(c.replicas >= 1 && c.replicas <= 1024, "replicas must be in [1, 1024]"));
   E2EAFF_RETURN_IF_ERROR(Check(!c.listen.empty(), "server.listen must not be empty"));

@@ -23,7 +23,8 @@ struct RunConfig {
   std::string task_name = "push_drawer";
   std::string description;  // free text
   // Objects: the catalogue directory (generated on first use when missing),
-  // the split to train on and how many of its objects (0 = all).
+  // the split to train on and how many of its objects (0 = all); "train+test"
+  // takes the first max_objects of each split (the multi-task oracle).
   std::string catalogue_dir = "runs/catalogue";
   uint64_t catalogue_seed = 1;
   std::string train_split = "train";

@@ -5,6 +5,8 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
+#include <condition_variable>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -27,6 +29,8 @@
 #include "server/admin_service.h"
 #include "server/affordance_service.h"
 #include "server/asset_store.h"
+#include "server/eval_metrics.h"
+#include "server/evaluation_backend.h"
 #include "server/learner_service.h"
 #include "server/metrics_log.h"
 #include "server/rollout_hub.h"
@@ -85,14 +89,21 @@ struct RunObjects {
 
 absl::StatusOr<RunObjects> SelectObjects(const RunConfig& cfg, const assets::Catalogue& cat) {
   std::optional<assets::Split> split;
-  if (cfg.train_split != "all") {
+  RunObjects run;
+  if (cfg.train_split == "train+test") {
+    // The oracle's objects: the first max_objects of each split.
+    for (assets::Split sp : {assets::Split::kTrain, assets::Split::kTest}) {
+      auto part = cat.Select(FamilyOfTask(cfg.task), sp);
+      if (cfg.max_objects > 0 && static_cast<int>(part.size()) > cfg.max_objects) part.resize(cfg.max_objects);
+      run.objects.insert(run.objects.end(), part.begin(), part.end());
+    }
+  } else if (cfg.train_split != "all") {
     auto s = assets::ParseSplit(cfg.train_split);
     if (!s.ok()) return s.status();
     split = *s;
   }
-  RunObjects run;
-  run.objects = cat.Select(FamilyOfTask(cfg.task), split);
-  if (cfg.max_objects > 0 && static_cast<int>(run.objects.size()) > cfg.max_objects) {
+  if (cfg.train_split != "train+test") run.objects = cat.Select(FamilyOfTask(cfg.task), split);
+  if (cfg.train_split != "train+test" && cfg.max_objects > 0 && static_cast<int>(run.objects.size()) > cfg.max_objects) {
     run.objects.resize(cfg.max_objects);
   }
   if (run.objects.empty()) {
@@ -123,6 +134,7 @@ absl::StatusOr<RunObjects> SelectObjects(const RunConfig& cfg, const assets::Cat
     info.cloud = std::move(*cloud);
     info.part_in_object_closed = obj.PartInObject(0.0).cast<float>();
     info.has_handle = obj.has_handle;
+    info.task_index = std::max(0, static_cast<int>(cfg.task) - 1);  // one-hot of variant.multi_task
     info.family = FamilyOfTask(cfg.task) == assets::TaskFamily::kDoor ? learner::Family::kDoor
                                                                        : learner::Family::kDrawer;
     run.infos.push_back(std::move(info));
@@ -152,6 +164,64 @@ std::string DefaultWorkerBinary(const std::string& self) {
   return (exe.parent_path() / "sim_worker").string();
 }
 
+// Drives the evaluation through the hub, then writes eval_<split>.json and
+// maps_<split>.json into the run directory and prints the table. Returns the
+// exit code; `publish` gets the result (or the error) either way.
+int RunEvaluation(const ServerFlags& flags, const RunConfig& cfg, const RunObjects& run, learner::Trainer* trainer,
+                  std::mutex* trainer_mu, RolloutHub* hub, EvaluationBackend* backend,
+                  std::chrono::steady_clock::time_point started, std::atomic<bool>& stop_requested,
+                  const std::function<void(absl::Status, EvalResult)>& publish) {
+  const auto t0 = std::chrono::steady_clock::now();
+  absl::Status st = hub->Run([&](const nlohmann::json& row) {
+    std::cerr << "[server] evaluation: " << row.dump() << "\n";
+    return !backend->complete() && !stop_requested.load();
+  });
+  hub->RequestStop("evaluation finished");
+  if (st.ok() && !backend->complete()) st = absl::AbortedError("the evaluation was stopped before it finished");
+  EvalResult result = backend->Result();
+  result.task = cfg.task_name;
+  result.split = flags.eval_split;
+  result.replicas = flags.eval_replicas;
+  result.seed = flags.eval_seed != 0 ? flags.eval_seed : cfg.seed + 0x5EEDull;
+  result.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  result.env_steps = hub->Snapshot().env_steps;
+  if (!st.ok()) {
+    std::cerr << "[server] evaluation failed: " << st.message() << "\n";
+    publish(st, result);
+    return kExitFailure;
+  }
+  const fs::path out = fs::path(flags.run_dir) / ("eval_" + flags.eval_split + ".json");
+  std::ofstream(out) << EvalResultToJson(result).dump(2) << "\n";
+  // The evaluated objects' affordance maps (object frame, closed state), for figures.
+  nlohmann::json maps = {{"task", cfg.task_name}, {"split", flags.eval_split}, {"checkpoint", result.checkpoint},
+                         {"objects", nlohmann::json::array()}};
+  {
+    std::lock_guard<std::mutex> lock(*trainer_mu);
+    for (size_t i = 0; i < run.objects.size(); ++i) {
+      auto pts = trainer->ObjectPoints(static_cast<int>(i));
+      auto map = trainer->ObjectMap(static_cast<int>(i));
+      if (!pts.ok() || !map.ok()) continue;
+      nlohmann::json xyz = nlohmann::json::array();
+      for (const auto& p : pts->closed_in_object) {
+        xyz.push_back(std::round(p.x() * 1e4) / 1e4);
+        xyz.push_back(std::round(p.y() * 1e4) / 1e4);
+        xyz.push_back(std::round(p.z() * 1e4) / 1e4);
+      }
+      nlohmann::json sc = nlohmann::json::array();
+      for (float v : *map) sc.push_back(std::round(v * 1e4) / 1e4);
+      maps["objects"].push_back({{"object_id", run.objects[i]->object.id}, {"points", xyz},
+                                 {"on_target", pts->on_target}, {"scores", sc}});
+    }
+  }
+  std::ofstream(fs::path(flags.run_dir) / ("maps_" + flags.eval_split + ".json")) << maps.dump() << "\n";
+  std::cout << FormatEvalTable(result) << std::flush;
+  std::cerr << absl::StrFormat("[server] evaluation finished in %.1f s (%lld env steps): %s\n", result.wall_seconds,
+                               static_cast<long long>(result.env_steps), out.string());
+  (void)started;
+  publish(absl::OkStatus(), result);
+  return 0;
+}
+
 }  // namespace
 
 int RunServer(const ServerFlags& flags) {
@@ -169,6 +239,20 @@ int RunServer(const ServerFlags& flags) {
   if (!cfg_or.ok()) return Fail(kExitBadInput, cfg_or.status());
   RunConfig cfg = std::move(*cfg_or);
   if (!flags.listen.empty()) cfg.listen = flags.listen;
+  const bool eval_mode = !flags.evaluate_checkpoint.empty() || !flags.evaluate_policy.empty();
+  if (eval_mode) {
+    if (!flags.evaluate_checkpoint.empty() && !flags.evaluate_policy.empty()) {
+      return Fail(kExitBadInput, absl::InvalidArgumentError("--evaluate and --evaluate-policy exclude each other"));
+    }
+    if (flags.eval_split != "train" && flags.eval_split != "test") {
+      return Fail(kExitBadInput, absl::InvalidArgumentError("--split must be train or test"));
+    }
+    if (flags.eval_rounds < 1 || flags.eval_replicas < 1 || flags.eval_replicas > 1024) {
+      return Fail(kExitBadInput, absl::InvalidArgumentError("--rounds must be >= 1 and --replicas in [1, 1024]"));
+    }
+    cfg.train_split = flags.eval_split;
+    cfg.replicas = flags.eval_replicas;
+  }
   std::string token;
   if (!flags.token_file.empty()) {
     auto t = rpc::ReadTokenFile(flags.token_file);
@@ -187,7 +271,7 @@ int RunServer(const ServerFlags& flags) {
   fs::create_directories(flags.run_dir, ec);
   if (ec) return Fail(kExitBadInput, absl::InvalidArgumentError(absl::StrCat("cannot create run dir '", flags.run_dir, "': ", ec.message())));
   const std::string ckpt_dir = (fs::path(flags.run_dir) / "checkpoints").string();
-  std::ofstream(fs::path(flags.run_dir) / "config.json") << cfg.raw.dump(2) << "\n";
+  std::ofstream(fs::path(flags.run_dir) / (eval_mode ? "eval_config.json" : "config.json")) << cfg.raw.dump(2) << "\n";
 
   // ---- objects and learner
   auto cat = LoadOrGenerateCatalogue(cfg);
@@ -199,7 +283,14 @@ int RunServer(const ServerFlags& flags) {
   if (!trainer_or.ok()) return Fail(kExitFailure, trainer_or.status());
   std::unique_ptr<learner::Trainer> trainer = std::move(*trainer_or);
   const std::string resume_from = flags.serve_checkpoint;
-  if (!resume_from.empty()) {
+  if (!flags.evaluate_checkpoint.empty()) {
+    if (auto st = trainer->LoadPolicy(flags.evaluate_checkpoint); !st.ok()) return Fail(kExitBadInput, st);
+    std::cerr << "[server] evaluating " << flags.evaluate_checkpoint << " (iteration " << trainer->iteration()
+              << ") on the " << flags.eval_split << " split\n";
+  } else if (eval_mode) {
+    std::cerr << "[server] evaluating the scripted policy '" << flags.evaluate_policy << "' on the "
+              << flags.eval_split << " split\n";
+  } else if (!resume_from.empty()) {
     if (auto st = trainer->Load(resume_from); !st.ok()) return Fail(kExitBadInput, st);
     std::cerr << "[server] serving " << resume_from << " (iteration " << trainer->iteration() << ")\n";
   } else if (fs::exists(ckpt_dir)) {
@@ -230,6 +321,11 @@ int RunServer(const ServerFlags& flags) {
       s.asset_hash = obj.content_hash;
       s.target_link = obj.target_link;
       s.seed = cfg.seed * 1000003ull + static_cast<uint64_t>(s.slot_id);
+      if (eval_mode) {
+        // A seed stream per evaluation slot, apart from the training seeds.
+        const uint64_t base = flags.eval_seed != 0 ? flags.eval_seed : cfg.seed + 0x5EEDull;
+        s.seed = base * 2654435761ull + 7919ull * static_cast<uint64_t>(s.slot_id) + 1;
+      }
       slots.push_back(s);
     }
   }
@@ -242,10 +338,27 @@ int RunServer(const ServerFlags& flags) {
   hub_opts.min_workers_to_start = std::max(cfg.min_workers_to_start, flags.spawn_workers);
   hub_opts.start_grace = std::chrono::milliseconds(static_cast<int64_t>(cfg.start_grace_s * 1000));
   LockedTrainerBackend backend(trainer.get(), &trainer_mu);
-  RolloutHub hub(hub_opts, slots, &backend);
+  // Evaluation mode: the same hub drives an EvaluationBackend.
+  std::unique_ptr<EvalPolicy> eval_policy;
+  std::unique_ptr<EvaluationBackend> eval_backend;
+  if (eval_mode) {
+    if (!flags.evaluate_policy.empty()) {
+      auto p = MakeScriptedEvalPolicy(flags.evaluate_policy, trainer->action_dim());
+      if (!p.ok()) return Fail(kExitBadInput, p.status());
+      eval_policy = std::move(*p);
+    } else {
+      eval_policy = std::make_unique<TrainerEvalPolicy>(trainer.get(), &trainer_mu, flags.evaluate_checkpoint);
+    }
+    std::vector<int> slot_objects;
+    for (const SlotSpec& s : slots) slot_objects.push_back(s.object_index);
+    std::vector<std::string> ids;
+    for (const auto* o : run->objects) ids.push_back(o->object.id);
+    eval_backend = std::make_unique<EvaluationBackend>(eval_policy.get(), slot_objects, ids, flags.eval_rounds,
+                                                       trainer->policy_version());
+  }
+  RolloutHub hub(hub_opts, slots, eval_mode ? static_cast<PolicyBackend*>(eval_backend.get()) : &backend);
   hub.set_start_iteration(trainer->iteration(), trainer->env_steps());
 
-  std::atomic<bool> stop_requested{false};
   std::string last_checkpoint;
   int64_t last_checkpoint_iteration = 0;
   auto checkpoint = [&]() -> absl::StatusOr<std::string> {
@@ -264,7 +377,7 @@ int RunServer(const ServerFlags& flags) {
     v1::StatusResponse r;
     HubSnapshot snap = hub.Snapshot();
     r.set_task(cfg.task);
-    r.set_mode(flags.serve_checkpoint.empty() ? "train" : "serve");
+    r.set_mode(eval_mode ? "evaluate" : flags.serve_checkpoint.empty() ? "train" : "serve");
     r.set_iteration(snap.iteration);
     r.set_env_steps(snap.env_steps);
     r.set_run_dir(flags.run_dir);
@@ -302,9 +415,51 @@ int RunServer(const ServerFlags& flags) {
     r.set_iteration(last_checkpoint_iteration);
     return r;
   };
+  // Evaluation result, published once by the training thread.
+  std::mutex eval_mu;
+  std::condition_variable eval_cv;
+  bool eval_done = false;
+  absl::Status eval_status = absl::UnavailableError("the evaluation has not finished");
+  EvalResult eval_result;
+  std::atomic<bool> stop_requested{false};
+  if (eval_mode) {
+    hooks.evaluate = [&](const v1::EvaluateRequest& req) -> absl::StatusOr<v1::EvaluateResponse> {
+      const std::string mine = flags.evaluate_checkpoint.empty() ? "policy:" + flags.evaluate_policy
+                                                                 : flags.evaluate_checkpoint;
+      auto differs = [&](const std::string& what) {
+        return absl::FailedPreconditionError(absl::StrCat(
+            "this evaluation server evaluates ", mine, " on the ", flags.eval_split, " split with ",
+            flags.eval_rounds, " rounds x ", flags.eval_replicas, " replicas; the request's ", what,
+            " differs (start another with e2eaff-server --evaluate or e2eaffctl eval)"));
+      };
+      if (!req.checkpoint().empty() && req.checkpoint() != mine) return differs("checkpoint");
+      if (req.split() != flags.eval_split) return differs("split");
+      if (req.rounds() != 0 && req.rounds() != flags.eval_rounds) return differs("rounds");
+      if (req.replicas() != 0 && req.replicas() != flags.eval_replicas) return differs("replicas");
+      std::unique_lock<std::mutex> lock(eval_mu);
+      eval_cv.wait(lock, [&] { return eval_done || stop_requested.load(); });
+      if (!eval_done) return absl::UnavailableError("the server stopped before the evaluation finished");
+      if (!eval_status.ok()) return eval_status;
+      v1::EvaluateResponse resp;
+      resp.set_task(cfg.task);
+      resp.set_split(eval_result.split);
+      for (const auto& o : eval_result.objects) {
+        auto* out = resp.add_objects();
+        out->set_object_id(o.object_id);
+        out->set_episodes(o.episodes);
+        out->set_successes(o.successes);
+        out->set_success_rate(static_cast<float>(o.success_rate));
+      }
+      resp.set_average_success_rate(static_cast<float>(eval_result.average_success_rate));
+      resp.set_master_percentage(static_cast<float>(eval_result.master_percentage));
+      return resp;
+    };
+  }
   hooks.shutdown = [&](bool) {
     stop_requested = true;
     hub.RequestStop("shutdown requested");
+    std::lock_guard<std::mutex> lock(eval_mu);
+    eval_cv.notify_all();
   };
 
   LearnerService learner_service(&hub, &store, token);
@@ -342,6 +497,8 @@ int RunServer(const ServerFlags& flags) {
     std::cerr << "[server] signal " << sig << ": stopping after a checkpoint\n";
     stop_requested = true;
     hub.RequestStop("server stopping");
+    std::lock_guard<std::mutex> lock(eval_mu);
+    eval_cv.notify_all();
   });
 
   int exit_code = 0;
@@ -375,6 +532,26 @@ int RunServer(const ServerFlags& flags) {
       supervisor = std::make_unique<WorkerSupervisor>(argvs);
       if (auto st = supervisor->Start(); !st.ok()) return Fail(kExitBadInput, st);
       std::cerr << "[server] started " << flags.spawn_workers << " local workers (" << worker_bin << ")\n";
+    }
+    if (eval_mode) {
+      exit_code = RunEvaluation(flags, cfg, *run, trainer.get(), &trainer_mu, &hub, eval_backend.get(), started,
+                                stop_requested, [&](absl::Status st, EvalResult result) {
+                                  std::lock_guard<std::mutex> lock(eval_mu);
+                                  eval_status = std::move(st);
+                                  eval_result = std::move(result);
+                                  eval_done = true;
+                                  eval_cv.notify_all();
+                                });
+      if (supervisor) supervisor->Stop();
+      if (!flags.eval_exit) {
+        while (!stop_requested) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));  // let Evaluate answers go out
+      server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+      exiting = true;
+      rpc::WakeStopSignalWaiter();
+      signal_thread.join();
+      return exit_code;
     }
     MetricsLog metrics;
     if (auto st = metrics.Open((fs::path(flags.run_dir) / "metrics.jsonl").string()); !st.ok()) {

@@ -4,7 +4,8 @@
 // Contract: RunServer returns the process exit code (0 after a clean stop,
 // 2 for bad configuration or input, 1 for other failures) and prints every
 // error with what was wrong. SIGTERM / SIGINT / Admin.Shutdown stop training
-// at the next safe point, write a checkpoint and exit 0.
+// at the next safe point, write a checkpoint and exit 0. In evaluation mode
+// nothing is trained or checkpointed.
 #pragma once
 
 #include <string>
@@ -20,6 +21,17 @@ struct ServerFlags {
   std::string tls_cert, tls_key;
   int spawn_workers = 0;
   std::string serve_checkpoint;  // serve-only mode
+  // Evaluation mode (docs/EVALUATION.md): evaluate a checkpoint's
+  // deterministic policy (or a scripted one: "zero") on a split with the
+  // workers, answer Admin.Evaluate, write <run dir>/eval_<split>.json and
+  // maps_<split>.json; stay up until Shutdown unless eval_exit.
+  std::string evaluate_checkpoint;
+  std::string evaluate_policy;  // scripted policy instead of a checkpoint
+  std::string eval_split = "test";
+  int eval_rounds = 16;
+  int eval_replicas = 8;
+  uint64_t eval_seed = 0;  // 0: derived from the config's seed
+  bool eval_exit = false;
   std::vector<std::string> overrides;  // "path=value"
   std::string worker_binary;  // default: sim_worker beside this executable
   std::string self_path;      // argv[0]

@@ -1,0 +1,6 @@
+# Server unit tests: evaluation arithmetic and the evaluation backend (no processes).
+e2eaff_test(eval_unit_test
+  SOURCES eval_unit_test.cc
+  DEPS e2eaff_server e2eaff_eval_metrics
+  LABELS server
+  TIMEOUT 120)

@@ -1,0 +1,204 @@
+// AR / MP arithmetic on constructed inputs, result JSON round trips, and the
+// EvaluationBackend's episode counting driven with scripted reports.
+#include <gtest/gtest.h>
+
+#include "server/eval_metrics.h"
+#include "server/evaluation_backend.h"
+
+namespace e2eaff::server {
+namespace {
+
+ObjectEvalResult Obj(const std::string& id, int episodes, int successes) {
+  ObjectEvalResult o;
+  o.object_id = id;
+  o.episodes = episodes;
+  o.successes = successes;
+  o.success_rate = SuccessRate(successes, episodes);
+  return o;
+}
+
+TEST(EvalMetrics, RatesArAndMp) {
+  EXPECT_DOUBLE_EQ(SuccessRate(0, 0), 0.0);
+  EXPECT_DOUBLE_EQ(SuccessRate(64, 128), 0.5);
+  EXPECT_DOUBLE_EQ(SuccessRate(128, 128), 1.0);
+  // Rates 1.0, 0.5 (exactly the threshold), 0.4921875, 0 -> AR = 0.498046875, MP = 2/4.
+  std::vector<ObjectEvalResult> objs = {Obj("a", 128, 128), Obj("b", 128, 64), Obj("c", 128, 63), Obj("d", 128, 0)};
+  EXPECT_DOUBLE_EQ(AverageSuccessRate(objs), (1.0 + 0.5 + 63.0 / 128 + 0) / 4);
+  EXPECT_DOUBLE_EQ(MasterPercentage(objs), 0.5);
+  EXPECT_DOUBLE_EQ(MasterPercentage(objs, 0.4), 0.75);
+  EXPECT_DOUBLE_EQ(AverageSuccessRate({}), 0.0);
+  EXPECT_DOUBLE_EQ(MasterPercentage({}), 0.0);
+  // An object without episodes counts as 0 and stays in the denominator.
+  std::vector<ObjectEvalResult> with_empty = {Obj("a", 8, 8), Obj("b", 0, 0)};
+  EXPECT_DOUBLE_EQ(AverageSuccessRate(with_empty), 0.5);
+  EXPECT_DOUBLE_EQ(MasterPercentage(with_empty), 0.5);
+}
+
+TEST(EvalMetrics, JsonRoundTripRecomputesAndRejects) {
+  EvalResult r;
+  r.task = "push_drawer";
+  r.split = "test";
+  r.rounds = 16;
+  r.replicas = 8;
+  r.objects = {Obj("a", 128, 96), Obj("b", 128, 32)};
+  FinalizeEvalResult(&r);
+  EXPECT_DOUBLE_EQ(r.average_success_rate, 0.5);
+  EXPECT_DOUBLE_EQ(r.master_percentage, 0.5);
+  nlohmann::json j = EvalResultToJson(r);
+  j["AR"] = 0.99;  // never trusted from the file
+  auto back = EvalResultFromJson(j);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_DOUBLE_EQ(back->average_success_rate, 0.5);
+  EXPECT_EQ(back->objects[1].successes, 32);
+  j["objects"][0]["successes"] = 200;
+  auto bad = EvalResultFromJson(j);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("objects[0].successes"), std::string::npos) << bad.status();
+  j.erase("split");
+  EXPECT_NE(EvalResultFromJson(j).status().message().find("split"), std::string::npos);
+  const std::string table = FormatEvalTable(r);
+  EXPECT_NE(table.find("AR 50.0 %"), std::string::npos) << table;
+  EXPECT_NE(table.find("MP 50.0 %"), std::string::npos) << table;
+}
+
+// A policy that records how often it was asked.
+class CountingPolicy final : public EvalPolicy {
+ public:
+  int action_dim() const override { return 11; }
+  absl::Status Act(const std::vector<SlotReport>& reports, std::vector<std::vector<float>>* actions) override {
+    calls += static_cast<int>(reports.size());
+    actions->assign(reports.size(), std::vector<float>(11, 0.f));
+    return absl::OkStatus();
+  }
+  std::string name() const override { return "policy:counting"; }
+  int calls = 0;
+};
+
+// Scripted episodes: slot s of object o succeeds at step 3 of its episodes
+// when `succeeds(o, round)`; episodes are `len` steps long.
+TEST(EvaluationBackend, CountsEpisodesPerObjectAndHoldsFinishedSlots) {
+  CountingPolicy policy;
+  const int objects = 3, replicas = 2, rounds = 4, len = 5;
+  std::vector<int> slot_objects;
+  for (int o = 0; o < objects; ++o)
+    for (int r = 0; r < replicas; ++r) slot_objects.push_back(o);
+  EvaluationBackend backend(&policy, slot_objects, {"o0", "o1", "o2"}, rounds, 7);
+  // Object 0 always succeeds, object 1 on even rounds only, object 2 never.
+  auto succeeds = [](int o, int round) { return o == 0 || (o == 1 && round % 2 == 0); };
+  const int n = static_cast<int>(slot_objects.size());
+  backend.DropSlots({0, 1, 2, 3, 4, 5});  // what the hub does at the first assignment
+  EXPECT_FALSE(backend.ReadyForUpdate());
+  std::vector<v1::EnvStep> steps(n);
+  std::vector<int> step_in_episode(n, 0), round(n, 0);
+  std::vector<bool> active(n, true);
+  // First reports (no outcome).
+  for (int s = 0; s < n; ++s) steps[s].set_slot_id(s);
+  int guard = 0;
+  while (!backend.ReadyForUpdate() && ++guard < 1000) {
+    std::vector<SlotReport> reports;
+    for (int s = 0; s < n; ++s) {
+      if (!active[s]) continue;
+      reports.push_back({s, slot_objects[s], &steps[s]});
+    }
+    std::vector<Decision> decisions;
+    ASSERT_TRUE(backend.Process(reports, &decisions).ok());
+    ASSERT_EQ(decisions.size(), reports.size());
+    for (size_t k = 0; k < reports.size(); ++k) {
+      const int s = reports[k].slot_id;
+      if (!decisions[k].acted) {
+        active[s] = false;
+        EXPECT_EQ(round[s], rounds) << "slot " << s << " held early";
+        continue;
+      }
+      ASSERT_EQ(decisions[k].action.size(), 11u);
+      // The env steps: outcome of the action.
+      ++step_in_episode[s];
+      v1::EnvStep& e = steps[s];
+      e.Clear();
+      e.set_slot_id(s);
+      e.set_has_outcome(true);
+      // Success only at step 3 (not at the last step): "any step" counts.
+      e.set_success(step_in_episode[s] == 3 && succeeds(slot_objects[s], round[s]));
+      if (step_in_episode[s] == len) {
+        e.set_done(true);
+        e.set_timeout(true);
+        step_in_episode[s] = 0;
+        ++round[s];
+      }
+    }
+  }
+  ASSERT_TRUE(backend.ReadyForUpdate());
+  EXPECT_FALSE(backend.complete());
+  std::vector<ReleasedAction> released;
+  auto m = backend.Update(&released);
+  ASSERT_TRUE(m.ok());
+  EXPECT_TRUE(released.empty());
+  EXPECT_TRUE((*m)["evaluation_complete"].get<bool>());
+  EXPECT_TRUE(backend.complete());
+  EXPECT_FALSE(backend.ReadyForUpdate());
+  EvalResult r = backend.Result();
+  ASSERT_EQ(r.objects.size(), 3u);
+  EXPECT_EQ(r.objects[0].episodes, rounds * replicas);
+  EXPECT_EQ(r.objects[0].successes, 8);
+  EXPECT_EQ(r.objects[1].successes, 4);
+  EXPECT_EQ(r.objects[2].successes, 0);
+  EXPECT_DOUBLE_EQ(r.objects[1].success_rate, 0.5);
+  EXPECT_DOUBLE_EQ(r.average_success_rate, 0.5);
+  EXPECT_DOUBLE_EQ(r.master_percentage, 2.0 / 3.0);
+  // Every acted step was one policy call: n first steps + rounds * len steps per
+  // slot, minus the final done step of each slot (held, no action).
+  EXPECT_EQ(policy.calls, n * (rounds * len + 1) - n);
+  EXPECT_EQ(r.checkpoint, "policy:counting");
+}
+
+TEST(EvaluationBackend, DroppedSlotsRestartTheirRounds) {
+  CountingPolicy policy;
+  EvaluationBackend backend(&policy, {0, 1}, {"a", "b"}, 1, 1);
+  v1::EnvStep first0, first1, done_ok, done_fail;
+  first0.set_slot_id(0);
+  first1.set_slot_id(1);
+  std::vector<Decision> d;
+  ASSERT_TRUE(backend.Process({{0, 0, &first0}, {1, 1, &first1}}, &d).ok());
+  done_ok.set_slot_id(0);
+  done_ok.set_has_outcome(true);
+  done_ok.set_success(true);
+  done_ok.set_done(true);
+  ASSERT_TRUE(backend.Process({{0, 0, &done_ok}}, &d).ok());
+  EXPECT_FALSE(d[0].acted);  // slot 0 finished its one round
+  // Slot 1's worker dies: the others are finished, so the hub may reassign.
+  backend.DropSlots({1});
+  ASSERT_TRUE(backend.ReadyForUpdate());
+  std::vector<ReleasedAction> rel;
+  auto m = backend.Update(&rel);
+  ASSERT_TRUE(m.ok());
+  EXPECT_FALSE((*m)["evaluation_complete"].get<bool>());
+  EXPECT_FALSE(backend.ReadyForUpdate());
+  // On its new worker slot 1 starts over and fails its episode.
+  ASSERT_TRUE(backend.Process({{1, 1, &first1}}, &d).ok());
+  done_fail.set_slot_id(1);
+  done_fail.set_has_outcome(true);
+  done_fail.set_done(true);
+  ASSERT_TRUE(backend.Process({{1, 1, &done_fail}}, &d).ok());
+  ASSERT_TRUE(backend.ReadyForUpdate());
+  ASSERT_TRUE(backend.Update(&rel).ok());
+  EXPECT_TRUE(backend.complete());
+  EvalResult r = backend.Result();
+  EXPECT_EQ(r.objects[0].successes, 1);
+  EXPECT_EQ(r.objects[1].episodes, 1);
+  EXPECT_EQ(r.objects[1].successes, 0);
+  // A report for a finished slot is a protocol error, not a count.
+  EXPECT_EQ(backend.Process({{0, 0, &done_ok}}, &d).code(), absl::StatusCode::kFailedPrecondition);
+}
+
+TEST(ScriptedEvalPolicy, ZeroAndUnknown) {
+  auto zero = MakeScriptedEvalPolicy("zero", 11);
+  ASSERT_TRUE(zero.ok());
+  v1::EnvStep e;
+  std::vector<std::vector<float>> a;
+  ASSERT_TRUE((*zero)->Act({{0, 0, &e}}, &a).ok());
+  EXPECT_EQ(a[0], std::vector<float>(11, 0.f));
+  EXPECT_FALSE(MakeScriptedEvalPolicy("dance", 11).ok());
+}
+
+}  // namespace
+}  // namespace e2eaff::server
