@@ -393,12 +393,12 @@ void Blit(const viz::Image& src, viz::Image* dst, int x0, int y0) {
 // A grid of pictures: rows x cols tiles of w x h under a title line.
 absl::Status WriteGrid(const std::string& path, const std::string& title,
                        const std::vector<std::vector<std::pair<std::string, const ObjectMapData*>>>& rows) {
-  const int w = 360, h = 280, head = 28;
+  const int w = 400, h = 300, head = 28;
   size_t cols = 0;
   for (const auto& r : rows) cols = std::max(cols, r.size());
   if (rows.empty() || cols == 0) return absl::NotFoundError("no maps to draw");
   viz::Image img(static_cast<int>(cols) * w, head + static_cast<int>(rows.size()) * h, viz::kWhite);
-  viz::DrawText(&img, 8, 8, title, viz::kBlack, 2);
+  viz::DrawText(&img, 8, 8, title, viz::kBlack, img.width() >= viz::TextWidth(title, 2) + 16 ? 2 : 1);
   for (size_t r = 0; r < rows.size(); ++r) {
     for (size_t c = 0; c < rows[r].size(); ++c) {
       const auto& [label, data] = rows[r][c];
@@ -416,6 +416,12 @@ absl::Status WriteGrid(const std::string& path, const std::string& title,
   return viz::WritePng(path, img);
 }
 
+std::string RowTasks(const std::vector<std::string>& tasks) {
+  std::string s;
+  for (const auto& t : tasks) s += (s.empty() ? "" : ", ") + t;
+  return s;
+}
+
 int WriteFigures(const std::string& dir) {
   auto maps_of = [&](const std::string& method, const std::string& task) {
     auto m = ReadMaps(fs::path(dir) / method / task / "eval_test" / "maps_test.json");
@@ -429,27 +435,30 @@ int WriteFigures(const std::string& dir) {
   }
   int rc = kExitOk;
   std::vector<std::vector<std::pair<std::string, const ObjectMapData*>>> fig4, fig5;
+  std::vector<std::string> fig4_tasks, fig5_tasks;
   for (const auto& t : kTasks) {
     const auto& o = ours[t];
     if (o.empty()) continue;
     std::vector<std::pair<std::string, const ObjectMapData*>> row;
-    for (size_t i = 0; i < std::min<size_t>(2, o.size()); ++i) row.push_back({t + ": " + o[i].id, &o[i]});
+    for (size_t i = 0; i < std::min<size_t>(2, o.size()); ++i) row.push_back({o[i].id, &o[i]});
     fig4.push_back(row);
+    fig4_tasks.push_back(t);
     if (!two[t].empty()) {
       const ObjectMapData* theirs = &two[t][0];
       for (const auto& x : two[t]) if (x.id == o[0].id) theirs = &x;
-      fig5.push_back({{t + " this method: " + o[0].id, &o[0]}, {t + " two stage: " + theirs->id, theirs}});
+      fig5_tasks.push_back(t);
+      fig5.push_back({{"ours: " + o[0].id, &o[0]}, {"two stage: " + theirs->id, theirs}});
     }
   }
   const std::string f4 = (fs::path(dir) / "fig4_affordance_maps.png").string();
   const std::string f5 = (fs::path(dir) / "fig5_vs_two_stage.png").string();
-  if (auto st = WriteGrid(f4, "Fig. 4: learned affordance maps (this method)", fig4); st.ok()) {
+  if (auto st = WriteGrid(f4, "Fig. 4: affordance maps of this method, rows " + RowTasks(fig4_tasks), fig4); st.ok()) {
     std::cerr << "[experiment] " << f4 << "\n";
   } else {
     std::cerr << "[experiment] no Fig. 4: " << st.message() << "\n";
     rc = kExitFailure;
   }
-  if (auto st = WriteGrid(f5, "Fig. 5: this method vs two stage", fig5); st.ok()) {
+  if (auto st = WriteGrid(f5, "Fig. 5: this method vs two stage, rows " + RowTasks(fig5_tasks), fig5); st.ok()) {
     std::cerr << "[experiment] " << f5 << "\n";
   } else {
     std::cerr << "[experiment] no Fig. 5: " << st.message() << "\n";

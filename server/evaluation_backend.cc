@@ -134,6 +134,7 @@ absl::StatusOr<nlohmann::json> EvaluationBackend::Update(std::vector<ReleasedAct
 
 void EvaluationBackend::DropSlots(const std::vector<int>& slot_ids) {
   std::lock_guard<std::mutex> lock(mu_);
+  if (complete_) return;  // the result is final; the hub may still rebalance after the last Update
   for (int id : slot_ids) {
     if (id < 0 || id >= static_cast<int>(slots_.size())) continue;
     SlotCount& s = slots_[id];

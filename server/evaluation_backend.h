@@ -17,6 +17,7 @@
 //    the hub reassigns them. A dropped slot restarts its rounds from zero on
 //    its new environment (its seed stream restarts), so a run with worker
 //    faults gives the same counts as one without.
+//  - Once complete, the counts are final (later DropSlots are ignored).
 //  - Result(): per object (in object-index order) episodes / successes and
 //    AR / MP via eval_metrics.h.
 // Threading: Process/Update/DropSlots/ReadyForUpdate from the hub's training

@@ -3,7 +3,7 @@
 add_library(e2eaff_test_harness STATIC process.cc server_harness.cc)
 target_link_libraries(e2eaff_test_harness PUBLIC e2eaff_rpc e2eaff_proto nlohmann_json::nlohmann_json GTest::gtest)
 
-foreach(t training_faults security)
+foreach(t training_faults security evaluation)
   e2eaff_test(${t}_test SOURCES ${t}_test.cc DEPS e2eaff_test_harness LABELS integration TIMEOUT 900)
   add_dependencies(${t}_test e2eaff-server sim_worker e2eaffctl)
 endforeach()

@@ -136,6 +136,7 @@ TEST(EvaluationBackend, CountsEpisodesPerObjectAndHoldsFinishedSlots) {
   EXPECT_TRUE((*m)["evaluation_complete"].get<bool>());
   EXPECT_TRUE(backend.complete());
   EXPECT_FALSE(backend.ReadyForUpdate());
+  backend.DropSlots({0, 1, 2, 3, 4, 5});  // the hub rebalancing after the last Update
   EvalResult r = backend.Result();
   ASSERT_EQ(r.objects.size(), 3u);
   EXPECT_EQ(r.objects[0].episodes, rounds * replicas);

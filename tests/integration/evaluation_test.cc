@@ -1,0 +1,193 @@
+// Evaluation and experiments over the real system: e2eaff-server in
+// evaluation mode with real sim_worker processes (loopback gRPC, real
+// physics), Admin.Evaluate, `e2eaffctl eval` and `e2eaffctl experiment` at a
+// tiny budget (docs/EVALUATION.md).
+#include <sys/wait.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include "tests/integration/server_harness.h"
+
+namespace e2eaff::testing {
+namespace {
+
+namespace fs = std::filesystem;
+
+// The tiny run with short episodes (24 control steps) so evaluations are quick.
+nlohmann::json EvalConfig(const std::string& catalogue) {
+  nlohmann::json c = TinyRunConfig(catalogue);
+  c["sim"] = {{"task", {{"episode_length", 24}}}};
+  return c;
+}
+
+int RunCommand(const std::string& cmd) {
+  const int st = std::system(cmd.c_str());
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+nlohmann::json ReadJson(const std::string& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in, nullptr, false);
+}
+
+class Evaluation : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    catalogue_ = SharedCatalogueDir();
+    ASSERT_FALSE(catalogue_.empty()) << "catalogue generation failed";
+  }
+  std::string catalogue_;
+};
+
+grpc::Status CallEvaluate(const std::string& address, const v1::EvaluateRequest& req, v1::EvaluateResponse* resp) {
+  auto stub = v1::Admin::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+  ctx.set_wait_for_ready(true);
+  return stub->Evaluate(&ctx, req, resp);
+}
+
+// A scripted controller with known success: zero actions never close the
+// drawer (it starts 0.2 m open and its spring holds it there), so every
+// object's rate is exactly 0 over rounds x replicas episodes.
+TEST_F(Evaluation, AdminEvaluateOnScriptedPolicyWithRealWorkers) {
+  ServerHarness h("eval_zero");
+  ASSERT_TRUE(h.StartServer(EvalConfig(catalogue_), {"--evaluate-policy", "zero", "--split", "train", "--rounds",
+                                                     "3", "--replicas", "2"}));
+  ASSERT_TRUE(h.StartWorker());
+  ASSERT_TRUE(h.StartWorker());
+  v1::EvaluateRequest req;
+  req.set_split("test");
+  v1::EvaluateResponse resp;
+  grpc::Status st = CallEvaluate(h.address(), req, &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << st.error_message();
+  EXPECT_NE(st.error_message().find("split"), std::string::npos) << st.error_message();
+  req.set_split("train");
+  req.set_rounds(5);
+  st = CallEvaluate(h.address(), req, &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << st.error_message();
+  req.set_rounds(0);  // = the server's
+  st = CallEvaluate(h.address(), req, &resp);
+  ASSERT_TRUE(st.ok()) << st.error_message() << "\n" << h.server_log();
+  EXPECT_EQ(resp.task(), v1::TASK_PUSH_DRAWER);
+  EXPECT_EQ(resp.split(), "train");
+  ASSERT_EQ(resp.objects_size(), 2);
+  for (const auto& o : resp.objects()) {
+    EXPECT_EQ(o.episodes(), 3 * 2) << o.object_id();
+    EXPECT_EQ(o.successes(), 0) << o.object_id();
+  }
+  EXPECT_EQ(resp.average_success_rate(), 0.f);
+  EXPECT_EQ(resp.master_percentage(), 0.f);
+  // The result is also on disk, with the same counts.
+  const nlohmann::json j = ReadJson(h.run_dir() + "/eval_train.json");
+  ASSERT_FALSE(j.is_discarded());
+  EXPECT_EQ(j["objects"][0]["episodes"], 6);
+  EXPECT_TRUE(fs::exists(h.run_dir() + "/maps_train.json"));
+}
+
+// Known success of 1: with the drawer starting closed (start_q = 0) the
+// criterion holds at the first step, so every episode succeeds — through the
+// CLI, on the test split (whose assets the workers fetch by hash).
+TEST_F(Evaluation, CliEvalReportsPerObjectRatesAsTableAndJson) {
+  const std::string dir = fs::temp_directory_path() / ("e2eaff-eval-cli-" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir + "/config.json") << EvalConfig(catalogue_).dump(2);
+  const std::string ctl = BinaryPath("cli/e2eaffctl");
+  const std::string cmd = ctl + " eval --policy zero --config " + dir + "/config.json --split test --rounds 2" +
+                          " --replicas 2 --workers 1 --set sim.task.start_q=0 --run-dir " + dir + "/run --out " +
+                          dir + "/result.json > " + dir + "/stdout.txt 2> " + dir + "/stderr.txt";
+  ASSERT_EQ(RunCommand(cmd), 0) << ReadFile(dir + "/stderr.txt") << ReadFile(dir + "/run/server.log");
+  const nlohmann::json j = ReadJson(dir + "/result.json");
+  ASSERT_FALSE(j.is_discarded()) << ReadFile(dir + "/stderr.txt");
+  EXPECT_EQ(j["split"], "test");
+  ASSERT_EQ(j["objects"].size(), 2u);
+  for (const auto& o : j["objects"]) {
+    EXPECT_EQ(o["episodes"], 4);
+    EXPECT_EQ(o["successes"], 4);
+    EXPECT_NE(o["object_id"].get<std::string>().find("drawer"), std::string::npos);
+  }
+  EXPECT_DOUBLE_EQ(j["AR"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(j["MP"].get<double>(), 1.0);
+  const std::string table = ReadFile(dir + "/stdout.txt");
+  EXPECT_NE(table.find("AR 100.0 %  MP 100.0 %"), std::string::npos) << table;
+  // A checkpoint that does not exist is an error naming it, not a hang.
+  EXPECT_NE(RunCommand(ctl + " eval --checkpoint " + dir + "/nope.e2ck --config " + dir +
+                       "/config.json --workers 1 --run-dir " + dir + "/run2 > /dev/null 2> " + dir + "/err2.txt"),
+            0);
+  EXPECT_NE(ReadFile(dir + "/err2.txt").find("nope.e2ck"), std::string::npos) << ReadFile(dir + "/err2.txt");
+}
+
+// The experiment pipeline at a tiny budget: train (2 iterations) and evaluate
+// the final checkpoint on train and test for two methods; the tables and the
+// figures are well formed.
+TEST_F(Evaluation, TinyExperimentProducesTablesAndFigures) {
+  const std::string dir = fs::temp_directory_path() / ("e2eaff-exp-" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  nlohmann::json base = EvalConfig(catalogue_);
+  base["server"]["max_iterations"] = 2;
+  std::ofstream(dir + "/base.json") << base.dump(2);
+  const nlohmann::json preset = {
+      {"description", "test"},
+      {"base_config", "base.json"},
+      {"time_budget_s", 0},
+      {"workers", 1},
+      {"eval", {{"rounds", 1}, {"replicas", 2}, {"workers", 1}}},
+      {"methods",
+       {{"rlafford", nlohmann::json::array()},
+        {"two_stage", {"learner.variant.mode=two_stage", "learner.variant.two_stage_rl_iterations=1",
+                       "learner.variant.two_stage_cp_rounds=1"}}}}};
+  std::ofstream(dir + "/preset.json") << preset.dump(2);
+  const std::string ctl = BinaryPath("cli/e2eaffctl");
+  const std::string out = dir + "/out";
+  ASSERT_EQ(RunCommand(ctl + " experiment run --preset " + dir + "/preset.json --method all --task push_drawer" +
+                       " --out " + out + " > " + dir + "/stdout.txt 2> " + dir + "/stderr.txt"),
+            0)
+      << ReadFile(dir + "/stderr.txt");
+  for (const std::string m : {"rlafford", "two_stage"}) {
+    const nlohmann::json r = ReadJson(out + "/" + m + "/push_drawer/result.json");
+    ASSERT_FALSE(r.is_discarded()) << m << ReadFile(dir + "/stderr.txt");
+    EXPECT_EQ(r["iterations"], 2) << m;
+    for (const std::string split : {"train", "test"}) {
+      ASSERT_EQ(r[split]["objects"].size(), 2u) << m << " " << split;
+      for (const auto& o : r[split]["objects"]) EXPECT_EQ(o["episodes"], 2) << m << " " << split;
+      EXPECT_GE(r[split]["AR"].get<double>(), 0.0);
+      EXPECT_LE(r[split]["AR"].get<double>(), 1.0);
+    }
+  }
+  const std::string md = ReadFile(out + "/tables.md");
+  EXPECT_NE(md.find("Table 1: average success rate (AR)"), std::string::npos) << md;
+  EXPECT_NE(md.find("Table 2: master percentage (MP)"), std::string::npos) << md;
+  EXPECT_NE(md.find("Table 3: ablations, AR"), std::string::npos) << md;
+  // Measured cells beside the paper's numbers; unmeasured tasks are dashes.
+  EXPECT_TRUE(std::regex_search(md, std::regex(R"(\| this method \| — \(97\.2\) \| — \(94\.3\) \| — \(51\.9\) \| — \(34\.4\) \| [0-9]+\.[0-9] \(97\.2\) \| [0-9]+\.[0-9] \(94\.9\) \|)")))
+      << md;
+  EXPECT_TRUE(std::regex_search(md, std::regex(R"(\| two stage \|( [^|]+ \|){4} [0-9]+\.[0-9] \(91\.9\) \|)"))) << md;
+  // Every row of a table has 1 + 8 cells.
+  std::istringstream lines(md);
+  std::string line;
+  int rows = 0;
+  while (std::getline(lines, line)) {
+    if (line.rfind("| ", 0) != 0 || line.find("| method |") == 0 || line.find("budget") != std::string::npos) continue;
+    if (line.find(" | push_drawer | ") != std::string::npos) continue;  // the runs table
+    EXPECT_EQ(std::count(line.begin(), line.end(), '|'), 10) << line;
+    ++rows;
+  }
+  EXPECT_EQ(rows, 3 + 3 + 4 + 4);
+  for (const char* png : {"/fig4_affordance_maps.png", "/fig5_vs_two_stage.png"}) {
+    const std::string bytes = ReadFile(out + png);
+    ASSERT_GT(bytes.size(), 1000u) << png;
+    EXPECT_EQ(bytes.substr(1, 3), "PNG") << png;
+  }
+  // `experiment table` regenerates the same file.
+  ASSERT_EQ(RunCommand(ctl + " experiment table " + out + " > " + dir + "/table.txt 2>/dev/null"), 0);
+  EXPECT_EQ(ReadFile(out + "/tables.md"), md);
+}
+
+}  // namespace
+}  // namespace e2eaff::testing
