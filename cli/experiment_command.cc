@@ -98,9 +98,11 @@ absl::StatusOr<Preset> LoadPreset(const std::string& path) {
     p.description = j.value("description", std::string());
     if (!j.contains("base_config")) return absl::InvalidArgumentError(absl::StrCat(path, ": base_config: missing"));
     p.base_config = rel(j.at("base_config").get<std::string>());
-    for (auto& [t, f] : j.value("task_configs", nlohmann::json::object()).items()) p.task_configs[t] = rel(f.get<std::string>());
+    const nlohmann::json task_configs = j.value("task_configs", nlohmann::json::object());
+    for (auto& [t, f] : task_configs.items()) p.task_configs[t] = rel(f.get<std::string>());
     p.set = j.value("set", std::vector<std::string>{});
-    for (auto& [t, s] : j.value("task_set", nlohmann::json::object()).items()) p.task_set[t] = s.get<std::vector<std::string>>();
+    const nlohmann::json task_set = j.value("task_set", nlohmann::json::object());
+    for (auto& [t, s] : task_set.items()) p.task_set[t] = s.get<std::vector<std::string>>();
     p.time_budget_s = j.value("time_budget_s", 0.0);
     p.workers = j.value("workers", 2);
     const nlohmann::json e = j.value("eval", nlohmann::json::object());
@@ -118,7 +120,6 @@ absl::StatusOr<Preset> LoadPreset(const std::string& path) {
   } catch (const nlohmann::json::exception& ex) {
     return absl::InvalidArgumentError(absl::StrCat(path, ": ", ex.what()));
   }
-  for (const char* t : {"close_door", "open_door", "push_drawer", "pull_drawer"}) (void)t;
   for (auto& [t, f] : p.task_configs) {
     if (std::find(kTasks.begin(), kTasks.end(), t) == kTasks.end())
       return absl::InvalidArgumentError(absl::StrCat(path, ": task_configs: unknown task '", t, "'"));
@@ -143,6 +144,7 @@ struct RunFlags {
   std::string preset = "configs/experiments/default.json";
   std::string method = "rlafford", task = "push_drawer", out;
   double budget_s = -1;
+  int eval_rounds = 0, eval_replicas = 0;  // 0: the preset's
   std::vector<std::string> overrides;
   bool force = false, no_figures = false;
 };
@@ -184,6 +186,8 @@ int RunExperiment(const RunFlags& f) {
     }
   }
   const double budget = f.budget_s >= 0 ? f.budget_s : preset->time_budget_s;
+  if (f.eval_rounds > 0) preset->eval_rounds = f.eval_rounds;
+  if (f.eval_replicas > 0) preset->eval_replicas = f.eval_replicas;
   int failures = 0;
   for (const auto& t : tasks) {
     for (const auto& m : methods) {
@@ -480,6 +484,9 @@ void RegisterExperimentCommand(CLI::App& app, Action* action) {
   run->add_option("--task", rf.task, "close_door|open_door|push_drawer|pull_drawer, a comma list, or all")
       ->capture_default_str();
   run->add_option("--budget-s", rf.budget_s, "training wall-clock budget per run (default: the preset's)");
+  run->add_option("--eval-rounds", rf.eval_rounds, "evaluation rounds (default: the preset's)")->check(CLI::Range(1, 1000));
+  run->add_option("--eval-replicas", rf.eval_replicas, "evaluation replicas (default: the preset's)")
+      ->check(CLI::Range(1, 1024));
   run->add_option("--set", rf.overrides, "extra training config override path=value (repeatable)");
   run->add_option("--out", rf.out, "experiment directory")->required();
   run->add_flag("--force", rf.force, "redo runs whose result.json exists");
