@@ -55,6 +55,24 @@ int FreeLocalPort() {
   return port;
 }
 
+// The running child, stopped when e2eaffctl itself gets SIGTERM / SIGHUP
+// (SIGINT reaches it through the shared process group).
+volatile sig_atomic_t g_child_pid = 0;
+
+void ForwardAndExit(int sig) {
+  const pid_t pid = g_child_pid;
+  if (pid > 0) kill(pid, SIGTERM);
+  _exit(128 + sig);
+}
+
+void InstallForwarding() {
+  struct sigaction sa {};
+  sa.sa_handler = ForwardAndExit;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGTERM, &sa, nullptr);
+  sigaction(SIGHUP, &sa, nullptr);
+}
+
 class Child {
  public:
   ~Child() { Stop(); }
@@ -76,6 +94,8 @@ class Child {
       _exit(127);
     }
     pid_ = pid;
+    g_child_pid = pid;
+    InstallForwarding();
     return absl::OkStatus();
   }
   // True once exited; *code = exit status (or 128 + signal).
@@ -84,6 +104,7 @@ class Child {
     int status = 0;
     if (waitpid(pid_, &status, WNOHANG) == pid_) {
       code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      if (g_child_pid == pid_) g_child_pid = 0;
       pid_ = 0;
       *code = code_;
       return true;

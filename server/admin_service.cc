@@ -34,7 +34,8 @@ grpc::Status AdminService::Evaluate(grpc::ServerContext* ctx, const v1::Evaluate
   if (auto st = rpc::CheckToken(*ctx, token_); !st.ok()) return st;
   if (!hooks_.evaluate) {
     return grpc::Status(grpc::StatusCode::UNIMPLEMENTED,
-                        "Evaluate is not implemented in this version of e2eaff-server");
+                        "this server does not evaluate (training / serving mode); run an evaluation server: "
+                        "e2eaff-server --evaluate CHECKPOINT --split S, or e2eaffctl eval --checkpoint C");
   }
   if (req->split() != "train" && req->split() != "test") {
     return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "split must be 'train' or 'test'");

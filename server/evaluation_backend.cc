@@ -72,7 +72,7 @@ absl::Status EvaluationBackend::Process(const std::vector<SlotReport>& reports, 
     for (size_t i = 0; i < reports.size(); ++i) {
       const SlotReport& r = reports[i];
       SlotCount& s = slots_[r.slot_id];
-      s.dropped = false;  // it reports: it lives on some worker
+      s.seen = true;  // it reports: it lives on some worker
       const v1::EnvStep& e = *r.step;
       if (e.has_outcome()) {
         s.success_this_episode = s.success_this_episode || e.success();
@@ -105,30 +105,35 @@ absl::Status EvaluationBackend::Process(const std::vector<SlotReport>& reports, 
 bool EvaluationBackend::ReadyForUpdate() const {
   std::lock_guard<std::mutex> lock(mu_);
   if (complete_ || slots_.empty()) return false;
-  bool all_finished = true, any_finished = false, any_dropped = false;
+  bool all_finished = true, any_finished = false, any_idle = false;
   for (const SlotCount& s : slots_) {
+    if (!s.finished && s.seen) return false;  // an episode is under way
     any_finished |= s.finished;
-    any_dropped |= s.dropped;
-    if (!s.finished && !s.dropped) return false;
+    any_idle |= !s.finished;
     all_finished &= s.finished;
   }
-  return all_finished || (any_dropped && any_finished);
+  if (all_finished) return true;
+  // Every unfinished slot is idle (dropped with its worker, or never placed
+  // on one): a boundary lets the hub (re)assign them. Rate-limited, because
+  // the hub asks again right away while no worker can take them.
+  return any_idle && any_finished &&
+         std::chrono::steady_clock::now() - last_update_ >= std::chrono::seconds(1);
 }
 
 absl::StatusOr<nlohmann::json> EvaluationBackend::Update(std::vector<ReleasedAction>* released) {
   released->clear();
   std::lock_guard<std::mutex> lock(mu_);
-  int finished = 0, dropped = 0, episodes = 0;
+  int finished = 0, waiting = 0, episodes = 0;
   for (SlotCount& s : slots_) {
     finished += s.finished ? 1 : 0;
-    dropped += s.dropped ? 1 : 0;
+    waiting += s.finished ? 0 : 1;
     episodes += s.episodes;
-    s.dropped = false;  // they restart once reassigned
   }
+  last_update_ = std::chrono::steady_clock::now();
   complete_ = finished == static_cast<int>(slots_.size());
   return nlohmann::json{{"evaluation_complete", complete_},
                         {"slots_finished", finished},
-                        {"slots_restarted", dropped},
+                        {"slots_waiting_for_a_worker", waiting},
                         {"episodes", episodes}};
 }
 
@@ -141,7 +146,7 @@ void EvaluationBackend::DropSlots(const std::vector<int>& slot_ids) {
     s.episodes = s.successes = 0;
     s.success_this_episode = false;
     s.finished = false;
-    s.dropped = true;
+    s.seen = false;
   }
 }
 

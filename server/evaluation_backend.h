@@ -12,11 +12,13 @@
 //    and the replicas of one object use different, reproducible seeds.
 //  - ReadyForUpdate() is true when every slot has finished its rounds
 //    (Update() then returns {"evaluation_complete": true} and complete()
-//    turns true), or when slots were dropped (worker lost) and all others
-//    have finished: Update() then returns {"evaluation_complete": false} so
-//    the hub reassigns them. A dropped slot restarts its rounds from zero on
-//    its new environment (its seed stream restarts), so a run with worker
-//    faults gives the same counts as one without.
+//    turns true), or when no episode is under way, some slots finished and
+//    the others are idle — dropped with a lost worker, or never placed on a
+//    worker (no capacity at the first assignment) — at most once a second:
+//    Update() then returns {"evaluation_complete": false} and the hub
+//    (re)assigns them at that boundary. A dropped slot restarts its rounds
+//    from zero on its new environment (its seed stream restarts), so a run
+//    with worker faults gives the same counts as one without.
 //  - Once complete, the counts are final (later DropSlots are ignored).
 //  - Result(): per object (in object-index order) episodes / successes and
 //    AR / MP via eval_metrics.h.
@@ -88,7 +90,7 @@ class EvaluationBackend final : public PolicyBackend {
     int episodes = 0, successes = 0;
     bool success_this_episode = false;
     bool finished = false;
-    bool dropped = false;
+    bool seen = false;  // reported since construction / its last drop
   };
   EvalPolicy* policy_;
   std::vector<std::string> object_ids_;
@@ -97,6 +99,7 @@ class EvaluationBackend final : public PolicyBackend {
   mutable std::mutex mu_;
   std::vector<SlotCount> slots_;
   bool complete_ = false;
+  std::chrono::steady_clock::time_point last_update_ = std::chrono::steady_clock::now();
 };
 
 }  // namespace e2eaff::server

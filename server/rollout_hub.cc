@@ -494,7 +494,10 @@ absl::Status RolloutHub::Run(const std::function<bool(const nlohmann::json&)>& o
   // Wait for the first workers, so the first assignment spreads slots well.
   while (!stop_) {
     if (auto st = ProcessInboxesLocked(lock); !st.ok()) return st;  // hellos
-    const int attached = AttachedWorkersLocked();
+    // Count only workers whose hello was processed: an attached worker whose
+    // hello is still in flight would get no share of the first assignment.
+    int attached = 0;
+    for (const auto& [id, w] : workers_) attached += (w->attached && w->ready && !w->dropped) ? 1 : 0;
     if (attached >= options_.min_workers_to_start) break;
     if (attached > 0 && Clock::now() - wait_start > options_.start_grace) break;
     hub_cv_.wait_for(lock, std::chrono::milliseconds(50));

@@ -357,7 +357,7 @@ int RunServer(const ServerFlags& flags) {
                                                        trainer->policy_version());
   }
   RolloutHub hub(hub_opts, slots, eval_mode ? static_cast<PolicyBackend*>(eval_backend.get()) : &backend);
-  hub.set_start_iteration(trainer->iteration(), trainer->env_steps());
+  if (!eval_mode) hub.set_start_iteration(trainer->iteration(), trainer->env_steps());  // evaluation counts its own steps
 
   std::string last_checkpoint;
   int64_t last_checkpoint_iteration = 0;

@@ -1,5 +1,8 @@
 // AR / MP arithmetic on constructed inputs, result JSON round trips, and the
 // EvaluationBackend's episode counting driven with scripted reports.
+#include <chrono>
+#include <thread>
+
 #include <gtest/gtest.h>
 
 #include "server/eval_metrics.h"
@@ -166,8 +169,10 @@ TEST(EvaluationBackend, DroppedSlotsRestartTheirRounds) {
   done_ok.set_done(true);
   ASSERT_TRUE(backend.Process({{0, 0, &done_ok}}, &d).ok());
   EXPECT_FALSE(d[0].acted);  // slot 0 finished its one round
-  // Slot 1's worker dies: the others are finished, so the hub may reassign.
+  // Slot 1's worker dies: the others are finished, so the hub may reassign
+  // (a boundary at most once a second).
   backend.DropSlots({1});
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));
   ASSERT_TRUE(backend.ReadyForUpdate());
   std::vector<ReleasedAction> rel;
   auto m = backend.Update(&rel);
@@ -189,6 +194,30 @@ TEST(EvaluationBackend, DroppedSlotsRestartTheirRounds) {
   EXPECT_EQ(r.objects[1].successes, 0);
   // A report for a finished slot is a protocol error, not a count.
   EXPECT_EQ(backend.Process({{0, 0, &done_ok}}, &d).code(), absl::StatusCode::kFailedPrecondition);
+}
+
+// A slot that never got a worker (no capacity at the first assignment) does
+// not block the evaluation: once the placed slots finished, a boundary comes.
+TEST(EvaluationBackend, UnplacedSlotsGetABoundary) {
+  CountingPolicy policy;
+  EvaluationBackend backend(&policy, {0, 0}, {"a"}, 1, 1);
+  v1::EnvStep first, done;
+  first.set_slot_id(0);
+  done.set_slot_id(0);
+  done.set_has_outcome(true);
+  done.set_done(true);
+  std::vector<Decision> d;
+  ASSERT_TRUE(backend.Process({{0, 0, &first}}, &d).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));
+  EXPECT_FALSE(backend.ReadyForUpdate()) << "slot 0's episode is under way";
+  ASSERT_TRUE(backend.Process({{0, 0, &done}}, &d).ok());
+  ASSERT_TRUE(backend.ReadyForUpdate());
+  std::vector<ReleasedAction> rel;
+  auto m = backend.Update(&rel);
+  ASSERT_TRUE(m.ok());
+  EXPECT_FALSE((*m)["evaluation_complete"].get<bool>());
+  EXPECT_EQ((*m)["slots_waiting_for_a_worker"], 1);
+  EXPECT_FALSE(backend.ReadyForUpdate()) << "rate-limited";
 }
 
 TEST(ScriptedEvalPolicy, ZeroAndUnknown) {
