@@ -25,6 +25,15 @@ void ExpectWholeSegments(const std::vector<nlohmann::json>& rows, int horizon) {
   }
 }
 
+// Both workers hold slots from the first iteration on, however slowly the
+// second one starts on a loaded machine.
+nlohmann::json TwoWorkerConfig(const std::string& catalogue) {
+  nlohmann::json cfg = TinyRunConfig(catalogue);
+  cfg["server"]["min_workers_to_start"] = 2;
+  cfg["server"]["start_grace_s"] = 120;
+  return cfg;
+}
+
 class TrainingFaults : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -36,7 +45,7 @@ class TrainingFaults : public ::testing::Test {
 
 TEST_F(TrainingFaults, KilledWorkerIsDroppedAndTrainingContinues) {
   ServerHarness h("kill_worker");
-  ASSERT_TRUE(h.StartServer(TinyRunConfig(catalogue_), {}));
+  ASSERT_TRUE(h.StartServer(TwoWorkerConfig(catalogue_), {}));
   ASSERT_TRUE(h.StartWorker());
   ASSERT_TRUE(h.StartWorker());
   ASSERT_TRUE(h.WaitForIteration(2, seconds(120))) << h.server_log();
@@ -107,7 +116,7 @@ TEST_F(TrainingFaults, ServerRestartResumesFromCheckpointAndWorkersRejoin) {
 
 TEST_F(TrainingFaults, HungWorkerIsTimedOutAndTrainingContinues) {
   ServerHarness h("hung_worker");
-  auto cfg = TinyRunConfig(catalogue_);
+  auto cfg = TwoWorkerConfig(catalogue_);
   cfg["server"]["worker_timeout_s"] = 3;
   ASSERT_TRUE(h.StartServer(cfg));
   ASSERT_TRUE(h.StartWorker());
