@@ -34,12 +34,12 @@ absl::Status WorkerClient::Run() {
         st.code() == absl::StatusCode::kPermissionDenied) {
       return st;  // retrying cannot help
     }
+    if (std::chrono::steady_clock::now() - started > std::chrono::seconds(10)) {
+      backoff = options_.initial_backoff;  // a long session: start the backoff over
+    }
     std::cerr << "[" << options_.name << "] session ended: " << st << "; re-joining in "
               << backoff.count() << " ms\n";
     if (options_.max_sessions > 0 && ++sessions >= options_.max_sessions) return st;
-    if (std::chrono::steady_clock::now() - started > std::chrono::seconds(10)) {
-      backoff = options_.initial_backoff;
-    }
     auto until = std::chrono::steady_clock::now() + backoff;
     while (!shutdown_ && std::chrono::steady_clock::now() < until) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
