@@ -14,7 +14,9 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
+#include <thread>
 
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
@@ -129,17 +131,20 @@ class MultiHost : public ::testing::Test {
     return slots;
   }
 
-  // Polls Status until `pred` holds; leaves the last answer in *last.
+  // Polls Status every 200 ms (each poll starts e2eaffctl) until `pred`
+  // holds; leaves the last answer in *last.
   bool WaitForStatus(const std::function<bool(const nlohmann::json&)>& pred, std::chrono::milliseconds timeout,
                      nlohmann::json* last) {
-    return WaitFor(
-        [&] {
-          nlohmann::json s;
-          if (!Status(&s)) return false;
-          *last = s;
-          return pred(s);
-        },
-        timeout);
+    const auto deadline = Clock::now() + timeout;
+    do {
+      nlohmann::json s;
+      if (Status(&s)) {
+        *last = s;
+        if (pred(s)) return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    } while (Clock::now() < deadline);
+    return false;
   }
 
   std::string Logs() const {
