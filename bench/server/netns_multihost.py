@@ -239,7 +239,8 @@ def main():
     ap.add_argument("--cycles", type=int, default=3, help="link cut / restore cycles")
     ap.add_argument("--down-s", type=float, default=15, help="seconds each cut lasts")
     ap.add_argument("--worker-timeout-s", type=float, default=5)
-    ap.add_argument("--only", choices=["one_host", "two_hosts", "recovery"], action="append")
+    ap.add_argument("--only", choices=["one_host", "two_hosts", "recovery"], action="append",
+                    help="run only these parts, in the order given (default: all three)")
     args = ap.parse_args()
     if os.geteuid() != 0:
         sys.exit("netns_multihost: needs root (ip netns add)")
@@ -267,14 +268,14 @@ def main():
     results = {}
     try:
         topo.create()
-        if "one_host" in only:
-            results["one_host"] = throughput(args, topo, "one_host", [("a", "hostA-0"), ("a", "hostA-1")])
-            print("one_host:", json.dumps(results["one_host"]), flush=True)
-        if "two_hosts" in only:
-            results["two_hosts"] = throughput(args, topo, "two_hosts", [("a", "hostA-0"), ("b", "hostB-0")])
-            print("two_hosts:", json.dumps(results["two_hosts"]), flush=True)
-        if "recovery" in only:
-            results["recovery"] = recovery(args, topo)
+        placements = {"one_host": [("a", "hostA-0"), ("a", "hostA-1")],
+                      "two_hosts": [("a", "hostA-0"), ("b", "hostB-0")]}
+        for what in only:  # in the order given
+            if what == "recovery":
+                results["recovery"] = recovery(args, topo)
+            else:
+                results[what] = throughput(args, topo, what, placements[what])
+                print(what + ":", json.dumps(results[what]), flush=True)
     finally:
         topo.destroy()
     print(json.dumps(results, indent=2))
