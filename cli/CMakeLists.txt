@@ -5,4 +5,9 @@ e2eaff_executable(e2eaffctl
     main.cc
     dataset_command.cc
     admin_command.cc
-  DEPS e2eaff_rpc e2eaff_proto e2eaff_assets e2eaff_geometry CLI11::CLI11 nlohmann_json::nlohmann_json absl::strings absl::str_format)
+    client_options.cc
+    map_picture.cc
+    query_command.cc
+    plot_command.cc
+    render_command.cc
+  DEPS e2eaff_rpc e2eaff_proto e2eaff_assets e2eaff_geometry e2eaff_viz CLI11::CLI11 nlohmann_json::nlohmann_json absl::strings absl::str_format)

@@ -20,5 +20,9 @@ inline constexpr int kExitUsage = 2;
 
 void RegisterDatasetCommand(CLI::App& app, Action* action);
 void RegisterAdminCommands(CLI::App& app, Action* action);  // status, checkpoint
+void RegisterQueryCommand(CLI::App& app, Action* action);   // query-affordance
+void RegisterPlotCommand(CLI::App& app, Action* action);    // plot
+// Adds `render` to the `dataset` subcommand.
+void RegisterDatasetRenderCommand(CLI::App& dataset, Action* action);
 
 }  // namespace e2eaff::cli

@@ -15,6 +15,9 @@ int main(int argc, char** argv) {
   e2eaff::cli::Action action;
   e2eaff::cli::RegisterDatasetCommand(app, &action);
   e2eaff::cli::RegisterAdminCommands(app, &action);
+  e2eaff::cli::RegisterQueryCommand(app, &action);
+  e2eaff::cli::RegisterPlotCommand(app, &action);
+  e2eaff::cli::RegisterDatasetRenderCommand(*app.get_subcommand("dataset"), &action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -511,7 +511,9 @@ struct Trainer::Impl {
     return res;
   }
 
-  absl::StatusOr<std::vector<float>> QueryMap(const geometry::Points& pts, const std::vector<uint8_t>& mask) {
+  // Validates one query and fills its CP input rows (N x 4) and selection.
+  absl::Status PrepareQuery(const geometry::Points& pts, const std::vector<uint8_t>& mask, float* buf,
+                            std::vector<int32_t>* sel) const {
     if (pts.empty()) return absl::InvalidArgumentError("points: empty");
     if (!mask.empty() && mask.size() != pts.size())
       return absl::InvalidArgumentError(
@@ -520,25 +522,25 @@ struct Trainer::Impl {
       if (!pts[i].allFinite()) return absl::InvalidArgumentError(absl::StrCat("points[", i, "]: not finite"));
     const int N = cfg.observation.object_points;
     const int n = static_cast<int>(pts.size());
-    std::vector<int32_t> sel;
+    sel->clear();
     if (n >= N) {
-      sel = FarthestPointIndices(pts, N);
+      *sel = FarthestPointIndices(pts, N);
     } else {
-      for (int i = 0; i < N; ++i) sel.push_back(i % n);
+      for (int i = 0; i < N; ++i) sel->push_back(i % n);
     }
-    std::vector<float> buf(N * 4);
     for (int i = 0; i < N; ++i) {
-      const auto& p = pts[sel[i]];
+      const auto& p = pts[(*sel)[i]];
       buf[i * 4] = p.x(); buf[i * 4 + 1] = p.y(); buf[i * 4 + 2] = p.z();
-      buf[i * 4 + 3] = mask.empty() ? 1.f : (mask[sel[i]] ? 1.f : 0.f);
+      buf[i * 4 + 3] = mask.empty() ? 1.f : (mask[(*sel)[i]] ? 1.f : 0.f);
     }
-    torch::Tensor out;
-    {
-      torch::NoGradGuard ng;
-      cp->eval();
-      out = cp->forward(FromVec(buf, {1, N, 4}).to(device)).to(torch::kCPU).contiguous();
-    }
-    const float* sc = out.data_ptr<float>();
+    return absl::OkStatus();
+  }
+
+  // Maps the N sampled scores back to every input point.
+  std::vector<float> ScatterScores(const geometry::Points& pts, const std::vector<uint8_t>& mask,
+                                   const std::vector<int32_t>& sel, const float* sc) const {
+    const int N = cfg.observation.object_points;
+    const int n = static_cast<int>(pts.size());
     std::vector<float> scores(n);
     if (n >= N) {
       // Each input point takes the score of its nearest sampled point.
@@ -557,6 +559,54 @@ struct Trainer::Impl {
     if (!mask.empty())
       for (int i = 0; i < n; ++i) scores[i] *= mask[i] ? 1.f : 0.f;
     return scores;
+  }
+
+  absl::StatusOr<std::vector<float>> QueryMap(const geometry::Points& pts, const std::vector<uint8_t>& mask) {
+    MapQuery q;
+    q.points = &pts;
+    q.mask = &mask;
+    auto r = QueryMaps({q});
+    return std::move(r[0]);
+  }
+
+  std::vector<absl::StatusOr<std::vector<float>>> QueryMaps(const std::vector<MapQuery>& qs) {
+    static const std::vector<uint8_t> kNoMask;
+    const int N = cfg.observation.object_points;
+    std::vector<absl::StatusOr<std::vector<float>>> res(qs.size(), absl::UnknownError("not run"));
+    std::vector<std::vector<int32_t>> sels(qs.size());
+    std::vector<int> rows;  // query index of each batch row
+    std::vector<float> buf;
+    std::vector<float> one(static_cast<size_t>(N) * 4);
+    for (size_t q = 0; q < qs.size(); ++q) {
+      if (qs[q].points == nullptr) {
+        res[q] = absl::InvalidArgumentError("points: missing");
+        continue;
+      }
+      const std::vector<uint8_t>& mask = qs[q].mask ? *qs[q].mask : kNoMask;
+      absl::Status st = PrepareQuery(*qs[q].points, mask, one.data(), &sels[q]);
+      if (!st.ok()) {
+        res[q] = st;
+        continue;
+      }
+      buf.insert(buf.end(), one.begin(), one.end());
+      rows.push_back(static_cast<int>(q));
+    }
+    if (rows.empty()) return res;
+    torch::Tensor out;
+    {
+      torch::NoGradGuard ng;
+      cp->eval();
+      out = cp->forward(FromVec(buf, {static_cast<int64_t>(rows.size()), N, 4}).to(device))
+                .to(torch::kCPU)
+                .contiguous();
+    }
+    const float* sc = out.data_ptr<float>();
+    for (size_t r = 0; r < rows.size(); ++r) {
+      const int q = rows[r];
+      const std::vector<uint8_t>& mask = qs[q].mask ? *qs[q].mask : kNoMask;
+      res[q] = ScatterScores(*qs[q].points, mask, sels[q], sc + r * N);
+    }
+    return res;
   }
 
   // ---- checkpoints ----
@@ -826,6 +876,19 @@ absl::StatusOr<std::vector<float>> Trainer::QueryMap(const geometry::Points& poi
   E2_TORCH_GUARD_BEGIN
   return impl_->QueryMap(points, mask);
   E2_TORCH_GUARD_END("Trainer::QueryMap")
+}
+std::vector<absl::StatusOr<std::vector<float>>> Trainer::QueryMaps(const std::vector<MapQuery>& queries) {
+  try {
+    return impl_->QueryMaps(queries);
+  } catch (const std::exception& e) {
+    return std::vector<absl::StatusOr<std::vector<float>>>(
+        queries.size(), absl::InternalError(absl::StrCat("Trainer::QueryMaps: ", e.what())));
+  }
+}
+std::vector<BufferFill> Trainer::ObjectBufferFill() const {
+  std::vector<BufferFill> out;
+  for (const auto& b : impl_->buffers) out.push_back({static_cast<int>(b.size()), b.capacity()});
+  return out;
 }
 void Trainer::SetStage(Stage s) { impl_->stage = s; }
 Stage Trainer::stage() const { return impl_->stage; }

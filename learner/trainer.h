@@ -130,6 +130,18 @@ struct UpdateStats {
   double ppo_seconds = 0, cp_seconds = 0, map_seconds = 0;
 };
 
+// One cloud of a batched affordance query (Trainer::QueryMaps); the pointers
+// must stay valid for the call.
+struct MapQuery {
+  const geometry::Points* points = nullptr;
+  const std::vector<uint8_t>* mask = nullptr;  // null or empty = all ones
+};
+
+struct BufferFill {
+  int records = 0;
+  int capacity = 0;
+};
+
 struct UpdateResult {
   UpdateStats stats;
   ActResult released;  // actions for the slots that were waiting
@@ -167,6 +179,12 @@ class Trainer {
   // mode, mapped back to every input point (nearest sampled point). Scores
   // are multiplied by the mask when one is given (mask empty = all ones).
   absl::StatusOr<std::vector<float>> QueryMap(const geometry::Points& points, const std::vector<uint8_t>& mask);
+  // The same for several clouds in one CP forward pass ([B, object_points, 4]);
+  // one result per query, in order: an invalid query gets its own error and
+  // does not fail the others. Each result equals QueryMap of that query
+  // (eval mode: no batch statistics; up to float rounding of the batched
+  // kernels).
+  std::vector<absl::StatusOr<std::vector<float>>> QueryMaps(const std::vector<MapQuery>& queries);
 
   // Two-stage control and offline CP training (rounds x cp epochs).
   void SetStage(Stage stage);
@@ -174,6 +192,7 @@ class Trainer {
   absl::StatusOr<double> TrainCpRounds(int rounds, bool ignore_gate);
 
   std::vector<float> ObjectSuccessRates() const;  // per object (0 without slots)
+  std::vector<BufferFill> ObjectBufferFill() const;  // per object contact-buffer records
   int64_t iteration() const;
   int64_t policy_version() const;  // == iteration()
   int64_t env_steps() const;       // recorded transitions so far

@@ -6,6 +6,7 @@ e2eaff_library(e2eaff_server
     asset_store.cc
     learner_service.cc
     metrics_log.cc
+    query_batcher.cc
     rollout_hub.cc
     run_config.cc
     server_app.cc

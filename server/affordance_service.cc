@@ -1,5 +1,6 @@
 #include "server/affordance_service.h"
 
+#include <chrono>
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
@@ -15,7 +16,7 @@ grpc::Status Invalid(const std::string& what) {
 }
 }  // namespace
 
-grpc::Status AffordanceService::Query(grpc::ServerContext*, const v1::QueryRequest* req,
+grpc::Status AffordanceService::Query(grpc::ServerContext* ctx, const v1::QueryRequest* req,
                                       v1::QueryResponse* resp) {
   if (req->task() != v1::TASK_UNSPECIFIED && req->task() != task_) {
     return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
@@ -58,18 +59,18 @@ grpc::Status AffordanceService::Query(grpc::ServerContext*, const v1::QueryReque
     }
     if (!any) return Invalid("target_mask marks no point as the target part");
   }
-  std::lock_guard<std::mutex> lock(*mu_);
-  const int64_t version = trainer_->model_version();
-  if (req->model_version() != 0 && req->model_version() != version) {
-    return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
-                        absl::StrCat("model_version ", req->model_version(),
-                                     " is not held; the current version is ", version));
+  QueryBatcher::Clock::time_point deadline = QueryBatcher::Clock::time_point::max();
+  const auto sys_now = std::chrono::system_clock::now();
+  const auto client_deadline = ctx->deadline();
+  if (client_deadline < sys_now + std::chrono::hours(24 * 365)) {
+    deadline = QueryBatcher::Clock::now() +
+               std::chrono::duration_cast<QueryBatcher::Clock::duration>(client_deadline - sys_now);
   }
-  auto scores = trainer_->QueryMap(points, mask);
-  if (!scores.ok()) return rpc::ToGrpc(scores.status());
+  auto answer = batcher_->Submit(std::move(points), std::move(mask), req->model_version(), deadline);
+  if (!answer.ok()) return rpc::ToGrpc(answer.status());
   resp->set_task(task_);
-  resp->set_model_version(version);
-  for (float s : *scores) resp->add_scores(s);
+  resp->set_model_version(answer->model_version);
+  resp->mutable_scores()->Assign(answer->scores.begin(), answer->scores.end());
   return grpc::Status::OK;
 }
 

@@ -7,7 +7,10 @@
 // 16 <= n <= max_points, finite coordinates, a mask of n zeros/ones or none,
 // the server's task, model_version 0 or the current one) before the model is
 // touched; errors are INVALID_ARGUMENT / FAILED_PRECONDITION / NOT_FOUND
-// naming the field. Thread-safe: the Trainer is used under `mu`.
+// naming the field. Valid queries go through the QueryBatcher (batched forward
+// passes, deadlines, RESOURCE_EXHAUSTED when its queue is full); the call's
+// gRPC deadline is the query's deadline. Thread-safe: the Trainer is used
+// under `mu` (ObjectMap) or by the batcher under the same mutex.
 #pragma once
 
 #include <mutex>
@@ -16,14 +19,16 @@
 #include "assets/catalogue.h"
 #include "e2eaff/v1/affordance.grpc.pb.h"
 #include "learner/trainer.h"
+#include "server/query_batcher.h"
 
 namespace e2eaff::server {
 
 class AffordanceService final : public v1::Affordance::Service {
  public:
-  AffordanceService(learner::Trainer* trainer, std::mutex* mu, v1::Task task, int max_points,
-                    std::vector<const assets::CatalogueObject*> objects)
-      : trainer_(trainer), mu_(mu), task_(task), max_points_(max_points), objects_(std::move(objects)) {}
+  AffordanceService(learner::Trainer* trainer, std::mutex* mu, QueryBatcher* batcher, v1::Task task,
+                    int max_points, std::vector<const assets::CatalogueObject*> objects)
+      : trainer_(trainer), mu_(mu), batcher_(batcher), task_(task), max_points_(max_points),
+        objects_(std::move(objects)) {}
 
   grpc::Status Query(grpc::ServerContext* ctx, const v1::QueryRequest* req,
                      v1::QueryResponse* resp) override;
@@ -33,6 +38,7 @@ class AffordanceService final : public v1::Affordance::Service {
  private:
   learner::Trainer* trainer_;
   std::mutex* mu_;
+  QueryBatcher* batcher_;
   v1::Task task_;
   int max_points_;
   std::vector<const assets::CatalogueObject*> objects_;

@@ -1,5 +1,7 @@
 #include "server/run_config.h"
 
+#include "server/query_batcher.h"
+
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -165,7 +167,9 @@ absl::StatusOr<RunConfig> RunConfigFromJson(const nlohmann::json& doc) {
   E2EAFF_RETURN_IF_ERROR(rs.Get("time_budget_s", &c.time_budget_s));
   E2EAFF_RETURN_IF_ERROR(rs.Get("learner_threads", &c.learner_threads));
   E2EAFF_RETURN_IF_ERROR(rs.Get("max_query_points", &c.max_query_points));
+  E2EAFF_RETURN_IF_ERROR(rs.Section("query", &c.query));
   E2EAFF_RETURN_IF_ERROR(rs.NoUnknownKeys());
+  if (auto q = QueryBatchOptions::FromJson(c.query); !q.ok()) return q.status();
 
   E2EAFF_RETURN_IF_ERROR(Check(c.train_split == "train" || c.train_split == "test" || c.train_split == "all",
                                "catalogue.split must be train, test or all"));

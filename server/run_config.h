@@ -44,6 +44,9 @@ struct RunConfig {
   double time_budget_s = 0;      // 0 = no limit
   int learner_threads = 2;
   int max_query_points = 16384;
+  // server.query: batching of Affordance.Query (server/query_batcher.h,
+  // QueryBatchOptions; validated here, e.g. --set server.query.max_delay_ms=5).
+  nlohmann::json query = nlohmann::json::object();
 
   nlohmann::json clouds = nlohmann::json::object();  // assets::CanonicalCloudConfig
   nlohmann::json sim = nlohmann::json::object();

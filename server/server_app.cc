@@ -29,6 +29,7 @@
 #include "server/asset_store.h"
 #include "server/learner_service.h"
 #include "server/metrics_log.h"
+#include "server/query_batcher.h"
 #include "server/rollout_hub.h"
 #include "server/run_config.h"
 #include "server/trainer_backend.h"
@@ -282,12 +283,17 @@ int RunServer(const ServerFlags& flags) {
     r.set_model_version(trainer->model_version());
     r.set_last_checkpoint(last_checkpoint);
     const std::vector<float> rates = trainer->ObjectSuccessRates();
+    const std::vector<learner::BufferFill> fill = trainer->ObjectBufferFill();
     double sum = 0;
     for (size_t i = 0; i < run->objects.size(); ++i) {
       auto* os = r.add_objects();
       os->set_object_id(run->objects[i]->object.id);
       os->set_split(assets::SplitName(run->objects[i]->split));
       os->set_success_rate(i < rates.size() ? rates[i] : 0.f);
+      if (i < fill.size()) {
+        os->set_buffer_fill(fill[i].records);
+        os->set_buffer_capacity(fill[i].capacity);
+      }
       sum += os->success_rate();
     }
     r.set_mean_success_train(run->objects.empty() ? 0.f : static_cast<float>(sum / run->objects.size()));
@@ -309,8 +315,11 @@ int RunServer(const ServerFlags& flags) {
 
   LearnerService learner_service(&hub, &store, token);
   AdminService admin_service(hooks, token);
-  AffordanceService affordance_service(trainer.get(), &trainer_mu, cfg.task, cfg.max_query_points,
-                                       run->objects);
+  auto query_opts = QueryBatchOptions::FromJson(cfg.query);
+  if (!query_opts.ok()) return Fail(kExitBadInput, query_opts.status());
+  QueryBatcher query_batcher(*query_opts, trainer.get(), &trainer_mu);
+  AffordanceService affordance_service(trainer.get(), &trainer_mu, &query_batcher, cfg.task,
+                                       cfg.max_query_points, run->objects);
   auto creds = rpc::MakeServerCredentials({flags.tls_cert, flags.tls_key});
   if (!creds.ok()) return Fail(kExitBadInput, creds.status());
   grpc::EnableDefaultHealthCheckService(true);
@@ -422,6 +431,11 @@ int RunServer(const ServerFlags& flags) {
               << std::flush;
   }
   server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  {
+    const QueryBatcherStats qs = query_batcher.Stats();
+    std::cerr << absl::StrFormat("[server] queries: %d answered in %d batches (largest %d), %d rejected, %d expired\n",
+                                 qs.answered, qs.batches, qs.max_batch_seen, qs.rejected, qs.expired);
+  }
   exiting = true;
   rpc::WakeStopSignalWaiter();
   signal_thread.join();

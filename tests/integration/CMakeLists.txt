@@ -7,3 +7,8 @@ foreach(t training_faults security)
   e2eaff_test(${t}_test SOURCES ${t}_test.cc DEPS e2eaff_test_harness LABELS integration TIMEOUT 900)
   add_dependencies(${t}_test e2eaff-server sim_worker e2eaffctl)
 endforeach()
+
+# Affordance queries and the e2eaffctl commands that use them (issue 6).
+e2eaff_test(query_test SOURCES query_test.cc DEPS e2eaff_test_harness e2eaff_geometry ZLIB::ZLIB
+            LABELS integration TIMEOUT 600)
+add_dependencies(query_test e2eaff-server e2eaffctl)

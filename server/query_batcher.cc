@@ -1,0 +1,186 @@
+#include "server/query_batcher.h"
+
+#include <algorithm>
+#include <set>
+#include <string>
+
+#include "absl/strings/str_cat.h"
+
+namespace e2eaff::server {
+
+absl::StatusOr<QueryBatchOptions> QueryBatchOptions::FromJson(const nlohmann::json& j) {
+  QueryBatchOptions o;
+  if (!j.is_object()) return absl::InvalidArgumentError("server.query must be an object");
+  static const std::set<std::string> kKeys = {"batching",  "max_batch_requests", "max_batch_points",
+                                              "max_delay_ms", "max_queue",       "default_deadline_ms"};
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    if (kKeys.count(it.key()) == 0) {
+      return absl::InvalidArgumentError(absl::StrCat("unknown config key 'server.query.", it.key(), "'"));
+    }
+  }
+  try {
+    if (j.contains("batching")) o.batching = j.at("batching").get<bool>();
+    if (j.contains("max_batch_requests")) o.max_batch_requests = j.at("max_batch_requests").get<int>();
+    if (j.contains("max_batch_points")) o.max_batch_points = j.at("max_batch_points").get<int64_t>();
+    if (j.contains("max_delay_ms")) o.max_delay_ms = j.at("max_delay_ms").get<double>();
+    if (j.contains("max_queue")) o.max_queue = j.at("max_queue").get<int>();
+    if (j.contains("default_deadline_ms")) o.default_deadline_ms = j.at("default_deadline_ms").get<double>();
+  } catch (const nlohmann::json::exception& e) {
+    return absl::InvalidArgumentError(absl::StrCat("server.query: a value has the wrong type (", e.what(), ")"));
+  }
+  if (o.max_batch_requests < 1 || o.max_batch_requests > 4096)
+    return absl::InvalidArgumentError("server.query.max_batch_requests must be in [1, 4096]");
+  if (o.max_batch_points < 16) return absl::InvalidArgumentError("server.query.max_batch_points must be >= 16");
+  if (!(o.max_delay_ms >= 0 && o.max_delay_ms <= 10000))
+    return absl::InvalidArgumentError("server.query.max_delay_ms must be in [0, 10000]");
+  if (o.max_queue < 1 || o.max_queue > 1000000)
+    return absl::InvalidArgumentError("server.query.max_queue must be in [1, 1000000]");
+  if (!(o.default_deadline_ms > 0 && o.default_deadline_ms <= 3.6e6))
+    return absl::InvalidArgumentError("server.query.default_deadline_ms must be in (0, 3600000]");
+  return o;
+}
+
+QueryBatcher::QueryBatcher(const QueryBatchOptions& options, learner::Trainer* trainer, std::mutex* trainer_mu)
+    : opts_(options), trainer_(trainer), trainer_mu_(trainer_mu) {
+  thread_ = std::thread([this] { Loop(); });
+}
+
+QueryBatcher::~QueryBatcher() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    stopping_ = true;
+    for (auto& p : queue_) {
+      p->done = true;
+      p->result = absl::UnavailableError("the server is stopping");
+    }
+    queue_.clear();
+    queued_points_ = 0;
+  }
+  queue_cv_.notify_all();
+  done_cv_.notify_all();
+  thread_.join();
+}
+
+absl::StatusOr<QueryAnswer> QueryBatcher::Submit(geometry::Points points, std::vector<uint8_t> mask,
+                                                 int64_t model_version, Clock::time_point deadline) {
+  const Clock::time_point now = Clock::now();
+  const auto cap = now + std::chrono::microseconds(static_cast<int64_t>(opts_.default_deadline_ms * 1000));
+  deadline = std::min(deadline, cap);
+  auto p = std::make_shared<Pending>();
+  p->points = std::move(points);
+  p->mask = std::move(mask);
+  p->model_version = model_version;
+  p->enqueued = now;
+  std::unique_lock<std::mutex> lock(mu_);
+  if (stopping_) return absl::UnavailableError("the server is stopping");
+  if (deadline <= now) {
+    ++stats_.expired;
+    return absl::DeadlineExceededError("query deadline passed before it was queued");
+  }
+  if (static_cast<int>(queue_.size()) >= opts_.max_queue) {
+    ++stats_.rejected;
+    return absl::ResourceExhaustedError(absl::StrCat("query queue is full (", queue_.size(),
+                                                     " waiting, server.query.max_queue = ", opts_.max_queue,
+                                                     "); retry later"));
+  }
+  queued_points_ += static_cast<int64_t>(p->points.size());
+  queue_.push_back(p);
+  queue_cv_.notify_one();
+  if (!done_cv_.wait_until(lock, deadline, [&] { return p->done; })) {
+    // Still queued: take it out so the executor never runs it. Already
+    // running: its result is dropped.
+    auto it = std::find(queue_.begin(), queue_.end(), p);
+    if (it != queue_.end()) {
+      queued_points_ -= static_cast<int64_t>(p->points.size());
+      queue_.erase(it);
+      queue_cv_.notify_one();  // the executor may be waiting on it for company
+    }
+    ++stats_.expired;
+    return absl::DeadlineExceededError(
+        absl::StrCat("query deadline passed after ",
+                     std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - now).count(),
+                     " ms (waiting or running)"));
+  }
+  return std::move(p->result);
+}
+
+QueryBatcherStats QueryBatcher::Stats() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return stats_;
+}
+
+void QueryBatcher::Loop() {
+  const int max_requests = opts_.batching ? opts_.max_batch_requests : 1;
+  const auto max_delay = opts_.batching ? std::chrono::microseconds(static_cast<int64_t>(opts_.max_delay_ms * 1000))
+                                        : std::chrono::microseconds(0);
+  std::unique_lock<std::mutex> lock(mu_);
+  while (true) {
+    queue_cv_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+    if (stopping_) return;
+    // Wait for company until the batch is full or the oldest has waited enough.
+    // (Re-evaluated on every wake-up: the oldest may have expired meanwhile.)
+    while (!stopping_ && !queue_.empty() && static_cast<int>(queue_.size()) < max_requests &&
+           !(opts_.batching && queued_points_ >= opts_.max_batch_points)) {
+      const Clock::time_point until = queue_.front()->enqueued + max_delay;
+      if (Clock::now() >= until) break;
+      queue_cv_.wait_until(lock, until);
+    }
+    if (stopping_) return;
+    if (queue_.empty()) continue;  // every waiting query expired
+    std::vector<std::shared_ptr<Pending>> batch;
+    int64_t points = 0;
+    while (!queue_.empty() && static_cast<int>(batch.size()) < max_requests) {
+      const int64_t n = static_cast<int64_t>(queue_.front()->points.size());
+      if (!batch.empty() && points + n > opts_.max_batch_points) break;
+      points += n;
+      batch.push_back(queue_.front());
+      queue_.pop_front();
+      queued_points_ -= n;
+    }
+    lock.unlock();
+    RunBatch(batch);
+    lock.lock();
+    ++stats_.batches;
+    stats_.max_batch_seen = std::max(stats_.max_batch_seen, static_cast<int>(batch.size()));
+    for (auto& p : batch) {
+      if (p->result.ok()) ++stats_.answered;
+      p->done = true;
+    }
+    done_cv_.notify_all();
+  }
+}
+
+void QueryBatcher::RunBatch(const std::vector<std::shared_ptr<Pending>>& batch) {
+  std::lock_guard<std::mutex> tlock(*trainer_mu_);
+  const int64_t version = trainer_->model_version();
+  std::vector<learner::MapQuery> queries;
+  std::vector<size_t> index;  // batch position of each query run
+  for (size_t i = 0; i < batch.size(); ++i) {
+    Pending& p = *batch[i];
+    if (p.model_version != 0 && p.model_version != version) {
+      p.result = absl::FailedPreconditionError(absl::StrCat("model_version ", p.model_version,
+                                                            " is not held; the current version is ", version));
+      continue;
+    }
+    learner::MapQuery q;
+    q.points = &p.points;
+    q.mask = &p.mask;
+    queries.push_back(q);
+    index.push_back(i);
+  }
+  if (queries.empty()) return;
+  auto results = trainer_->QueryMaps(queries);
+  for (size_t k = 0; k < index.size(); ++k) {
+    Pending& p = *batch[index[k]];
+    if (!results[k].ok()) {
+      p.result = results[k].status();
+    } else {
+      QueryAnswer a;
+      a.model_version = version;
+      a.scores = std::move(*results[k]);
+      p.result = std::move(a);
+    }
+  }
+}
+
+}  // namespace e2eaff::server

@@ -1,0 +1,117 @@
+// QueryBatcher: collects concurrent affordance queries (Affordance.Query) and
+// runs them as one contact-predictor forward pass (Trainer::QueryMaps).
+//
+// Contract:
+//  - Submit() is called from any gRPC handler thread and blocks until its
+//    query is answered, its deadline passes or the batcher stops.
+//  - One executor thread forms batches: it takes the oldest waiting query
+//    and waits until max_batch_requests queries (or max_batch_points points)
+//    are waiting or max_delay_ms has passed since the oldest arrived, then
+//    takes up to those limits (always at least one query, in arrival order)
+//    and runs them under the trainer mutex, the same mutex training uses, so
+//    a query never sees a half-updated model. With batching off every query
+//    runs alone (max batch 1, no delay), still through the same queue.
+//  - Each query carries a deadline (the client's, capped by
+//    default_deadline_ms when the client sets none). A query whose deadline
+//    passes while waiting is removed and answered DEADLINE_EXCEEDED; one
+//    whose batch is already running is answered DEADLINE_EXCEEDED and its
+//    result dropped.
+//  - Overload: when max_queue queries are already waiting, Submit answers
+//    RESOURCE_EXHAUSTED at once (the queue never grows beyond the bound).
+//  - model_version != 0 must equal the trainer's model_version() at the time
+//    the batch runs (FAILED_PRECONDITION otherwise); every answer carries the
+//    version that produced it. All queries of one batch see one version.
+//  - Input is validated by the caller (AffordanceService); the trainer's own
+//    per-query errors are passed through to that query only.
+// Units: metres, any frame (the CP normalises per cloud).
+// Threading: thread-safe. The destructor stops the executor and answers
+// every waiting query UNAVAILABLE.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/status/statusor.h"
+#include "geometry/labeled_cloud.h"
+#include "learner/trainer.h"
+
+namespace e2eaff::server {
+
+// The server.query section of the run configuration.
+struct QueryBatchOptions {
+  bool batching = true;
+  int max_batch_requests = 32;      // queries per forward pass
+  int64_t max_batch_points = 65536; // input points per forward pass (sum over queries)
+  double max_delay_ms = 2;          // how long the oldest query may wait for company
+  int max_queue = 64;               // waiting queries beyond which RESOURCE_EXHAUSTED
+  double default_deadline_ms = 30000;  // for clients that set no deadline (also the cap)
+
+  // Rejects unknown keys and bad values naming "server.query.<field>".
+  static absl::StatusOr<QueryBatchOptions> FromJson(const nlohmann::json& j);
+};
+
+struct QueryAnswer {
+  int64_t model_version = 0;
+  std::vector<float> scores;  // one per input point
+};
+
+struct QueryBatcherStats {
+  int64_t batches = 0;     // forward passes run
+  int64_t answered = 0;    // queries answered with scores
+  int64_t rejected = 0;    // RESOURCE_EXHAUSTED
+  int64_t expired = 0;     // DEADLINE_EXCEEDED
+  int max_batch_seen = 0;  // largest batch so far
+};
+
+class QueryBatcher {
+ public:
+  using Clock = std::chrono::steady_clock;
+
+  QueryBatcher(const QueryBatchOptions& options, learner::Trainer* trainer, std::mutex* trainer_mu);
+  ~QueryBatcher();
+  QueryBatcher(const QueryBatcher&) = delete;
+  QueryBatcher& operator=(const QueryBatcher&) = delete;
+
+  // deadline: Clock::time_point::max() for none (default_deadline_ms applies).
+  absl::StatusOr<QueryAnswer> Submit(geometry::Points points, std::vector<uint8_t> mask, int64_t model_version,
+                                     Clock::time_point deadline);
+
+  QueryBatcherStats Stats() const;
+  const QueryBatchOptions& options() const { return opts_; }
+
+ private:
+  struct Pending {
+    geometry::Points points;
+    std::vector<uint8_t> mask;
+    int64_t model_version = 0;
+    Clock::time_point enqueued;
+    bool done = false;
+    absl::StatusOr<QueryAnswer> result = absl::UnknownError("not answered");
+  };
+
+  void Loop();
+  void RunBatch(const std::vector<std::shared_ptr<Pending>>& batch);
+
+  const QueryBatchOptions opts_;
+  learner::Trainer* trainer_;
+  std::mutex* trainer_mu_;
+
+  mutable std::mutex mu_;
+  std::condition_variable queue_cv_;  // executor waits for work
+  std::condition_variable done_cv_;   // submitters wait for answers
+  std::deque<std::shared_ptr<Pending>> queue_;
+  int64_t queued_points_ = 0;
+  bool stopping_ = false;
+  QueryBatcherStats stats_;
+  std::thread thread_;
+};
+
+}  // namespace e2eaff::server

@@ -1,0 +1,627 @@
+// Affordance queries against real e2eaff-server processes over loopback gRPC,
+// and the e2eaffctl commands that use them (query-affordance, dataset render,
+// status, plot) run as real processes:
+//  - a training server (no workers) answers Query / ObjectMap on the run's
+//    generated objects; concurrent clients each get their own answer (equal
+//    to the answer they get alone) and the server batched them;
+//  - a serve-only server (--serve CHECKPOINT) answers queries, has no
+//    Learner service, and under a tiny queue bound answers
+//    RESOURCE_EXHAUSTED / DEADLINE_EXCEEDED, then keeps serving;
+//  - query-affordance on meshes written here (mm, y up, groups) writes a PLY,
+//    JSON and PNG that are read back and checked; every bad input exits
+//    non-zero with a clear message and the server keeps serving.
+#include <signal.h>
+#include <sys/wait.h>
+#include <zlib.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "e2eaff/v1/affordance.grpc.pb.h"
+#include "e2eaff/v1/learner.grpc.pb.h"
+#include "geometry/ply_io.h"
+#include "tests/integration/server_harness.h"
+
+namespace e2eaff::testing {
+namespace {
+
+namespace fs = std::filesystem;
+using std::chrono::milliseconds;
+using std::chrono::seconds;
+
+// ---------------------------------------------------------------- helpers
+
+uint32_t U32(const std::string& s, size_t at) {
+  return (uint32_t(uint8_t(s[at])) << 24) | (uint32_t(uint8_t(s[at + 1])) << 16) |
+         (uint32_t(uint8_t(s[at + 2])) << 8) | uint32_t(uint8_t(s[at + 3]));
+}
+
+// Minimal PNG decoder (RGB, 8 bit): checks signature and CRCs, inflates, unfilters.
+std::vector<uint8_t> DecodePng(const std::string& png, int* w, int* h) {
+  *w = *h = 0;
+  if (png.size() < 8 || png.substr(0, 8) != std::string("\x89PNG\r\n\x1a\n", 8)) {
+    ADD_FAILURE() << "not a PNG";
+    return {};
+  }
+  size_t pos = 8;
+  std::string idat;
+  int channels = 0;
+  while (pos + 12 <= png.size()) {
+    const uint32_t len = U32(png, pos);
+    const std::string type = png.substr(pos + 4, 4);
+    const std::string data = png.substr(pos + 8, len);
+    EXPECT_EQ(U32(png, pos + 8 + len), crc32(0, reinterpret_cast<const Bytef*>(png.data() + pos + 4), len + 4));
+    if (type == "IHDR") {
+      *w = static_cast<int>(U32(data, 0));
+      *h = static_cast<int>(U32(data, 4));
+      channels = data[9] == 2 ? 3 : data[9] == 6 ? 4 : 0;
+    } else if (type == "IDAT") {
+      idat += data;
+    }
+    pos += 12 + len;
+  }
+  EXPECT_EQ(channels, 3);
+  if (channels != 3) return {};
+  const size_t stride = static_cast<size_t>(*w) * 3;
+  std::vector<uint8_t> raw((stride + 1) * *h);
+  uLongf raw_len = raw.size();
+  EXPECT_EQ(uncompress(raw.data(), &raw_len, reinterpret_cast<const Bytef*>(idat.data()), idat.size()), Z_OK);
+  std::vector<uint8_t> out(stride * *h);
+  for (int y = 0; y < *h; ++y) {
+    const uint8_t f = raw[y * (stride + 1)];
+    const uint8_t* in = &raw[y * (stride + 1) + 1];
+    uint8_t* row = &out[y * stride];
+    const uint8_t* up = y ? &out[(y - 1) * stride] : nullptr;
+    for (size_t i = 0; i < stride; ++i) {
+      const int a = i >= 3 ? row[i - 3] : 0, b = up ? up[i] : 0, c = (up && i >= 3) ? up[i - 3] : 0;
+      int pred = 0;
+      if (f == 1) pred = a;
+      if (f == 2) pred = b;
+      if (f == 3) pred = (a + b) / 2;
+      if (f == 4) {
+        const int p = a + b - c, pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
+        pred = (pa <= pb && pa <= pc) ? a : (pb <= pc ? b : c);
+      }
+      row[i] = static_cast<uint8_t>(in[i] + pred);
+    }
+  }
+  return out;
+}
+
+// Pixels that are neither white nor grey (r, g, b not all equal).
+int ColouredPixels(const std::vector<uint8_t>& px) {
+  int n = 0;
+  for (size_t i = 0; i + 2 < px.size(); i += 3) {
+    if (!(px[i] == px[i + 1] && px[i + 1] == px[i + 2])) ++n;
+  }
+  return n;
+}
+
+struct CmdResult {
+  int rc = -1;
+  std::string out;
+};
+
+CmdResult Ctl(const std::string& args) {
+  const std::string cmd = BinaryPath("cli/e2eaffctl") + " " + args + " 2>&1";
+  CmdResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int status = pclose(p);
+  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::unique_ptr<v1::Affordance::Stub> AffordanceStub(const std::string& address) {
+  return v1::Affordance::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+}
+
+grpc::Status Query(v1::Affordance::Stub& stub, const v1::QueryRequest& req, v1::QueryResponse* resp,
+                   milliseconds deadline = milliseconds(20000)) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + deadline);
+  return stub.Query(&ctx, req, resp);
+}
+
+v1::QueryRequest RequestOf(const std::vector<float>& xyz, const std::vector<float>& mask = {}) {
+  v1::QueryRequest r;
+  r.mutable_points()->add_shape(static_cast<int64_t>(xyz.size() / 3));
+  r.mutable_points()->add_shape(3);
+  for (float v : xyz) r.mutable_points()->add_values(v);
+  for (float m : mask) r.add_target_mask(m);
+  return r;
+}
+
+// A cloud of n points on a box of the given size (deterministic).
+std::vector<float> BoxCloud(int n, float sx, float sy, float sz, uint32_t seed) {
+  std::vector<float> v;
+  uint32_t s = seed * 2654435761u + 1;
+  auto u = [&] {
+    s = s * 1664525u + 1013904223u;
+    return (s >> 8) / 16777216.0f;
+  };
+  for (int i = 0; i < n; ++i) {
+    float p[3] = {(u() - 0.5f) * sx, (u() - 0.5f) * sy, (u() - 0.5f) * sz};
+    const int face = i % 3;
+    p[face] = (u() < 0.5f ? -0.5f : 0.5f) * (face == 0 ? sx : face == 1 ? sy : sz);
+    v.insert(v.end(), p, p + 3);
+  }
+  return v;
+}
+
+bool Serving(ServerHarness& h) {
+  return WaitFor(
+      [&] {
+        v1::StatusResponse s;
+        return h.Status(&s);
+      },
+      seconds(90));
+}
+
+std::string WriteFile(const std::string& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+  return path;
+}
+
+// A cabinet-like mesh in millimetres, y up, front towards +z: a body box and
+// a door plate (group "door") with a handle (group "handle").
+std::string CabinetObjMm() {
+  std::string s = "# cabinet, mm, y up, front +z\n";
+  int base = 0;
+  auto box = [&](const char* name, float x0, float y0, float z0, float x1, float y1, float z1) {
+    s += std::string("o ") + name + "\n";
+    const float xs[2] = {x0, x1}, ys[2] = {y0, y1}, zs[2] = {z0, z1};
+    for (int i = 0; i < 8; ++i) {
+      char line[128];
+      std::snprintf(line, sizeof line, "v %g %g %g\n", xs[i & 1], ys[(i >> 1) & 1], zs[(i >> 2) & 1]);
+      s += line;
+    }
+    const int f[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+    for (const auto& q : f) {
+      s += "f " + std::to_string(base + q[0] + 1) + " " + std::to_string(base + q[1] + 1) + " " +
+           std::to_string(base + q[2] + 1) + " " + std::to_string(base + q[3] + 1) + "\n";
+    }
+    base += 8;
+  };
+  box("body", -300, 0, -250, 300, 800, 250);
+  box("door", -290, 10, 250, 290, 790, 270);
+  box("handle", 200, 350, 270, 230, 450, 300);
+  return s;
+}
+
+// ---------------------------------------------------------------- fixture
+
+class QueryTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    catalogue_ = new std::string(SharedCatalogueDir());
+    if (catalogue_->empty()) return;
+    train_ = new ServerHarness("query-train");
+    nlohmann::json cfg = TinyRunConfig(*catalogue_);
+    cfg["server"]["query"] = {{"max_delay_ms", 30}, {"max_batch_requests", 16}};
+    if (!train_->StartServer(cfg) || !Serving(*train_)) return;
+    train_ok_ = true;
+  }
+  static void TearDownTestSuite() {
+    delete serve_;
+    delete train_;
+    delete catalogue_;
+  }
+
+  // The serve-only server, started once from a checkpoint of the training server.
+  static ServerHarness* ServeServer() {
+    if (serve_ != nullptr) return serve_ok_ ? serve_ : nullptr;
+    serve_ = new ServerHarness("query-serve");
+    CmdResult ck = Ctl("checkpoint --server " + train_->address());
+    if (ck.rc != 0) {
+      ADD_FAILURE() << ck.out;
+      return nullptr;
+    }
+    const auto at = ck.out.find("checkpoint ");
+    const std::string path = ck.out.substr(at + 11, ck.out.find(" (iteration") - at - 11);
+    nlohmann::json cfg = TinyRunConfig(*catalogue_);
+    // A tiny queue and a long batching delay, so overload is easy to provoke.
+    cfg["server"]["query"] = {{"max_delay_ms", 400}, {"max_batch_requests", 64}, {"max_queue", 1}};
+    if (!serve_->StartServer(cfg, {"--serve", path}) || !Serving(*serve_)) {
+      ADD_FAILURE() << serve_->server_log();
+      return nullptr;
+    }
+    serve_ok_ = true;
+    return serve_;
+  }
+
+  void SetUp() override {
+    ASSERT_FALSE(catalogue_->empty());
+    ASSERT_TRUE(train_ok_) << train_->server_log();
+  }
+
+  std::string Tmp(const std::string& name) {
+    const std::string d = train_->run_dir() + "/" + name;
+    fs::create_directories(d);
+    return d;
+  }
+
+  static std::string* catalogue_;
+  static ServerHarness* train_;
+  static ServerHarness* serve_;
+  static bool train_ok_, serve_ok_;
+};
+
+std::string* QueryTest::catalogue_ = nullptr;
+ServerHarness* QueryTest::train_ = nullptr;
+ServerHarness* QueryTest::serve_ = nullptr;
+bool QueryTest::train_ok_ = false;
+bool QueryTest::serve_ok_ = false;
+
+// ---------------------------------------------------------------- service
+
+TEST_F(QueryTest, RoundTripOnTheRunsGeneratedObjects) {
+  v1::StatusResponse status;
+  ASSERT_TRUE(train_->Status(&status));
+  ASSERT_EQ(status.objects_size(), 2);
+  auto stub = AffordanceStub(train_->address());
+  for (const auto& ob : status.objects()) {
+    EXPECT_GT(ob.buffer_capacity(), 0) << "status reports the contact buffer size";
+    grpc::ClientContext ctx;
+    v1::ObjectMapRequest mreq;
+    mreq.set_object_id(ob.object_id());
+    v1::ObjectMapResponse map;
+    ASSERT_TRUE(stub->ObjectMap(&ctx, mreq, &map).ok());
+    const int n = static_cast<int>(map.points().shape(0));
+    ASSERT_EQ(n, 256);
+    ASSERT_EQ(map.scores_size(), n);
+    EXPECT_EQ(map.model_version(), status.model_version());
+    std::vector<float> xyz(map.points().values().begin(), map.points().values().end());
+    std::vector<float> mask(map.target_mask().begin(), map.target_mask().end());
+    v1::QueryResponse resp;
+    ASSERT_TRUE(Query(*stub, RequestOf(xyz, mask), &resp).ok());
+    EXPECT_EQ(resp.task(), v1::TASK_PUSH_DRAWER);
+    EXPECT_EQ(resp.model_version(), status.model_version());
+    ASSERT_EQ(resp.scores_size(), n);
+    int off_part = 0;
+    for (int i = 0; i < n; ++i) {
+      EXPECT_GE(resp.scores(i), 0.f);
+      EXPECT_LE(resp.scores(i), 1.f);
+      if (mask[i] == 0.f) {
+        EXPECT_EQ(resp.scores(i), 0.f) << "masked-out points score 0";
+        ++off_part;
+      }
+    }
+    EXPECT_GT(off_part, 0);
+  }
+  // Unknown object, wrong task, stale model version.
+  grpc::ClientContext ctx;
+  v1::ObjectMapRequest mreq;
+  mreq.set_object_id("no-such-object");
+  v1::ObjectMapResponse map;
+  EXPECT_EQ(stub->ObjectMap(&ctx, mreq, &map).error_code(), grpc::StatusCode::NOT_FOUND);
+  v1::QueryRequest req = RequestOf(BoxCloud(64, 0.5f, 0.4f, 0.8f, 1));
+  req.set_task(v1::TASK_OPEN_DOOR);
+  v1::QueryResponse resp;
+  EXPECT_EQ(Query(*stub, req, &resp).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  req.set_task(v1::TASK_UNSPECIFIED);
+  req.set_model_version(status.model_version() + 7);
+  EXPECT_EQ(Query(*stub, req, &resp).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+}
+
+TEST_F(QueryTest, BadWireInputIsRejectedAndTheServerKeepsServing) {
+  auto stub = AffordanceStub(train_->address());
+  v1::QueryResponse resp;
+  std::vector<float> good = BoxCloud(100, 0.5f, 0.4f, 0.8f, 2);
+  std::vector<float> nan = good;
+  nan[31] = std::nanf("");
+  EXPECT_EQ(Query(*stub, RequestOf(nan), &resp).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  v1::QueryRequest shape = RequestOf(good);
+  shape.mutable_points()->set_shape(1, 4);
+  EXPECT_EQ(Query(*stub, shape, &resp).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(Query(*stub, RequestOf(BoxCloud(8, 1, 1, 1, 3)), &resp).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);  // fewer than 16 points
+  EXPECT_EQ(Query(*stub, RequestOf(good, std::vector<float>(99, 1.f)), &resp).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);  // mask size
+  EXPECT_EQ(Query(*stub, RequestOf(good, std::vector<float>(100, 0.f)), &resp).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);  // empty part
+  EXPECT_EQ(Query(*stub, RequestOf(BoxCloud(16385, 1, 1, 1, 4)), &resp).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);  // above max_query_points
+  ASSERT_TRUE(Query(*stub, RequestOf(good), &resp).ok());
+  EXPECT_EQ(resp.scores_size(), 100);
+}
+
+TEST_F(QueryTest, ConcurrentClientsEachGetTheirOwnAnswer) {
+  constexpr int kClients = 12;
+  std::vector<v1::QueryRequest> reqs;
+  std::vector<v1::QueryResponse> alone(kClients), together(kClients);
+  for (int c = 0; c < kClients; ++c) {
+    // Different sizes, shapes and point counts (some above object_points).
+    reqs.push_back(RequestOf(BoxCloud(200 + 40 * c, 0.3f + 0.05f * c, 0.4f, 0.9f - 0.03f * c, 10 + c)));
+    auto stub = AffordanceStub(train_->address());
+    ASSERT_TRUE(Query(*stub, reqs[c], &alone[c]).ok());
+  }
+  std::vector<grpc::Status> st(kClients);
+  std::atomic<int> ready{0};
+  std::vector<std::thread> threads;
+  for (int c = 0; c < kClients; ++c) {
+    threads.emplace_back([&, c] {
+      auto stub = AffordanceStub(train_->address());
+      ready++;
+      while (ready < kClients) std::this_thread::yield();
+      st[c] = Query(*stub, reqs[c], &together[c]);
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (int c = 0; c < kClients; ++c) {
+    ASSERT_TRUE(st[c].ok()) << c << ": " << st[c].error_message();
+    ASSERT_EQ(together[c].scores_size(), alone[c].scores_size()) << c;
+    for (int i = 0; i < alone[c].scores_size(); ++i) {
+      ASSERT_NEAR(together[c].scores(i), alone[c].scores(i), 1e-4) << "client " << c << " point " << i;
+    }
+  }
+}
+
+TEST_F(QueryTest, ServeOnlyModeAnswersAndBoundsItsQueue) {
+  ServerHarness* s = ServeServer();
+  ASSERT_NE(s, nullptr);
+  v1::StatusResponse status;
+  ASSERT_TRUE(s->Status(&status));
+  EXPECT_EQ(status.mode(), "serve");
+  EXPECT_EQ(status.workers_size(), 0);
+  // No Learner service in serve-only mode.
+  {
+    auto learner = v1::Learner::NewStub(grpc::CreateChannel(s->address(), grpc::InsecureChannelCredentials()));
+    grpc::ClientContext ctx;
+    v1::JoinRequest jr;
+    jr.set_protocol_version(v1::PROTOCOL_VERSION_1);
+    jr.set_max_environments(1);
+    v1::JoinResponse resp;
+    EXPECT_EQ(learner->Join(&ctx, jr, &resp).error_code(), grpc::StatusCode::UNIMPLEMENTED);
+  }
+  const v1::QueryRequest req = RequestOf(BoxCloud(300, 0.5f, 0.4f, 0.8f, 5));
+  // Same answer as the training server it was checkpointed from.
+  v1::QueryResponse from_train, from_serve;
+  auto tstub = AffordanceStub(train_->address());
+  ASSERT_TRUE(Query(*tstub, req, &from_train).ok());
+  auto stub = AffordanceStub(s->address());
+  ASSERT_TRUE(Query(*stub, req, &from_serve).ok());
+  ASSERT_EQ(from_serve.scores_size(), 300);
+  EXPECT_EQ(from_serve.model_version(), from_train.model_version());
+  for (int i = 0; i < 300; ++i) ASSERT_NEAR(from_serve.scores(i), from_train.scores(i), 1e-5);
+  // Overload: max_queue 1 and a 400 ms batching delay: of 6 simultaneous
+  // queries one waits in the queue, the others are turned away at once.
+  constexpr int kClients = 6;
+  std::vector<grpc::Status> st(kClients);
+  std::vector<double> ms(kClients);
+  std::vector<std::thread> threads;
+  for (int c = 0; c < kClients; ++c) {
+    threads.emplace_back([&, c] {
+      auto st_stub = AffordanceStub(s->address());
+      v1::QueryResponse r;
+      const auto t0 = std::chrono::steady_clock::now();
+      st[c] = Query(*st_stub, req, &r);
+      ms[c] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    });
+  }
+  for (auto& t : threads) t.join();
+  int ok = 0, exhausted = 0;
+  for (int c = 0; c < kClients; ++c) {
+    if (st[c].ok()) ++ok;
+    if (st[c].error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) {
+      ++exhausted;
+      EXPECT_NE(st[c].error_message().find("max_queue"), std::string::npos) << st[c].error_message();
+    }
+  }
+  EXPECT_GE(ok, 1);
+  EXPECT_GE(exhausted, 1);
+  EXPECT_EQ(ok + exhausted, kClients);
+  // A deadline shorter than the batching delay expires.
+  v1::QueryResponse r;
+  EXPECT_EQ(Query(*stub, req, &r, milliseconds(100)).error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  // ... and the server keeps serving (the expired query may hold the one
+  // queue place for a moment: the server's copy of the deadline ends a little
+  // after the client's).
+  grpc::Status last;
+  EXPECT_TRUE(WaitFor(
+      [&] {
+        last = Query(*stub, req, &r);
+        return last.ok();
+      },
+      seconds(10)))
+      << last.error_code() << " " << last.error_message();
+  EXPECT_EQ(r.scores_size(), 300);
+}
+
+// ---------------------------------------------------------------- CLI
+
+TEST_F(QueryTest, QueryAffordanceOnAForeignMesh) {
+  const std::string dir = Tmp("cli-cabinet");
+  const std::string mesh = WriteFile(dir + "/cabinet.obj", CabinetObjMm());
+  const std::string prefix = dir + "/out";
+  CmdResult r = Ctl("query-affordance " + mesh + " --server " + train_->address() +
+                    " --points 512 --part door --units mm --up y --front z --panel-px 200 --out " + prefix);
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("512 points"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("model version"), std::string::npos) << r.out;
+  // PLY: 512 points in the mesh's own (mm, y-up) coordinates, score + mask.
+  auto ply = geometry::ReadPlyFile(prefix + ".ply");
+  ASSERT_TRUE(ply.ok()) << ply.status();
+  ASSERT_EQ(ply->points.size(), 512u);
+  ASSERT_EQ(ply->colors.size(), 512u);
+  ASSERT_EQ(ply->float_properties.size(), 1u);
+  EXPECT_EQ(ply->float_properties[0].name, "score");
+  ASSERT_EQ(ply->uchar_properties.size(), 1u);
+  EXPECT_EQ(ply->uchar_properties[0].name, "mask");
+  int on = 0;
+  for (size_t i = 0; i < 512; ++i) {
+    const auto& p = ply->points[i];
+    EXPECT_TRUE(p.x() >= -300.5f && p.x() <= 300.5f && p.y() >= -0.5f && p.y() <= 800.5f && p.z() >= -250.5f &&
+                p.z() <= 300.5f)
+        << p.transpose();
+    const float s = ply->float_properties[0].values[i];
+    EXPECT_TRUE(s >= 0.f && s <= 1.f);
+    const bool m = ply->uchar_properties[0].values[i] != 0;
+    on += m;
+    if (m) {
+      EXPECT_GE(p.z(), 249.5f) << "door points lie on the door plate";
+      EXPECT_LE(p.z(), 270.5f);
+    } else {
+      EXPECT_EQ(s, 0.f);
+    }
+  }
+  EXPECT_GT(on, 20);
+  EXPECT_LT(on, 500);
+  // JSON.
+  auto j = nlohmann::json::parse(ReadFile(prefix + ".json"), nullptr, false);
+  ASSERT_FALSE(j.is_discarded());
+  EXPECT_EQ(j["task"], "push_drawer");
+  EXPECT_EQ(j["points"].size(), 512u);
+  EXPECT_EQ(j["scores"].size(), 512u);
+  EXPECT_EQ(j["part"], "door");
+  v1::StatusResponse status;
+  ASSERT_TRUE(train_->Status(&status));
+  EXPECT_EQ(j["model_version"].get<int64_t>(), status.model_version());
+  for (int i = 0; i < 512; ++i) {
+    EXPECT_NEAR(j["points"][i][0].get<double>(), ply->points[i].x(), 1e-3);
+    EXPECT_NEAR(j["scores"][i].get<double>(), ply->float_properties[0].values[i], 1e-6);
+  }
+  // PNG: 4 views of 200 px + colour scale margin, with coloured (map) pixels.
+  int w = 0, h = 0;
+  const std::vector<uint8_t> px = DecodePng(ReadFile(prefix + ".png"), &w, &h);
+  EXPECT_EQ(w, 4 * 200 + 90);
+  EXPECT_EQ(h, 200 + 40);
+  EXPECT_GT(ColouredPixels(px), 500);
+  // The default whole-mesh part, a transform, and inch units work too.
+  r = Ctl("query-affordance " + mesh + " --server " + train_->address() +
+          " --points 256 --units in --up y --front z --transform '1 0 0 0 0 1 0 0 0 0 1 2.5 0 0 0 1' --out " + dir +
+          "/whole");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("the whole mesh"), std::string::npos) << r.out;
+  auto whole = geometry::ReadPlyFile(dir + "/whole.ply");
+  ASSERT_TRUE(whole.ok());
+  EXPECT_EQ(whole->points.size(), 256u);
+  for (uint8_t m : whole->uchar_properties[0].values) EXPECT_EQ(m, 1);
+}
+
+TEST_F(QueryTest, QueryAffordanceBadInputFailsClearly) {
+  const std::string dir = Tmp("cli-bad");
+  const std::string srv = " --server " + train_->address();
+  const std::string cube = WriteFile(dir + "/cube.obj", CabinetObjMm());
+  struct Case {
+    std::string name, args;
+    int rc;
+    std::string message;
+  };
+  std::string enormous = "o big\n";
+  while (enormous.size() < (3u << 20)) enormous += "v 0.123456 0.654321 0.111111\n";
+  enormous += "f 1 2 3\n";
+  const std::vector<Case> cases = {
+      {"missing", dir + "/nope.obj", 1, "does not exist"},
+      {"empty", WriteFile(dir + "/empty.obj", ""), 1, "empty"},
+      {"malformed", WriteFile(dir + "/bad.obj", "v 1 2\nf 1 2 3\n"), 1, "bad.obj:1"},
+      {"points only", WriteFile(dir + "/points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\np 1 2 3\n"), 1, "no faces"},
+      {"lines only", WriteFile(dir + "/lines.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nl 1 2 3\n"), 1, "no faces"},
+      {"enormous", WriteFile(dir + "/big.obj", enormous) + " --max-mesh-mb 2", 1, "max-mesh-mb"},
+      {"nan", WriteFile(dir + "/nan.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n"), 1, "nan.obj:2"},
+      {"zero area", WriteFile(dir + "/flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\n"), 1, "degenerate"},
+      {"unknown task", cube + " --task fly_away", 2, "fly_away"},
+      {"unknown group", cube + " --part lid", 1, "body, door, handle"},
+      {"too many points", cube + " --points 100000", 2, "16384"},
+      {"bad units", cube + " --units furlong", 2, "furlong"},
+      {"bad axes", cube + " --up y --front y", 2, "perpendicular"},
+      {"bad transform", cube + " --transform '1 2 3'", 2, "16 numbers"},
+  };
+  for (const Case& c : cases) {
+    CmdResult r = Ctl("query-affordance " + c.args + srv + " --out " + dir + "/o");
+    EXPECT_EQ(r.rc, c.rc) << c.name << ": " << r.out;
+    EXPECT_NE(r.out.find(c.message), std::string::npos) << c.name << ": " << r.out;
+    EXPECT_EQ(r.out.find("Segmentation"), std::string::npos) << c.name;
+  }
+  // A server that is not there.
+  CmdResult r = Ctl("query-affordance " + cube + " --server 127.0.0.1:1 --timeout 2 --out " + dir + "/o");
+  EXPECT_EQ(r.rc, 1) << r.out;
+  // The server keeps serving.
+  r = Ctl("query-affordance " + cube + srv + " --points 64 --out " + dir + "/ok");
+  EXPECT_EQ(r.rc, 0) << r.out;
+  v1::StatusResponse s;
+  EXPECT_TRUE(train_->Status(&s));
+}
+
+TEST_F(QueryTest, StatusRenderAndPlot) {
+  // status --json: model version and per-object buffer fill.
+  CmdResult r = Ctl("status --json --server " + train_->address());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  auto j = nlohmann::json::parse(r.out, nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << r.out;
+  EXPECT_TRUE(j.contains("model_version"));
+  ASSERT_EQ(j["objects"].size(), 2u);
+  EXPECT_TRUE(j["objects"][0].contains("buffer_fill"));
+  EXPECT_GT(j["objects"][0]["buffer_capacity"].get<int>(), 0);
+  r = Ctl("status --server " + train_->address());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("buffer 0/"), std::string::npos) << r.out;
+  // dataset render: target part row + current map row.
+  const std::string object = j["objects"][0]["id"];
+  const std::string dir = Tmp("render");
+  r = Ctl("dataset render " + object + " --panel-px 160 --png " + dir + "/obj.png --server " + train_->address());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  int w = 0, h = 0;
+  std::vector<uint8_t> px = DecodePng(ReadFile(dir + "/obj.png"), &w, &h);
+  EXPECT_EQ(w, 4 * 160 + 90);
+  EXPECT_EQ(h, 2 * (160 + 40));
+  EXPECT_GT(ColouredPixels(px), 200);
+  r = Ctl("dataset render no-such-object --png " + dir + "/x.png --server " + train_->address());
+  EXPECT_EQ(r.rc, 1) << r.out;
+  // plot: metrics rows written here in the server's format, plus a torn last line.
+  const std::string run = Tmp("plot-run");
+  {
+    std::ofstream m(run + "/metrics.jsonl");
+    for (int it = 1; it <= 6; ++it) {
+      nlohmann::json row = {{"iteration", it},          {"env_steps", it * 1000},
+                            {"mean_success_train", 0.1 * it}, {"mean_reward", -0.5 + 0.1 * it},
+                            {"policy_loss", 0.02},      {"value_loss", 1.0 / it},
+                            {"cp_loss", it % 2 ? 0.0 : 0.01}, {"entropy", 1.5}};
+      m << row.dump() << "\n";
+    }
+    m << "{\"iteration\": 7, \"env_st";
+  }
+  r = Ctl("plot " + run + " --png " + run + "/curves.png");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("6 iterations"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("1 unreadable"), std::string::npos) << r.out;
+  px = DecodePng(ReadFile(run + "/curves.png"), &w, &h);
+  EXPECT_EQ(w, 900);
+  EXPECT_EQ(h, 3 * 360);
+  EXPECT_GT(ColouredPixels(px), 300);
+  r = Ctl("plot " + dir + " --png " + dir + "/none.png");
+  EXPECT_EQ(r.rc, 1) << r.out;
+  EXPECT_NE(r.out.find("metrics.jsonl"), std::string::npos) << r.out;
+}
+
+TEST_F(QueryTest, BatchingShowsInTheServerLog) {
+  // Runs last (gtest keeps declaration order): stop the servers and read the
+  // batch counters they print on the way out.
+  train_->KillServer(SIGTERM);
+  const std::string log = train_->server_log();
+  const auto at = log.find("[server] queries: ");
+  ASSERT_NE(at, std::string::npos) << log;
+  int answered = 0, batches = 0, largest = 0;
+  ASSERT_EQ(std::sscanf(log.c_str() + at, "[server] queries: %d answered in %d batches (largest %d)", &answered,
+                        &batches, &largest),
+            3);
+  EXPECT_GT(answered, 12);
+  EXPECT_GT(largest, 1) << "concurrent queries were batched";
+  EXPECT_LT(batches, answered);
+  train_ok_ = false;
+}
+
+}  // namespace
+}  // namespace e2eaff::testing
