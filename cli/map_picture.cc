@@ -13,9 +13,10 @@
 namespace e2eaff::cli {
 
 std::vector<MapView> DefaultMapViews() {
-  return {{"front-left", Eigen::Vector3d(1.0, 0.8, 0.5)},
+  // Seen from the front (+x) with z up, +y is the viewer's right.
+  return {{"front-left", Eigen::Vector3d(1.0, -0.8, 0.5)},
           {"front", Eigen::Vector3d(1.0, 0.0, 0.25)},
-          {"front-right", Eigen::Vector3d(1.0, -0.8, 0.5)},
+          {"front-right", Eigen::Vector3d(1.0, 0.8, 0.5)},
           {"top", Eigen::Vector3d(0.25, 0.0, 1.0)}};
 }
 
@@ -50,7 +51,16 @@ absl::StatusOr<viz::Image> RenderMapViews(const geometry::Points& points, const 
     if (!cam.ok()) return cam.status();
     cam->near_m = 1e-6 * diag;
     viz::Renderer r(*cam, viz::kWhite);
-    r.DrawPoints(points, colors, o.radius_px);
+    if (o.mesh != nullptr) {
+      viz::ShadingOptions shading;
+      shading.ambient = 0.6;
+      r.DrawMesh(*o.mesh, viz::Rgb{235, 235, 235}, shading);
+      geometry::Points nudged = points;
+      for (auto& p : nudged) p += ((eye - p.cast<double>()).normalized() * (0.005 * diag)).cast<float>();
+      r.DrawPoints(nudged, colors, o.radius_px);
+    } else {
+      r.DrawPoints(points, colors, o.radius_px);
+    }
     const viz::Image& img = r.image();
     const int x0 = v * o.panel_px, y0 = kMapTitleMargin;
     for (int y = 0; y < img.height(); ++y)

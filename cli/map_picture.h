@@ -18,6 +18,7 @@
 
 #include "absl/status/statusor.h"
 #include "geometry/labeled_cloud.h"
+#include "geometry/mesh.h"
 #include "viz/image.h"
 
 namespace e2eaff::cli {
@@ -35,6 +36,10 @@ struct MapPictureOptions {
   int radius_px = 2;
   std::string title;
   bool color_bar = true;
+  // Optional surface in the same frame, drawn light grey behind the points so
+  // that the far side does not show through the gaps (points are nudged
+  // towards the camera by 0.5 % of the box diagonal to win the depth test).
+  const geometry::TriangleMesh* mesh = nullptr;
   std::vector<MapView> views = DefaultMapViews();
 };
 

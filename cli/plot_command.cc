@@ -6,7 +6,7 @@
 // other numeric key that starts with `success_` or `mean_success_` or ends in
 // `_success_rate`, e.g. the evaluation's test split), the mean reward per
 // transition (`mean_reward`), and the losses (`policy_loss`, `value_loss`,
-// `cp_loss`, plus `entropy`). Lines that are not JSON objects (a partial last
+// `cp_loss`; iterations without a CP update, cp_loss = 0, are left out). Lines that are not JSON objects (a partial last
 // line after a crash) are skipped and counted. Exit 1 when the file is missing
 // or has no usable row, 2 for usage errors.
 #include <algorithm>
@@ -75,14 +75,16 @@ int RunPlot(const PlotOptions& o) {
       std::map<std::string, viz::LineSeries>* target = nullptr;
       if (IsSuccessKey(k)) target = &success;
       else if (k == "mean_reward") target = &reward;
-      else if (k == "policy_loss" || k == "value_loss" || k == "cp_loss" || k == "entropy") target = &losses;
+      else if (k == "policy_loss" || k == "value_loss" || k == "cp_loss") target = &losses;
       if (target == nullptr) continue;
+      const double y = it->get<double>();
+      // A CP loss of 0 means "no CP update this iteration": no point there
+      // (the line joins the iterations that trained the CP).
+      if (k == "cp_loss" && y == 0.0) continue;
       viz::LineSeries& s = (*target)[k];
       s.name = k;
       s.x.push_back(x);
-      // A CP loss of 0 means "no CP update this iteration": leave a gap.
-      const double y = it->get<double>();
-      s.y.push_back(k == "cp_loss" && y == 0.0 ? std::nan("") : y);
+      s.y.push_back(y);
     }
   }
   if (rows == 0) {

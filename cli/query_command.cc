@@ -357,6 +357,7 @@ int RunQuery(const QueryOptions& o) {
   {
     MapPictureOptions po;
     po.panel_px = o.panel_px;
+    if (q_mesh.triangles.size() <= 2'000'000) po.mesh = &q_mesh;
     po.title = absl::StrCat(fs::path(o.mesh_path).filename().string(), " ", TaskLabel(resp.task()), " CP V",
                             resp.model_version());
     auto img = RenderMapViews(q_points, scores, mask, po);

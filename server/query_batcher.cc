@@ -138,8 +138,11 @@ void QueryBatcher::Loop() {
       queued_points_ -= n;
     }
     lock.unlock();
+    const Clock::time_point t0 = Clock::now();
     RunBatch(batch);
+    const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
     lock.lock();
+    stats_.run_seconds += secs;
     ++stats_.batches;
     stats_.max_batch_seen = std::max(stats_.max_batch_seen, static_cast<int>(batch.size()));
     for (auto& p : batch) {

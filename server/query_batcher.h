@@ -69,6 +69,7 @@ struct QueryBatcherStats {
   int64_t rejected = 0;    // RESOURCE_EXHAUSTED
   int64_t expired = 0;     // DEADLINE_EXCEEDED
   int max_batch_seen = 0;  // largest batch so far
+  double run_seconds = 0;  // time spent running batches (under the trainer lock)
 };
 
 class QueryBatcher {

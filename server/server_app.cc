@@ -433,8 +433,9 @@ int RunServer(const ServerFlags& flags) {
   server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
   {
     const QueryBatcherStats qs = query_batcher.Stats();
-    std::cerr << absl::StrFormat("[server] queries: %d answered in %d batches (largest %d), %d rejected, %d expired\n",
-                                 qs.answered, qs.batches, qs.max_batch_seen, qs.rejected, qs.expired);
+    std::cerr << absl::StrFormat(
+        "[server] queries: %d answered in %d batches (largest %d), %d rejected, %d expired; %.2f s in batches\n",
+        qs.answered, qs.batches, qs.max_batch_seen, qs.rejected, qs.expired, qs.run_seconds);
   }
   exiting = true;
   rpc::WakeStopSignalWaiter();

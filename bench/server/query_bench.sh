@@ -18,6 +18,13 @@ SECS=${SECONDS_PER_LEVEL:-10}
 PORT=${PORT:-50071}
 EXTRA=${EXTRA:-}
 ADDR=127.0.0.1:$PORT
+# As scripts/train.sh: Debian's OpenBLAS otherwise picks slow kernels on some virtual CPUs.
+if [ -z "${OPENBLAS_CORETYPE:-}" ]; then
+  if grep -qw avx512f /proc/cpuinfo; then export OPENBLAS_CORETYPE=SkylakeX
+  elif grep -qw avx2 /proc/cpuinfo; then export OPENBLAS_CORETYPE=Haswell
+  fi
+fi
+export OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
 if [ ! -e "$CATALOGUE/catalogue.json" ]; then
   "$BUILD/cli/e2eaffctl" dataset generate --out "$CATALOGUE" --quiet
 fi
