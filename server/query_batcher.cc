@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <set>
 #include <string>
+#include <type_traits>
 
 #include "absl/strings/str_cat.h"
 
@@ -18,15 +19,24 @@ absl::StatusOr<QueryBatchOptions> QueryBatchOptions::FromJson(const nlohmann::js
       return absl::InvalidArgumentError(absl::StrCat("unknown config key 'server.query.", it.key(), "'"));
     }
   }
-  try {
-    if (j.contains("batching")) o.batching = j.at("batching").get<bool>();
-    if (j.contains("max_batch_requests")) o.max_batch_requests = j.at("max_batch_requests").get<int>();
-    if (j.contains("max_batch_points")) o.max_batch_points = j.at("max_batch_points").get<int64_t>();
-    if (j.contains("max_delay_ms")) o.max_delay_ms = j.at("max_delay_ms").get<double>();
-    if (j.contains("max_queue")) o.max_queue = j.at("max_queue").get<int>();
-    if (j.contains("default_deadline_ms")) o.default_deadline_ms = j.at("default_deadline_ms").get<double>();
-  } catch (const nlohmann::json::exception& e) {
-    return absl::InvalidArgumentError(absl::StrCat("server.query: a value has the wrong type (", e.what(), ")"));
+  auto get = [&](const char* key, auto* out) -> absl::Status {
+    auto it = j.find(key);
+    if (it == j.end()) return absl::OkStatus();
+    using T = std::decay_t<decltype(*out)>;
+    const bool type_ok = std::is_same_v<T, bool> ? it->is_boolean()
+                         : std::is_integral_v<T> ? it->is_number_integer()
+                                                 : it->is_number();
+    if (!type_ok) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("server.query.", key, " has the wrong type (", it->type_name(), ")"));
+    }
+    *out = it->get<T>();
+    return absl::OkStatus();
+  };
+  for (absl::Status st : {get("batching", &o.batching), get("max_batch_requests", &o.max_batch_requests),
+                          get("max_batch_points", &o.max_batch_points), get("max_delay_ms", &o.max_delay_ms),
+                          get("max_queue", &o.max_queue), get("default_deadline_ms", &o.default_deadline_ms)}) {
+    if (!st.ok()) return st;
   }
   if (o.max_batch_requests < 1 || o.max_batch_requests > 4096)
     return absl::InvalidArgumentError("server.query.max_batch_requests must be in [1, 4096]");

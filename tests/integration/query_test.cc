@@ -232,9 +232,11 @@ class QueryTest : public ::testing::Test {
     const auto at = ck.out.find("checkpoint ");
     const std::string path = ck.out.substr(at + 11, ck.out.find(" (iteration") - at - 11);
     nlohmann::json cfg = TinyRunConfig(*catalogue_);
-    // A tiny queue and a long batching delay, so overload is easy to provoke.
-    cfg["server"]["query"] = {{"max_delay_ms", 400}, {"max_batch_requests", 64}, {"max_queue", 1}};
-    if (!serve_->StartServer(cfg, {"--serve", path}) || !Serving(*serve_)) {
+    // A tiny queue and a long batching delay (set with --set, as an operator
+    // would), so overload is easy to provoke.
+    if (!serve_->StartServer(cfg, {"--serve", path, "--set", "server.query.max_delay_ms=400", "--set",
+                                   "server.query.max_batch_requests=64", "--set", "server.query.max_queue=1"}) ||
+        !Serving(*serve_)) {
       ADD_FAILURE() << serve_->server_log();
       return nullptr;
     }
@@ -438,6 +440,30 @@ TEST_F(QueryTest, ServeOnlyModeAnswersAndBoundsItsQueue) {
       seconds(10)))
       << last.error_code() << " " << last.error_message();
   EXPECT_EQ(r.scores_size(), 300);
+}
+
+TEST_F(QueryTest, BadQueryConfigurationIsRejectedWithTheFieldNamed) {
+  const std::string cfg_path = Tmp("bad-config") + "/config.json";
+  WriteFile(cfg_path, TinyRunConfig(*catalogue_).dump());
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"server.query.max_queue=0", "server.query.max_queue"},
+      {"server.query.max_delay_ms=-1", "server.query.max_delay_ms"},
+      {"server.query.max_batch_requests=0", "server.query.max_batch_requests"},
+      {"server.query.batching=7", "server.query.batching has the wrong type"},
+      {"server.query.max_batch=3", "unknown config key 'server.query.max_batch'"}};
+  for (const auto& [set, message] : cases) {
+    Process p;
+    const std::string log = Tmp("bad-config") + "/server.log";
+    std::remove(log.c_str());
+    ASSERT_TRUE(p.Start({BinaryPath("server/e2eaff-server"), "--config", cfg_path, "--run-dir",
+                         Tmp("bad-config") + "/run", "--listen", "127.0.0.1:" + std::to_string(FreePort()), "--set",
+                         set},
+                        log));
+    const int status = p.Wait(seconds(30));
+    ASSERT_TRUE(WIFEXITED(status)) << set;
+    EXPECT_EQ(WEXITSTATUS(status), 2) << set << ": " << ReadFile(log);
+    EXPECT_NE(ReadFile(log).find(message), std::string::npos) << set << ": " << ReadFile(log);
+  }
 }
 
 // ---------------------------------------------------------------- CLI
