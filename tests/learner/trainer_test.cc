@@ -1,6 +1,7 @@
 // Config parsing, observation assembly, contact buffers / GT, the Trainer
 // protocol (waiting, joining, dropping slots), variants, checkpoints (round
 // trip, exact resume, corruption). Torch-free: uses only the facade.
+#include <limits>
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -326,6 +327,32 @@ TEST(Trainer, ProtocolWaitingJoiningDropping) {
       if (!q.on_target[i]) { EXPECT_EQ((*s)[i], 0.f); }
   }
   EXPECT_FALSE(tr->QueryMap({}, {}).ok());
+  // Batched: each result equals the query alone; a bad query fails alone.
+  geometry::LabeledCloud a = testing::ToyCloud(50, 0.3f), b = testing::ToyCloud(400, 0.5f);
+  const std::vector<uint8_t> no_mask;
+  geometry::Points bad_pts = a.points;
+  bad_pts[3].x() = std::numeric_limits<float>::quiet_NaN();
+  std::vector<MapQuery> qs(3);
+  qs[0].points = &a.points;
+  qs[0].mask = &a.on_target;
+  qs[1].points = &bad_pts;
+  qs[2].points = &b.points;
+  qs[2].mask = &no_mask;
+  auto batched = tr->QueryMaps(qs);
+  ASSERT_EQ(batched.size(), 3u);
+  EXPECT_FALSE(batched[1].ok());
+  auto alone_a = tr->QueryMap(a.points, a.on_target);
+  auto alone_b = tr->QueryMap(b.points, {});
+  ASSERT_TRUE(batched[0].ok() && batched[2].ok() && alone_a.ok() && alone_b.ok());
+  ASSERT_EQ(batched[0]->size(), 50u);
+  ASSERT_EQ(batched[2]->size(), 400u);
+  for (int i = 0; i < 50; ++i) EXPECT_NEAR((*batched[0])[i], (*alone_a)[i], 1e-5);
+  for (int i = 0; i < 400; ++i) EXPECT_NEAR((*batched[2])[i], (*alone_b)[i], 1e-5);
+  // Buffer fill per object.
+  const auto fill = tr->ObjectBufferFill();
+  ASSERT_EQ(static_cast<int>(fill.size()), tr->num_objects());
+  EXPECT_GT(fill[0].capacity, 0);
+  EXPECT_GE(fill[0].records, 0);
 }
 
 TEST(Trainer, VariantsNoCpAndTwoStage) {
