@@ -176,16 +176,22 @@ std::string WriteFile(const std::string& path, const std::string& text) {
 }
 
 // A cabinet-like mesh in millimetres, y up, front towards +z: a body box and
-// a door plate (group "door") with a handle (group "handle").
-std::string CabinetObjMm() {
-  std::string s = "# cabinet, mm, y up, front +z\n";
+// a door plate (group "door") with a handle (group "handle"). With
+// `metres_z_up` the same cabinet in metres, z up, front +x (the query frame).
+std::string CabinetObjMm(bool metres_z_up = false) {
+  std::string s = "# cabinet\n";
   int base = 0;
   auto box = [&](const char* name, float x0, float y0, float z0, float x1, float y1, float z1) {
     s += std::string("o ") + name + "\n";
     const float xs[2] = {x0, x1}, ys[2] = {y0, y1}, zs[2] = {z0, z1};
     for (int i = 0; i < 8; ++i) {
       char line[128];
-      std::snprintf(line, sizeof line, "v %g %g %g\n", xs[i & 1], ys[(i >> 1) & 1], zs[(i >> 2) & 1]);
+      const float x = xs[i & 1], y = ys[(i >> 1) & 1], z = zs[(i >> 2) & 1];
+      if (metres_z_up) {
+        std::snprintf(line, sizeof line, "v %.9g %.9g %.9g\n", z / 1000.0, x / 1000.0, y / 1000.0);
+      } else {
+        std::snprintf(line, sizeof line, "v %g %g %g\n", x, y, z);
+      }
       s += line;
     }
     const int f[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
@@ -525,6 +531,31 @@ TEST_F(QueryTest, QueryAffordanceOnAForeignMesh) {
   EXPECT_EQ(w, 4 * 200 + 90);
   EXPECT_EQ(h, 200 + 40);
   EXPECT_GT(ColouredPixels(px), 500);
+  // The same cabinet in metres, z up, front +x: the same map (the query frame
+  // is the same up to rounding).
+  const std::string metres = WriteFile(dir + "/cabinet-m.obj", CabinetObjMm(true));
+  r = Ctl("query-affordance " + metres + " --server " + train_->address() + " --points 512 --part door --out " + dir +
+          "/metres");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  auto jm = nlohmann::json::parse(ReadFile(dir + "/metres.json"), nullptr, false);
+  ASSERT_FALSE(jm.is_discarded());
+  EXPECT_NEAR(jm["part_points"].get<double>(), j["part_points"].get<double>(), 0.05 * on);
+  // Same samples: point i of the metre file is point i of the mm file mapped
+  // (x, y, z)_m = (z, x, y)_mm / 1000 (FPS ties may differ after rounding).
+  int same = 0;
+  for (int i = 0; i < 512; ++i) {
+    const auto& pm = jm["points"][i];
+    const auto& pmm = j["points"][i];
+    const double d = std::abs(pm[0].get<double>() - pmm[2].get<double>() / 1000) +
+                     std::abs(pm[1].get<double>() - pmm[0].get<double>() / 1000) +
+                     std::abs(pm[2].get<double>() - pmm[1].get<double>() / 1000);
+    same += d < 1e-4;
+  }
+  EXPECT_GT(same, 450);
+  // (The untrained CP's scores are nearly constant, ~1e-4 spread, so only a
+  // coarse check of the scores themselves.)
+  EXPECT_NEAR(jm["summary"]["mean_score_on_part"].get<double>(), j["summary"]["mean_score_on_part"].get<double>(),
+              1e-3);
   // The default whole-mesh part, a transform, and inch units work too.
   r = Ctl("query-affordance " + mesh + " --server " + train_->address() +
           " --points 256 --units in --up y --front z --transform '1 0 0 0 0 1 0 0 0 0 1 2.5 0 0 0 1' --out " + dir +
