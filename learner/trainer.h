@@ -29,7 +29,9 @@
 // env lives). A slot that first appears while an iteration is under way is
 // acted for but not recorded until the next iteration ("joining"). If a
 // worker dies, DropSlots(ids) discards those slots' partial segments of this
-// iteration (never mixed into a batch); they rejoin as new slots. A slot that
+// iteration (never mixed into a batch); they keep their object and success
+// EMA and rejoin recording like new slots. RestartAllSlots() drops every
+// slot (a resumed server, whose environments all restart). A slot that
 // reappears with a different object index is dropped and rejoins. A step for
 // a waiting slot is an error (FailedPrecondition).
 // Timeouts: with ppo.bootstrap_timeouts, a done step with timeout adds
@@ -169,6 +171,7 @@ class Trainer {
   bool ReadyForUpdate() const;
   absl::StatusOr<UpdateResult> Update();
   void DropSlots(const std::vector<int32_t>& slots);
+  void RestartAllSlots();
 
   // The current map of object i (object_points scores in [0,1], x mask) and
   // the prepared points it refers to (target points in the part frame).
@@ -204,6 +207,11 @@ class Trainer {
 
   absl::Status Save(const std::string& path) const;
   absl::Status Load(const std::string& path);
+  // Loads only the networks, stage and counters of a checkpoint (for
+  // evaluating a policy on other objects, e.g. the test split): the
+  // configuration must match (ppo.num_envs may differ), objects and catalogue
+  // hashes may not; the maps are recomputed for this trainer's objects.
+  absl::Status LoadPolicy(const std::string& path);
   // Writes dir/ckpt-<iteration>.e2ck and prunes to checkpoint.keep_last.
   absl::StatusOr<std::string> SaveToDirectory(const std::string& dir) const;
   // Loads the newest valid checkpoint of dir (NotFound when none is valid).
