@@ -22,5 +22,9 @@ void RegisterDatasetCommand(CLI::App& app, Action* action);
 void RegisterAdminCommands(CLI::App& app, Action* action);  // status, checkpoint
 void RegisterEvalCommand(CLI::App& app, Action* action);        // eval
 void RegisterExperimentCommand(CLI::App& app, Action* action);  // experiment run|table|figures
+void RegisterQueryCommand(CLI::App& app, Action* action);   // query-affordance
+void RegisterPlotCommand(CLI::App& app, Action* action);    // plot
+// Adds `render` to the `dataset` subcommand.
+void RegisterDatasetRenderCommand(CLI::App& dataset, Action* action);
 
 }  // namespace e2eaff::cli

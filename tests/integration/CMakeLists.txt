@@ -10,3 +10,8 @@ endforeach()
 # The multi-host test skips (reported as skipped by CTest) where network
 # namespaces cannot be created.
 set_tests_properties(multihost_test PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+
+# Affordance queries and the e2eaffctl commands that use them (issue 6).
+e2eaff_test(query_test SOURCES query_test.cc DEPS e2eaff_test_harness e2eaff_geometry ZLIB::ZLIB
+            LABELS integration TIMEOUT 600)
+add_dependencies(query_test e2eaff-server e2eaffctl)
