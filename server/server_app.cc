@@ -522,10 +522,22 @@ int RunServer(const ServerFlags& flags) {
       const std::string worker_bin = flags.worker_binary.empty() ? DefaultWorkerBinary(flags.self_path)
                                                                  : flags.worker_binary;
       std::vector<std::vector<std::string>> argvs;
+      // An evaluation holds a finished slot on its worker until every slot
+      // is done, so the local workers together must hold all the slots.
+      int envs_per_worker = cfg.envs_per_worker;
+      if (eval_mode) {
+        const int needed = (static_cast<int>(slots.size()) + flags.spawn_workers - 1) / flags.spawn_workers;
+        if (needed > envs_per_worker) {
+          std::cerr << "[server] evaluation: " << slots.size() << " environments on " << flags.spawn_workers
+                    << " local workers: " << needed << " per worker (server.envs_per_worker "
+                    << envs_per_worker << " raised)\n";
+          envs_per_worker = needed;
+        }
+      }
       for (int i = 0; i < flags.spawn_workers; ++i) {
         std::vector<std::string> argv = {worker_bin, "--server", absl::StrCat("127.0.0.1:", bound_port),
                                          "--threads", std::to_string(cfg.worker_threads),
-                                         "--max-envs", std::to_string(cfg.envs_per_worker),
+                                         "--max-envs", std::to_string(envs_per_worker),
                                          "--name", absl::StrCat("local-", i),
                                          "--cache-dir", (fs::path(flags.run_dir) / "worker-cache").string(),
                                          "--parent-pid", std::to_string(getpid())};
