@@ -7,6 +7,7 @@
 #include <numeric>
 #include <random>
 #include <filesystem>
+#include <initializer_list>
 #include <limits>
 #include <set>
 #include <sstream>
@@ -669,19 +670,25 @@ struct Trainer::Impl {
     return sec;
   }
 
-  absl::Status Deserialize(const Sections& sec, const std::string& path) {
-    for (const char* k : {"config", "meta", "torch", "buffers", "maps", "slots"})
+  // Checks that `sec` has `sections` and that its configuration equals this
+  // trainer's, except for settings that may differ on load: placement,
+  // threads, chunking (float summation order only), checkpoint retention and
+  // `more_ppo_exclusions`. Returns the parsed "meta" section.
+  absl::StatusOr<nlohmann::json> CheckCheckpoint(const Sections& sec, const std::string& path,
+                                                 std::initializer_list<const char*> sections,
+                                                 std::initializer_list<const char*> more_ppo_exclusions) const {
+    for (const char* k : sections)
       if (!sec.count(k)) return absl::DataLossError(absl::StrCat(path, ": missing section \"", k, "\""));
     nlohmann::json fc = nlohmann::json::parse(sec.at("config"), nullptr, false);
     nlohmann::json meta = nlohmann::json::parse(sec.at("meta"), nullptr, false);
     if (fc.is_discarded() || meta.is_discarded()) return absl::DataLossError(absl::StrCat(path, ": bad JSON section"));
     nlohmann::json mine = cfg.ToJson();
-    // Settings that may differ on resume: placement, threads, chunking (float
-    // summation order only) and checkpoint retention.
     for (nlohmann::json* j : {&fc, &mine}) {
       for (const char* k : {"threads", "device", "checkpoint"}) j->erase(k);
-      if (j->contains("ppo") && (*j)["ppo"].is_object())
+      if (j->contains("ppo") && (*j)["ppo"].is_object()) {
         for (const char* k : {"act_chunk", "micro_batch"}) (*j)["ppo"].erase(k);
+        for (const char* k : more_ppo_exclusions) (*j)["ppo"].erase(k);
+      }
     }
     if (fc != mine) {
       std::string key = "?";
@@ -690,6 +697,13 @@ struct Trainer::Impl {
       return absl::FailedPreconditionError(
           absl::StrCat(path, ": configuration differs from this trainer's (first at \"", key, "\")"));
     }
+    return meta;
+  }
+
+  absl::Status Deserialize(const Sections& sec, const std::string& path) {
+    auto checked = CheckCheckpoint(sec, path, {"config", "meta", "torch", "buffers", "maps", "slots"}, {});
+    if (!checked.ok()) return checked.status();
+    nlohmann::json& meta = *checked;
     if (!meta.contains("hashes") || meta["hashes"].get<std::vector<std::string>>() != hashes)
       return absl::FailedPreconditionError(absl::StrCat(path, ": catalogue hashes differ from this trainer's"));
     if (meta.value("num_objects", size_t{0}) != objects.size())
@@ -794,24 +808,9 @@ struct Trainer::Impl {
   // actor-critic, the stage and the counters, recomputes this trainer's maps;
   // buffers, slots, optimisers and RNG states keep their fresh values.
   absl::Status DeserializePolicy(const Sections& sec, const std::string& path) {
-    for (const char* k : {"config", "meta", "torch"})
-      if (!sec.count(k)) return absl::DataLossError(absl::StrCat(path, ": missing section \"", k, "\""));
-    nlohmann::json fc = nlohmann::json::parse(sec.at("config"), nullptr, false);
-    nlohmann::json meta = nlohmann::json::parse(sec.at("meta"), nullptr, false);
-    if (fc.is_discarded() || meta.is_discarded()) return absl::DataLossError(absl::StrCat(path, ": bad JSON section"));
-    nlohmann::json mine = cfg.ToJson();
-    for (nlohmann::json* j : {&fc, &mine}) {
-      for (const char* k : {"threads", "device", "checkpoint"}) j->erase(k);
-      if (j->contains("ppo") && (*j)["ppo"].is_object())
-        for (const char* k : {"act_chunk", "micro_batch", "num_envs"}) (*j)["ppo"].erase(k);
-    }
-    if (fc != mine) {
-      std::string key = "?";
-      for (auto it = mine.begin(); it != mine.end(); ++it)
-        if (!fc.contains(it.key()) || fc[it.key()] != it.value()) { key = it.key(); break; }
-      return absl::FailedPreconditionError(
-          absl::StrCat(path, ": configuration differs from this trainer's (first at \"", key, "\")"));
-    }
+    auto checked = CheckCheckpoint(sec, path, {"config", "meta", "torch"}, {"num_envs"});
+    if (!checked.ok()) return checked.status();
+    nlohmann::json& meta = *checked;
     ContactPredictor ncp(cfg.contact_predictor);
     ActorCritic nac(cfg.actor_critic, P, S);
     torch::serialize::InputArchive ar;
