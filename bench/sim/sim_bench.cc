@@ -1,7 +1,10 @@
 // Prints control steps per second of the simulator (not a test).
 //
-//   build/bench/sim/sim_bench [--steps N] [--envs E] [--threads T]
+//   build/bench/sim/sim_bench [--steps N] [--envs E] [--threads T] [--substeps K[,K...]]
 //
+// --substeps runs the single-env table once per physics-substep count (the
+// shipped configs use 17), so the speed/penetration trade-off of a larger
+// physics step is measured in one run.
 // For each task: one env on one thread with (a) random joint-mode actions
 // (the method's action integration; contacts only when the arm hits the
 // cabinet) and (b) the scripted end-effector controller (push for the close
@@ -12,6 +15,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <string>
 #include <vector>
 
 #include "sim_worker/builtin_objects.h"
@@ -27,12 +31,13 @@ struct Run {
   double steps_per_s = 0, physics_frac = 0, contacts_per_substep = 0, max_pen_mm = 0;
 };
 
-Run RunOne(sim::Task task, bool scripted, int steps, bool meshes = false) {
+Run RunOne(sim::Task task, bool scripted, int steps, int substeps, bool meshes = false) {
   auto obj = sim::MakeBuiltinCabinet(sim::IsDoorTask(task) ? assets::Subcategory::kOneDoorLeft
                                                            : assets::Subcategory::kDrawerNoDoor);
   sim::EnvConfig cfg = sim::EnvConfig::Defaults(task);
   if (scripted) cfg.control.mode = sim::ControlMode::kEndEffector;
   if (meshes) cfg.physics.collision_source = "meshes";
+  cfg.physics.substeps = substeps;
   auto env = std::move(*sim::Env::Create(obj, cfg, 7));
   std::unique_ptr<sim::Controller> ctl =
       scripted ? sim::MakeScriptedController(sim::DefaultScript(task)) : sim::MakeRandomController(3);
@@ -83,30 +88,56 @@ double RunStepper(int envs, int threads, int steps) {
   return static_cast<double>(steps) * envs / dt;
 }
 
+int Usage(const char* why) {
+  std::fprintf(stderr, "sim_bench: %s\nusage: sim_bench [--steps N] [--envs E] [--threads T] [--substeps K[,K...]]\n",
+               why);
+  return 2;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int steps = 2000, envs = 8, threads = 2;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--steps")) steps = std::atoi(argv[i + 1]);
-    if (!std::strcmp(argv[i], "--envs")) envs = std::atoi(argv[i + 1]);
-    if (!std::strcmp(argv[i], "--threads")) threads = std::atoi(argv[i + 1]);
-  }
-  const sim::Task tasks[] = {sim::Task::kCloseDoor, sim::Task::kOpenDoor, sim::Task::kPushDrawer,
-                             sim::Task::kPullDrawer};
-  std::printf("one env, one thread, %d control steps (17 physics steps each)\n", steps);
-  std::printf("%-12s %-9s %12s %9s %14s %10s\n", "task", "actions", "ctrl_steps/s", "physics%",
-              "contacts/step", "max_pen_mm");
-  for (auto t : tasks) {
-    for (int scripted = 0; scripted < 2; ++scripted) {
-      Run r = RunOne(t, scripted, steps);
-      std::printf("%-12s %-9s %12.0f %8.1f%% %14.2f %10.2f\n", sim::TaskName(t),
-                  scripted ? "scripted" : "random", r.steps_per_s, 100 * r.physics_frac,
-                  r.contacts_per_substep, r.max_pen_mm);
+  std::vector<int> substeps = {sim::EnvConfig::Defaults(sim::Task::kCloseDoor).physics.substeps};
+  for (int i = 1; i < argc; i += 2) {
+    const std::string flag = argv[i];
+    if (flag == "--help" || flag == "-h") return Usage("benchmark of the simulator (not a test)");
+    if (i + 1 >= argc) return Usage(("missing value after " + flag).c_str());
+    const char* v = argv[i + 1];
+    if (flag == "--steps") steps = std::atoi(v);
+    else if (flag == "--envs") envs = std::atoi(v);
+    else if (flag == "--threads") threads = std::atoi(v);
+    else if (flag == "--substeps") {
+      substeps.clear();
+      for (const char* p = v; *p;) {
+        char* end = nullptr;
+        const long k = std::strtol(p, &end, 10);
+        if (end == p || k < 1 || k > 1000) return Usage("--substeps: expected a comma list of integers in [1, 1000]");
+        substeps.push_back(static_cast<int>(k));
+        p = *end == ',' ? end + 1 : end;
+        if (*end && *end != ',') return Usage("--substeps: expected a comma list of integers in [1, 1000]");
+      }
+    } else {
+      return Usage(("unknown flag " + flag).c_str());
     }
   }
-  {
-    Run r = RunOne(sim::Task::kPushDrawer, true, steps, true);
+  if (steps < 1 || envs < 1 || threads < 1) return Usage("--steps, --envs and --threads must be >= 1");
+  const sim::Task tasks[] = {sim::Task::kCloseDoor, sim::Task::kOpenDoor, sim::Task::kPushDrawer,
+                             sim::Task::kPullDrawer};
+  for (int k : substeps) {
+    std::printf("one env, one thread, %d control steps (%d physics steps of %.3f ms each)\n", steps, k,
+                1e3 / (60.0 * k));
+    std::printf("%-12s %-9s %12s %9s %14s %10s\n", "task", "actions", "ctrl_steps/s", "physics%",
+                "contacts/step", "max_pen_mm");
+    for (auto t : tasks) {
+      for (int scripted = 0; scripted < 2; ++scripted) {
+        Run r = RunOne(t, scripted, steps, k);
+        std::printf("%-12s %-9s %12.0f %8.1f%% %14.2f %10.2f\n", sim::TaskName(t),
+                    scripted ? "scripted" : "random", r.steps_per_s, 100 * r.physics_frac,
+                    r.contacts_per_substep, r.max_pen_mm);
+      }
+    }
+    Run r = RunOne(sim::Task::kPushDrawer, true, steps, k, true);
     std::printf("%-12s %-9s %12.0f %8.1f%% %14.2f %10.2f  (triangle-mesh collision)\n", "push_drawer",
                 "scripted", r.steps_per_s, 100 * r.physics_frac, r.contacts_per_substep, r.max_pen_mm);
   }
