@@ -71,7 +71,7 @@ struct ControlConfig {
 };
 
 struct PhysicsConfig {
-  int substeps = 17;                     // physics steps per control step (h ≈ 0.98 ms)
+  int substeps = 13;                     // physics steps per control step (h ≈ 1.28 ms; docs/PERFORMANCE_sim.md)
   double contact_stiffness = 3e6;        // Hunt–Crossley k, N/m^1.5
   double contact_dissipation = 0.5;      // Hunt–Crossley c, s/m
   double friction = 0.5;                 // Coulomb μ
@@ -85,6 +85,11 @@ struct PhysicsConfig {
   double base_stop_damping = 2000.0;
   double part_stop_stiffness = 1e5;      // target joint limits
   double part_stop_damping = 200.0;
+  // Every limit-stop stiffness is capped at (stop_max_omega_h / h)^2 times the
+  // joint's inertia (mass), so no stop's natural frequency ω satisfies ω·h >
+  // this value: explicit Euler diverges at ω·h = 2, and a light door's hinge
+  // stop at 1e5 N·m/rad would (docs/PERFORMANCE_sim.md "Step size").
+  double stop_max_omega_h = 0.8;
   bool robot_gravity = false;            // method: gravity off for the robot
   bool part_gravity = true;              // gravity on the target part
   double gravity_mps2 = 9.81;

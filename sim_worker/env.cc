@@ -203,6 +203,7 @@ struct Env::Impl {
   EnvConfig cfg;
   assets::RobotModel robot;
   double h = 0.0;
+  double stop_stiffness_cap = 0.0;  // (stop_max_omega_h / h)^2, per unit inertia
 
   SimTK::MultibodySystem system;
   SimTK::SimbodyMatterSubsystem matter{system};
@@ -374,6 +375,7 @@ void Env::Impl::ComputeForces(const SimTK::State& s,
       default: ks = p.arm_stop_stiffness; ds = p.arm_stop_damping; break;
     }
     ds = std::min(ds, 0.5 * d.inertia / h);
+    ks = std::min(ks, stop_stiffness_cap * d.inertia);
     if (qi < d.lo) f += ks * (d.lo - qi) - ds * std::min(ui, 0.0);
     if (qi > d.hi) f += ks * (d.hi - qi) - ds * std::max(ui, 0.0);
     mobility_forces[d.u_index] += f;
@@ -386,8 +388,9 @@ void Env::Impl::ComputeForces(const SimTK::State& s,
     const double vs = std::max(t.joint_friction_smoothing, t.joint_friction * h / part_inertia);
     f -= t.joint_friction * up / std::max(std::abs(up), vs);
     const double ds = std::min(p.part_stop_damping, 0.5 * part_inertia / h);
-    if (qp < 0) f += p.part_stop_stiffness * (0 - qp) - ds * std::min(up, 0.0);
-    if (qp > object->q_open_limit) f += p.part_stop_stiffness * (object->q_open_limit - qp) - ds * std::max(up, 0.0);
+    const double ks = std::min(p.part_stop_stiffness, stop_stiffness_cap * part_inertia);
+    if (qp < 0) f += ks * (0 - qp) - ds * std::min(up, 0.0);
+    if (qp > object->q_open_limit) f += ks * (object->q_open_limit - qp) - ds * std::max(up, 0.0);
     mobility_forces[part_u] += f;
   }
   // Gravity.
@@ -486,6 +489,7 @@ absl::Status Env::Impl::Build(uint64_t seed) {
   const assets::TaskObject& obj = *object;
   const PhysicsConfig& pc = cfg.physics;
   h = cfg.control.control_dt_s / pc.substeps;
+  stop_stiffness_cap = (pc.stop_max_omega_h / h) * (pc.stop_max_omega_h / h);
   rng.seed(seed);
 
   // Collision source.

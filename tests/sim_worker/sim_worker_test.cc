@@ -2,6 +2,7 @@
 // and generated cabinets of every subcategory, pass-through, joint limits,
 // rewards against hand computation, determinism, reset, stepper, configs,
 // collision primitives, the robot model.
+#include <cstdlib>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -52,6 +53,10 @@ std::shared_ptr<const assets::TaskObject> Generated(Subcategory sub, uint64_t se
 EnvConfig Cfg(Task task, ControlMode mode = ControlMode::kEndEffector) {
   EnvConfig c = EnvConfig::Defaults(task);
   c.control.mode = mode;
+  // E2EAFF_TEST_SUBSTEPS=K runs every physics test at K substeps per control
+  // step instead of the default, to measure the step-size margin
+  // (docs/PERFORMANCE_sim.md "Step size").
+  if (const char* k = std::getenv("E2EAFF_TEST_SUBSTEPS")) c.physics.substeps = std::atoi(k);
   return c;
 }
 
