@@ -30,38 +30,78 @@ class RandomController : public Controller {
   double scale_;
 };
 
-// Builds an EE action that moves the control point (hand origin + offset·z)
-// toward `point` with hand rotation `rot`, saturating at full speed. The
-// error is taken from the pose predicted `lead_s` ahead from the hand's
-// velocity (the PD-tracked targets lag the commands by about kd/kp = 0.1 s).
-// The base follows the tip error slowly (`base_gain`, 1/s) for reach.
-std::vector<double> EeAction(const Env& env, const Vector3d& point, const Matrix3d& rot,
-                             double offset, double gripper, double gain = 4.0,
-                             double base_gain = 1.5) {
-  std::vector<double> a(kEeActionDim, 0.0);
+// One end-effector command: move the control point (hand origin + offset·z)
+// to `point` with hand rotation `rot`.
+struct EeGoal {
+  Vector3d point = Vector3d::Zero();
+  Matrix3d rot = Matrix3d::Identity();
+  double offset = 0.1;
+  double gripper = -1.0;
+  double gain = 4.0;       // 1/s on the position error
+  double max_speed = 1.0;  // fraction of ee_max_linear_mps
+  // Base: kElbow regulates the elbow and the lateral offset (see EeAction);
+  // kTipError follows the tip error (1.5/s), which buys reach for goals
+  // behind a panel (push); kHold keeps the base target.
+  enum class Base { kElbow, kTipError, kHold } base = Base::kElbow;
+  double elbow_pref = -0.3;  // normalised joint 4 (−1 fully bent, +1 straight)
+  double elbow_gain = 0.4;   // base m/s per unit of elbow error
+  double base_max_mps = 0.15;
+};
+
+// World position of the base carriage (the arm's link 0 footprint): the
+// root frame faces −x, so world = root − (q_base_x, q_base_y).
+Vector3d BaseInWorld(const Observation& o) {
+  return o.root_position - Vector3d(o.robot_q[0], o.robot_q[1], 0.0);
+}
+
+// Builds an EE action that moves the control point toward the goal,
+// saturating at goal.max_speed. The error is taken from the pose predicted
+// `lead_s` ahead from the hand's velocity (the PD-tracked targets lag the
+// commands by about kd/kp = 0.1 s).
+//
+// Base (move_base): the arm alone cannot reach every goal with the hand
+// horizontal or pointing down from the fixed placement (method.md §3 puts
+// the handle 0.6 m in front of the root), and a base that chases the tip
+// error drives the arm into its elbow / wrist limits when the tip is held
+// up. Instead the base regulates the elbow: joint 4 (normalised in the
+// state) is kept near `elbow_pref` by moving the base along world x (bent →
+// back away, stretched → come closer), and the goal's lateral offset from
+// the base is reduced along world y (joint 1 stays near its middle). Both
+// are slow (≤ base_max_mps) so that the lag of the heavy base, which the
+// IK's base compensation does not see, stays small.
+std::vector<double> EeAction(const Env& env, const EeGoal& g) {
   if (env.config().control.mode != ControlMode::kEndEffector) return std::vector<double>(env.action_dim(), 0.0);
+  std::vector<double> a(kEeActionDim, 0.0);
   const Observation& o = env.observation();
   const double lead_s = 0.1;
   const double tip_off = env.robot().hand_tip_offset_m;
-  const Vector3d tip_des = point + (tip_off - offset) * rot.col(2);
+  const Vector3d tip_des = g.point + (tip_off - g.offset) * g.rot.col(2);
   const ControlConfig& c = env.config().control;
   const Vector3d v_hand(o.state[27], o.state[28], o.state[29]);
   const Vector3d w_hand(o.state[30], o.state[31], o.state[32]);
   const Vector3d e = tip_des - (o.hand_tip.position + lead_s * v_hand);
-  Vector3d v = gain * e / c.ee_max_linear_mps;
-  if (v.norm() > 1.0) v /= v.norm();
+  Vector3d v = g.gain * e / c.ee_max_linear_mps;
+  if (v.norm() > g.max_speed) v *= g.max_speed / v.norm();
   const Matrix3d R = o.hand.rotation.toRotationMatrix();
-  const Eigen::AngleAxisd err(rot * R.transpose());
+  const Eigen::AngleAxisd err(g.rot * R.transpose());
   Vector3d w = (6.0 * err.angle() * err.axis() - 0.6 * w_hand) / c.ee_max_angular_rps;
   if (w.norm() > 1.0) w /= w.norm();
   for (int k = 0; k < 3; ++k) a[2 + k] = v[k], a[5 + k] = w[k];
-  // Base: follows the tip error slowly (the root frame faces −x: root x =
-  // −world x, root y = −world y), which buys reach for far goals.
-  const Vector3d e_tip = tip_des - o.hand_tip.position;
   const double per_action = c.control_dt_s * c.action_scale;  // m of target per unit action
-  a[0] = std::clamp(-base_gain * e_tip.x() * c.control_dt_s / per_action, -1.0, 1.0);
-  a[1] = std::clamp(-base_gain * e_tip.y() * c.control_dt_s / per_action, -1.0, 1.0);
-  a[8] = gripper;
+  if (g.base == EeGoal::Base::kTipError) {
+    // The root frame faces −x: root x = −world x, root y = −world y.
+    const Vector3d e_tip = tip_des - o.hand_tip.position;
+    a[0] = std::clamp(-1.5 * e_tip.x() * c.control_dt_s / per_action, -1.0, 1.0);
+    a[1] = std::clamp(-1.5 * e_tip.y() * c.control_dt_s / per_action, -1.0, 1.0);
+  } else if (g.base == EeGoal::Base::kElbow) {
+    const double elbow_pref = g.elbow_pref, k_elbow = g.elbow_gain;
+    const double k_lat = 1.0, vmax = g.base_max_mps;
+    const double vx = std::clamp(k_elbow * (elbow_pref - static_cast<double>(o.state[5])), -vmax, vmax);
+    const double vy = std::clamp(k_lat * (g.point.y() - BaseInWorld(o).y()), -vmax, vmax);
+    a[0] = std::clamp(-vx * c.control_dt_s / per_action, -1.0, 1.0);
+    a[1] = std::clamp(-vy * c.control_dt_s / per_action, -1.0, 1.0);
+  }
+  a[8] = g.gripper;
   return a;
 }
 
@@ -84,7 +124,14 @@ class RamController : public Controller {
   RamController(const Vector3d& target, double gripper) : target_(target), gripper_(gripper) {}
   std::vector<double> Act(const Env& env) override {
     const Matrix3d R = env.observation().hand.rotation.toRotationMatrix();
-    return EeAction(env, target_, R, env.robot().hand_tip_offset_m, gripper_, 1e3, 0.0);
+    EeGoal g;
+    g.point = target_;
+    g.rot = R;
+    g.offset = env.robot().hand_tip_offset_m;
+    g.gripper = gripper_;
+    g.gain = 1e3;
+    g.base = EeGoal::Base::kHold;
+    return EeAction(env, g);
   }
 
  private:
@@ -92,27 +139,72 @@ class RamController : public Controller {
   double gripper_;
 };
 
-// Half thickness of the handle bar along the part's front normal.
-double HandleHalfDepth(const Env& env) {
+// Geometry of the handle in the target part's frame (closed pose), from the
+// target's collision boxes: the bar's half thickness along the front normal
+// and the distance from the bar's centre back to the panel face behind it
+// (the first target box a ray from the handle along −normal enters, the
+// bar's own box and the standoffs beside the handle point excluded).
+struct HandleGeometry {
+  double half_depth = 0.01;  // bar half thickness along n, m
+  double face_depth = 0.045; // handle centre → panel face behind it, m
+  double gap() const { return face_depth - half_depth; }
+};
+
+HandleGeometry MeasureHandle(const Env& env) {
   const assets::TaskObject& obj = env.object();
-  const Eigen::Matrix3d closed_r = env.object_in_world().linear() * obj.joint_in_object.linear();
+  const Matrix3d closed_r = env.object_in_world().linear() * obj.joint_in_object.linear();
   const Vector3d n_part = closed_r.transpose() * Vector3d::UnitX();
+  const Vector3d h = env.observation().part.ToIsometry().inverse() * env.handle_in_world();
+  HandleGeometry g;
+  bool have_bar = false;
+  double t_face = 1e9;
   for (const auto& b : obj.target.boxes) {
-    const Vector3d local = b.box_in_frame.inverse() * obj.handle_in_part;
+    const Vector3d local = b.box_in_frame.inverse() * h;
+    const Vector3d n_box = b.box_in_frame.linear().transpose() * n_part;
     if ((local.cwiseAbs().array() <= b.half_extents_m.array() + 1e-6).all()) {
-      const Vector3d n_box = b.box_in_frame.linear().transpose() * n_part;
-      return n_box.cwiseAbs().dot(b.half_extents_m);
+      g.half_depth = n_box.cwiseAbs().dot(b.half_extents_m);
+      have_bar = true;
+      continue;
     }
+    // Slab test of the ray local − t·n_box, t > 0.
+    double t0 = 0.0, t1 = 1.0;
+    bool hit = true;
+    for (int k = 0; k < 3 && hit; ++k) {
+      const double d = -n_box[k];
+      if (std::abs(d) < 1e-9) {
+        hit = std::abs(local[k]) <= b.half_extents_m[k];
+        continue;
+      }
+      double ta = (-b.half_extents_m[k] - local[k]) / d, tb = (b.half_extents_m[k] - local[k]) / d;
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta);
+      t1 = std::min(t1, tb);
+      hit = t0 <= t1;
+    }
+    if (hit) t_face = std::min(t_face, t0);
   }
-  return 0.01;
+  if (!have_bar) g.half_depth = 0.01;
+  if (t_face < 0.5 && t_face > g.half_depth + 0.005) g.face_depth = t_face;
+  else g.face_depth = g.half_depth + 0.035;
+  return g;
+}
+
+// Handle position (world) at target-joint position q.
+Vector3d HandleAt(const Env& env, double q) {
+  const Eigen::Isometry3d part = env.observation().part.ToIsometry();
+  const Vector3d h_part = part.inverse() * env.handle_in_world();
+  return env.object_in_world() * env.object().PartInObject(q) * h_part;
 }
 
 class ScriptedController : public Controller {
  public:
   explicit ScriptedController(Script s) : script_(s) {}
-  void Reset() override { phase_ = 0; phase_steps_ = 0; }
+  void Reset() override { phase_ = 0; phase_steps_ = 0; stuck_ = 0; best_ = 1e9; have_geom_ = false; }
+  int phase() const override { return phase_; }
   std::vector<double> Act(const Env& env) override {
     const Observation& o = env.observation();
+    if (!have_geom_) geom_ = MeasureHandle(env), have_geom_ = true;
+    const bool door = env.object().joint_kind == assets::JointKind::kRevolute;
     const Vector3d n = PartFrontNormal(env);
     const Vector3d handle = env.handle_in_world();
     const Vector3d up = Vector3d::UnitZ();
@@ -122,65 +214,114 @@ class ScriptedController : public Controller {
       return Vector3d(o.hand.position + off * R.col(2));
     };
     ++phase_steps_;
+    auto next = [&]() { ++phase_, phase_steps_ = 0, stuck_ = 0, best_ = 1e9; };
     auto next_if = [&](bool cond, int max_steps) {
-      if (cond || phase_steps_ >= max_steps) ++phase_, phase_steps_ = 0;
+      if (cond || phase_steps_ >= max_steps) next();
     };
+    // Pull target: the handle a little further along its own path (a line
+    // for drawers, the hinge arc for doors), so that the goal moves with the
+    // part and the pull never ends before the episode does.
+    const double pull_step = door ? 0.3 : 0.15;
+    // Not past the joint's open limit (a pull against the stop only drags
+    // the fingers off the handle).
+    // The pull ends at pull_to (0.2 m / 0.6 rad: well past the success
+    // threshold, short of the joints' far limits).
+    const double pull_to = std::min(door ? 0.6 : 0.2, env.object().q_open_limit);
+    const double q_pull = std::max(o.q, std::min(o.q + pull_step, pull_to));
+    EeGoal g;
     switch (script_) {
       case Script::kPush: {
-        const Matrix3d rot = FrameFromZY(-n, up, R.col(1));
-        const double off = 0.10;
+        g.rot = FrameFromZY(-n, up, R.col(1));
+        g.offset = 0.10;
+        g.gripper = -1.0;
+        g.base = EeGoal::Base::kTipError;
         if (phase_ == 0) {
-          const Vector3d goal = handle + 0.12 * n;
-          next_if((control_point(off) - goal).norm() < 0.03, 70);
-          return EeAction(env, goal, rot, off, -1.0);
+          g.point = handle + 0.12 * n;
+          next_if((control_point(g.offset) - g.point).norm() < 0.03, 70);
+          return EeAction(env, g);
         }
-        return EeAction(env, handle - 0.15 * n, rot, off, -1.0, 6.0);
+        g.point = handle - 0.15 * n;
+        g.gain = 6.0;
+        return EeAction(env, g);
       }
       case Script::kGraspPull: {
         // Fingers close across the bar: finger axis ⟂ bar and ⟂ approach.
-        Vector3d y = n.cross(bar);
+        const double pitch = 45.0 * 3.14159265358979 / 180.0;
+        const Vector3d z = -std::cos(pitch) * n - std::sin(pitch) * up;
+        Vector3d y = z.cross(bar);
         if (y.norm() < 1e-6) y = up;
-        const Matrix3d rot = FrameFromZY(-n, y, R.col(1));
-        const double off = 0.085;  // pad centre
-        if (phase_ == 0) {
-          const Vector3d goal = handle + 0.15 * n;
-          next_if((control_point(off) - goal).norm() < 0.02, 70);
-          return EeAction(env, goal, rot, off, 1.0);
+        g.rot = FrameFromZY(z, y, R.col(1));
+        g.elbow_pref = -0.5;
+        g.elbow_gain = 1.0;
+        g.base_max_mps = 0.3;
+        g.offset = 0.085;  // pad centre
+        const double ang = Eigen::AngleAxisd(g.rot * R.transpose()).angle();
+        if (phase_ == 0) {  // in front of the handle, fingers open
+          g.point = handle + 0.15 * n;
+          g.gripper = 1.0;
+          next_if((control_point(g.offset) - g.point).norm() < 0.03 && ang < 0.15, 70);
+          return EeAction(env, g);
         }
-        if (phase_ == 1) {
-          next_if((control_point(off) - handle).norm() < 0.008, 50);
-          return EeAction(env, handle, rot, off, 1.0, 5.0);
+        if (phase_ == 1) {  // straight in along −n
+          g.point = handle;
+          g.gripper = 1.0;
+          g.gain = 6.0;
+          g.max_speed = 0.4;
+          next_if((control_point(g.offset) - handle).norm() < 0.01, 45);
+          return EeAction(env, g);
         }
-        if (phase_ == 2) {
+        g.gripper = -1.0;
+        if (phase_ == 2) {  // close on the bar
+          g.point = handle;
+          g.gain = 5.0;
           next_if(false, 12);
-          return EeAction(env, handle, rot, off, -1.0, 5.0);
+          return EeAction(env, g);
         }
-        return EeAction(env, handle + 0.2 * n, rot, off, -1.0, 2.0);
+        g.point = HandleAt(env, q_pull);
+        g.gain = 2.0;
+        return EeAction(env, g);
       }
       case Script::kHookPull: {
         // Hand points down, tilted 25° so the palm stays in front of the
-        // panels above; the closed fingers slide into the gap behind the bar.
+        // panels above; the closed fingertips slide into the gap behind the
+        // bar, next to the panel face (where the gap is widest for a
+        // finger leaning toward the bar).
         const double tilt = 25.0 * 3.14159265358979 / 180.0;
-        const Matrix3d rot = FrameFromZY(-std::cos(tilt) * up - std::sin(tilt) * n, bar, R.col(1));
-        const double off = 0.10;  // fingertips
-        const Vector3d gap = handle - (HandleHalfDepth(env) + 0.012) * n;
-        const double ang = Eigen::AngleAxisd(rot * R.transpose()).angle();
+        g.rot = FrameFromZY(-std::cos(tilt) * up - std::sin(tilt) * n, bar, R.col(1));
+        g.offset = 0.098;  // centre of the fingertip capsules' lower ends
+        g.elbow_pref = -0.3;
+        g.gripper = -1.0;
+        const double r_finger = 0.01;
+        const double back = std::min(geom_.face_depth - r_finger - 0.003,
+                                     geom_.half_depth + 0.5 * geom_.gap() + 0.004);
+        const Vector3d slot = handle - back * n;
+        const Vector3d cp = control_point(g.offset);
+        const double ang = Eigen::AngleAxisd(g.rot * R.transpose()).angle();
         if (phase_ == 0) {  // up in front of the handle, turning the hand down
-          const Vector3d goal = handle + 0.12 * n + 0.12 * up;
-          next_if((control_point(off) - goal).norm() < 0.03 && ang < 0.15, 70);
-          return EeAction(env, goal, rot, off, -1.0);
+          g.point = handle + 0.10 * n + 0.10 * up;
+          next_if((cp - g.point).norm() < 0.03 && ang < 0.12, 80);
+          return EeAction(env, g);
         }
-        if (phase_ == 1) {  // over the gap behind the bar
-          const Vector3d goal = gap + 0.12 * up;
-          next_if((control_point(off) - goal).norm() < 0.01 && ang < 0.1, 60);
-          return EeAction(env, goal, rot, off, -1.0);
+        if (phase_ == 1) {  // over the slot, approached slowly (no overshoot over the top)
+          g.point = slot + 0.10 * up;
+          g.max_speed = 0.25;
+          const Vector3d e = cp - g.point;
+          next_if(std::abs(e.dot(n)) < 0.006 && e.norm() < 0.015 && ang < 0.1, 70);
+          return EeAction(env, g);
         }
-        if (phase_ == 2) {  // fingertips down into the gap
-          const Vector3d goal = gap - 0.015 * up;
-          next_if((control_point(off) - goal).norm() < 0.01, 40);
-          return EeAction(env, goal, rot, off, -1.0, 4.0);
+        if (phase_ == 2) {  // fingertips down into the slot
+          g.point = slot - 0.005 * up;
+          g.max_speed = 0.2;
+          g.base = EeGoal::Base::kHold;
+          const double z = cp.z() - handle.z();
+          if (z < best_ - 0.002) best_ = z, stuck_ = 0;
+          else ++stuck_;
+          next_if(z < 0.002 || stuck_ > 12, 50);
+          return EeAction(env, g);
         }
-        return EeAction(env, gap - 0.015 * up + 0.2 * n, rot, off, -1.0, 2.0);
+        g.point = slot - 0.005 * up + (HandleAt(env, q_pull) - handle);
+        g.gain = 2.0;
+        return EeAction(env, g);
       }
     }
     return std::vector<double>(env.action_dim(), 0.0);
@@ -190,6 +331,10 @@ class ScriptedController : public Controller {
   Script script_;
   int phase_ = 0;
   int phase_steps_ = 0;
+  int stuck_ = 0;
+  double best_ = 1e9;
+  bool have_geom_ = false;
+  HandleGeometry geom_;
 };
 
 }  // namespace

@@ -24,6 +24,9 @@ class Controller {
   virtual ~Controller() = default;
   virtual void Reset() {}
   virtual std::vector<double> Act(const Env& env) = 0;
+  // Scripted controllers: index of the current phase (0 = approach); for
+  // traces and tests. Others: 0.
+  virtual int phase() const { return 0; }
 };
 
 enum class Script { kPush, kGraspPull, kHookPull };

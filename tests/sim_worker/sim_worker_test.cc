@@ -369,7 +369,10 @@ TEST(Scripted, GraspHoldsHandleWhilePulling) {
         // Closed on the handle: fingers shut onto something, a finger touching the part.
         bool finger_touch = false;
         for (const auto& c : r.contacts) finger_touch |= c.part != GripperPart::kHand;
-        const bool closed = t > 0 && r.obs.robot_q[9] + r.obs.robot_q[10] < 0.06 &&
+        // The reference is taken once the controller starts pulling (phase
+        // 3, after its closing phase), so the closing motion itself is not
+        // counted as slip.
+        const bool closed = ctl->phase() == 3 && r.obs.robot_q[9] + r.obs.robot_q[10] < 0.06 &&
                             r.obs.robot_q[9] + r.obs.robot_q[10] > 0.004 && finger_touch;
         if (q_at_grasp < 0 && closed) {
           q_at_grasp = r.obs.q;

@@ -1,0 +1,170 @@
+// Success table of the scripted end-effector controllers on generated
+// cabinets (not a test): for each script and subcategory, one 192-step
+// episode per generator seed, printing the maximum opening q and whether the
+// task's success criterion held at some step.
+//
+//   build/bench/sim/script_sweep [--seeds N] [--length L] [--out DIR]
+//                                [--only push|grasp_pull|hook_pull]
+//
+// Generated objects (bar handles on the target part, as in
+// tests/sim_worker) are written under DIR (default /tmp/script_sweep) as
+// gen_<sub>_<seed>, so a case can be replayed with `e2eaff-sim episode
+// --object DIR/gen_<sub>_<seed> ...`. The env seed is 1 (as in the tests).
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "assets/cabinet_generator.h"
+#include "assets/partnet_loader.h"
+#include "sim_worker/builtin_objects.h"
+#include "sim_worker/controllers.h"
+#include "sim_worker/env.h"
+
+using namespace e2eaff;
+
+namespace {
+
+std::shared_ptr<const assets::TaskObject> Generated(assets::Subcategory sub, uint64_t seed,
+                                                    const std::string& root) {
+  assets::GeneratorConfig gc;
+  const double vbar[4] = {1, 0, 0, 0}, hbar[4] = {0, 1, 0, 0};
+  std::copy(vbar, vbar + 4, gc.door_handle_weights);
+  std::copy(hbar, hbar + 4, gc.drawer_handle_weights);
+  const std::string name = "gen_" + std::to_string(static_cast<int>(sub)) + "_" + std::to_string(seed);
+  auto gen = assets::GenerateCabinet(sub, seed, name, gc);
+  if (!gen.ok()) return nullptr;
+  const std::string dir = root + "/" + name;
+  if (!assets::WriteGeneratedObject(*gen, dir).ok()) return nullptr;
+  assets::LoaderOptions lo;
+  lo.only_link = gen->target_link;
+  auto loaded = assets::LoadPartNetObject(dir, lo);
+  if (!loaded.ok() || loaded->objects.empty()) return nullptr;
+  return std::make_shared<const assets::TaskObject>(loaded->objects.front());
+}
+
+// Per-step trace of one episode: controller phase, control point (hand +
+// 0.10 z) relative to the handle in (front normal, bar, world z), hand z axis,
+// normalised arm joints, q, contacts.
+int Trace(const std::string& script_name, int sub, int seed, int length, const std::string& out) {
+  auto script = sim::ParseScript(script_name);
+  if (!script.ok()) return 2;
+  auto obj = seed == 0 ? std::shared_ptr<const assets::TaskObject>(
+                             sim::MakeBuiltinCabinet(static_cast<assets::Subcategory>(sub)))
+                       : Generated(static_cast<assets::Subcategory>(sub), seed, out);
+  if (!obj) return 1;
+  const bool door = obj->joint_kind == assets::JointKind::kRevolute;
+  const sim::Task task = script_name == "push" ? (door ? sim::Task::kCloseDoor : sim::Task::kPushDrawer)
+                                               : (door ? sim::Task::kOpenDoor : sim::Task::kPullDrawer);
+  sim::EnvConfig cfg = sim::EnvConfig::Defaults(task);
+  cfg.control.mode = sim::ControlMode::kEndEffector;
+  cfg.task.episode_length = length;
+  auto env = std::move(*sim::Env::Create(obj, cfg, 1));
+  auto ctl = sim::MakeScriptedController(*script);
+  sim::StepResult r;
+  for (int t = 0; t < length; ++t) {
+    const int phase = ctl->phase();
+    auto a = ctl->Act(*env);
+    if (!env->Step(a, &r).ok()) return 1;
+    const Eigen::Vector3d n = sim::PartFrontNormal(*env), bar = sim::HandleBarAxis(*env);
+    const Eigen::Matrix3d R = r.obs.hand.rotation.toRotationMatrix();
+    const Eigen::Vector3d cp = r.obs.hand.position + 0.10 * R.col(2) - env->handle_in_world();
+    std::printf("%3d ph%d q=%.3f cp=(n %+.3f b %+.3f z %+.3f) zh=(%+.2f %+.2f %+.2f) j=", t + 1, phase,
+                r.obs.q, cp.dot(n), cp.dot(bar), cp.z(), R(0, 2), R(1, 2), R(2, 2));
+    for (int i = 0; i < 9; ++i) std::printf("%+.2f ", r.obs.state[i]);
+    std::printf("a=(%+.2f %+.2f %+.2f) fw=%.3f", a[2], a[3], a[4], r.obs.robot_q[9] + r.obs.robot_q[10]);
+    for (size_t k = 0; k < r.contacts.size() && k < 2; ++k) {
+      const auto& c = r.contacts[k];
+      std::printf(" c%d(%+.3f %+.3f %+.3f %.0fN)", static_cast<int>(c.part), c.point_in_part.x(),
+                  c.point_in_part.y(), c.point_in_part.z(), c.normal_force_n);
+    }
+    const Eigen::Vector3d mid = r.obs.part.ToIsometry().inverse() *
+                                (0.5 * (r.obs.finger1.position + r.obs.finger2.position));
+    std::printf(" nc=%d mid=(%+.3f %+.3f %+.3f)\n", r.num_contacts, mid.x(), mid.y(), mid.z());
+  }
+  std::printf("max q %.3f\n", r.obs.q);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int seeds = 8, length = 192;
+  std::string out = "/tmp/script_sweep", only;
+  std::string trace_script;
+  int trace_sub = -1, trace_seed = -1;
+  bool show_slip = false, with_builtin = false;
+  for (int i = 1; i < argc; ++i) {
+    const bool has = i + 1 < argc;
+    if (!std::strcmp(argv[i], "--seeds") && has) seeds = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--length") && has) length = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--out") && has) out = argv[++i];
+    else if (!std::strcmp(argv[i], "--only") && has) only = argv[++i];
+    else if (!std::strcmp(argv[i], "--slip")) show_slip = true;
+    else if (!std::strcmp(argv[i], "--builtin")) with_builtin = true;
+    else if (!std::strcmp(argv[i], "--trace") && i + 3 < argc) {
+      trace_script = argv[++i];
+      trace_sub = std::atoi(argv[++i]);
+      trace_seed = std::atoi(argv[++i]);
+    }
+    else {
+      std::fprintf(stderr, "usage: %s [--seeds N] [--length L] [--out DIR] [--only SCRIPT]\n", argv[0]);
+      return 2;
+    }
+  }
+  if (!trace_script.empty()) return Trace(trace_script, trace_sub, trace_seed, length, out);
+  struct Case { const char* script; sim::Task task; std::vector<assets::Subcategory> subs; };
+  using S = assets::Subcategory;
+  const std::vector<S> doors = {S::kOneDoorLeft, S::kOneDoorRight, S::kTwoDoorLeft, S::kTwoDoorRight};
+  const std::vector<S> drawers = {S::kDrawerNoDoor, S::kDrawerWithDoor};
+  const std::vector<Case> cases = {
+      {"hook_pull", sim::Task::kPullDrawer, drawers}, {"grasp_pull", sim::Task::kPullDrawer, drawers},
+      {"grasp_pull", sim::Task::kOpenDoor, doors},    {"push", sim::Task::kPushDrawer, drawers},
+      {"push", sim::Task::kCloseDoor, doors}};
+  std::printf("%-10s %-12s %4s  max_q per seed 1..%d  (* = success)\n", "script", "task", "sub", seeds);
+  for (const Case& c : cases) {
+    if (!only.empty() && only != c.script) continue;
+    const sim::Script script = *sim::ParseScript(c.script);
+    for (S sub : c.subs) {
+      std::printf("%-10s %-12s %4d ", c.script, sim::TaskName(c.task), static_cast<int>(sub));
+      int ok = 0;
+      for (int seed = with_builtin ? 0 : 1; seed <= seeds; ++seed) {
+        auto obj = seed == 0 ? std::shared_ptr<const assets::TaskObject>(sim::MakeBuiltinCabinet(sub))
+                             : Generated(sub, seed, out);
+        if (!obj) { std::printf("  gen-fail"); continue; }
+        sim::EnvConfig cfg = sim::EnvConfig::Defaults(c.task);
+        cfg.control.mode = sim::ControlMode::kEndEffector;
+        cfg.task.episode_length = length;
+        auto env = sim::Env::Create(obj, cfg, 1);
+        if (!env.ok()) { std::printf("  env-fail"); continue; }
+        auto ctl = sim::MakeScriptedController(script);
+        sim::StepResult r;
+        double max_q = -1e9, min_q = 1e9, max_slip = 0;
+        bool success = false;
+        // Slip: finger midpoint in the part frame, from the first pull step.
+        Eigen::Vector3d mid0 = Eigen::Vector3d::Zero();
+        bool pulling = false;
+        for (int t = 0; t < length; ++t) {
+          auto a = ctl->Act(**env);
+          if (!(*env)->Step(a, &r).ok()) break;
+          const Eigen::Vector3d mid = r.obs.part.ToIsometry().inverse() *
+                                      (0.5 * (r.obs.finger1.position + r.obs.finger2.position));
+          if (!pulling && ctl->phase() == 3) pulling = true, mid0 = mid;
+          if (pulling) max_slip = std::max(max_slip, (mid - mid0).norm());
+          max_q = std::max(max_q, r.obs.q);
+          min_q = std::min(min_q, r.obs.q);
+          success |= r.success;
+        }
+        ok += success && seed > 0;
+        if (show_slip && !sim::IsCloseTask(c.task))
+          std::printf(" %5.3f/%4.1f%s", max_q, 100 * max_slip, success ? "*" : " ");
+        else
+          std::printf(" %6.3f%s", sim::IsCloseTask(c.task) ? min_q : max_q, success ? "*" : " ");
+      }
+      std::printf("   %d/%d\n", ok, seeds);
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
