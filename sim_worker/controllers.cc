@@ -246,7 +246,12 @@ class ScriptedController : public Controller {
       }
       case Script::kGraspPull: {
         // Fingers close across the bar: finger axis ⟂ bar and ⟂ approach.
-        const double pitch = 45.0 * 3.14159265358979 / 180.0;
+        // The approach is pitched down (45° at drawers, 20° at doors): with
+        // a horizontal hand at the handle height (0.45 m above the root,
+        // about shoulder height) joint 6 runs into its upper limit; at doors
+        // less pitch keeps the pads on the vertical bar's sides. Measured
+        // (bench/sim/script_sweep): drawers best at 45°, doors at 15–30°.
+        const double pitch = (door ? 20.0 : 45.0) * 3.14159265358979 / 180.0;
         const Vector3d z = -std::cos(pitch) * n - std::sin(pitch) * up;
         Vector3d y = z.cross(bar);
         if (y.norm() < 1e-6) y = up;
@@ -282,11 +287,14 @@ class ScriptedController : public Controller {
         return EeAction(env, g);
       }
       case Script::kHookPull: {
-        // Hand points down, tilted 25° so the palm stays in front of the
-        // panels above; the closed fingertips slide into the gap behind the
-        // bar, next to the panel face (where the gap is widest for a
-        // finger leaning toward the bar).
-        const double tilt = 25.0 * 3.14159265358979 / 180.0;
+        // Hand points down, tilted 30° so the palm and wrist stay in front
+        // of the panels (and other handles) above; the closed fingertips
+        // slide into the gap behind the bar, next to the panel face (where
+        // the gap is widest for a finger leaning toward the bar). The hand
+        // comes over the slot low (5 cm above the bar centre) and slowly:
+        // an overshoot toward the cabinet at the old 12 cm height put the
+        // fingers onto the cabinet's top panel when the drawer is the top one.
+        const double tilt = 30.0 * 3.14159265358979 / 180.0;
         g.rot = FrameFromZY(-std::cos(tilt) * up - std::sin(tilt) * n, bar, R.col(1));
         g.offset = 0.098;  // centre of the fingertip capsules' lower ends
         g.elbow_pref = -0.3;
@@ -298,12 +306,12 @@ class ScriptedController : public Controller {
         const Vector3d cp = control_point(g.offset);
         const double ang = Eigen::AngleAxisd(g.rot * R.transpose()).angle();
         if (phase_ == 0) {  // up in front of the handle, turning the hand down
-          g.point = handle + 0.10 * n + 0.10 * up;
+          g.point = handle + 0.10 * n + 0.05 * up;
           next_if((cp - g.point).norm() < 0.03 && ang < 0.12, 80);
           return EeAction(env, g);
         }
         if (phase_ == 1) {  // over the slot, approached slowly (no overshoot over the top)
-          g.point = slot + 0.10 * up;
+          g.point = slot + 0.05 * up;
           g.max_speed = 0.25;
           const Vector3d e = cp - g.point;
           next_if(std::abs(e.dot(n)) < 0.006 && e.norm() < 0.015 && ang < 0.1, 70);
