@@ -196,6 +196,8 @@ Vector3d HandleAt(const Env& env, double q) {
   return env.object_in_world() * env.object().PartInObject(q) * h_part;
 }
 
+double kDoorHookSide = 1.0;
+
 class ScriptedController : public Controller {
  public:
   explicit ScriptedController(Script s) : script_(s) {}
@@ -272,7 +274,11 @@ class ScriptedController : public Controller {
           g.gripper = 1.0;
           g.gain = 6.0;
           g.max_speed = 0.4;
-          next_if((control_point(g.offset) - handle).norm() < 0.01, 45);
+          // Close once the pads straddle the bar: depth and closing-axis
+          // errors small; along the bar the pads may sit off-centre.
+          const Vector3d e = control_point(g.offset) - handle;
+          next_if(std::abs(e.dot(n)) < 0.006 && std::abs(e.dot(g.rot.col(1))) < 0.008 &&
+                      std::abs(e.dot(bar)) < 0.02, 45);
           return EeAction(env, g);
         }
         g.gripper = -1.0;
@@ -294,8 +300,19 @@ class ScriptedController : public Controller {
         // comes over the slot low (5 cm above the bar centre) and slowly:
         // an overshoot toward the cabinet at the old 12 cm height put the
         // fingers onto the cabinet's top panel when the drawer is the top one.
+        // At a door (vertical bar) the same hook comes in sideways: `entry`
+        // points from the slot to where the fingertips come from (up at a
+        // drawer; at a door along the panel toward the hinge, away from a
+        // second door's handle at the meeting edge).
+        Vector3d entry = up;
+        if (door) {
+          const Vector3d hinge = env.object_in_world() * env.object().joint_in_object.translation();
+          Vector3d u = hinge - handle;
+          u -= u.dot(n) * n + u.dot(bar) * bar;
+          entry = u.norm() > 1e-6 ? Vector3d(kDoorHookSide * u.normalized()) : Vector3d(n.cross(bar).normalized());
+        }
         const double tilt = 30.0 * 3.14159265358979 / 180.0;
-        g.rot = FrameFromZY(-std::cos(tilt) * up - std::sin(tilt) * n, bar, R.col(1));
+        g.rot = FrameFromZY(-std::cos(tilt) * entry - std::sin(tilt) * n, bar, R.col(1));
         g.offset = 0.098;  // centre of the fingertip capsules' lower ends
         g.elbow_pref = -0.3;
         g.gripper = -1.0;
@@ -305,29 +322,29 @@ class ScriptedController : public Controller {
         const Vector3d slot = handle - back * n;
         const Vector3d cp = control_point(g.offset);
         const double ang = Eigen::AngleAxisd(g.rot * R.transpose()).angle();
-        if (phase_ == 0) {  // up in front of the handle, turning the hand down
-          g.point = handle + 0.10 * n + 0.05 * up;
-          next_if((cp - g.point).norm() < 0.03 && ang < 0.12, 80);
+        if (phase_ == 0) {  // in front of the handle, turning the hand
+          g.point = handle + 0.10 * n + 0.05 * entry;
+          next_if((cp - g.point).norm() < 0.03 && ang < 0.15, 60);
           return EeAction(env, g);
         }
         if (phase_ == 1) {  // over the slot, approached slowly (no overshoot over the top)
-          g.point = slot + 0.05 * up;
-          g.max_speed = 0.25;
+          g.point = slot + 0.05 * entry;
+          g.max_speed = 0.35;
           const Vector3d e = cp - g.point;
-          next_if(std::abs(e.dot(n)) < 0.006 && e.norm() < 0.015 && ang < 0.1, 70);
+          next_if(std::abs(e.dot(n)) < 0.007 && e.norm() < 0.02 && ang < 0.12, 50);
           return EeAction(env, g);
         }
-        if (phase_ == 2) {  // fingertips down into the slot
-          g.point = slot - 0.005 * up;
+        if (phase_ == 2) {  // fingertips into the slot
+          g.point = slot - 0.005 * entry;
           g.max_speed = 0.2;
           g.base = EeGoal::Base::kHold;
-          const double z = cp.z() - handle.z();
+          const double z = (cp - handle).dot(entry);
           if (z < best_ - 0.002) best_ = z, stuck_ = 0;
           else ++stuck_;
-          next_if(z < 0.002 || stuck_ > 12, 50);
+          next_if(z < 0.002 || stuck_ > 10, 35);
           return EeAction(env, g);
         }
-        g.point = slot - 0.005 * up + (HandleAt(env, q_pull) - handle);
+        g.point = slot - 0.005 * entry + (HandleAt(env, q_pull) - handle);
         g.gain = 2.0;
         return EeAction(env, g);
       }

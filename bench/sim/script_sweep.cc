@@ -70,8 +70,8 @@ int Trace(const std::string& script_name, int sub, int seed, int length, const s
     const Eigen::Vector3d n = sim::PartFrontNormal(*env), bar = sim::HandleBarAxis(*env);
     const Eigen::Matrix3d R = r.obs.hand.rotation.toRotationMatrix();
     const Eigen::Vector3d cp = r.obs.hand.position + 0.10 * R.col(2) - env->handle_in_world();
-    std::printf("%3d ph%d q=%.3f cp=(n %+.3f b %+.3f z %+.3f) zh=(%+.2f %+.2f %+.2f) j=", t + 1, phase,
-                r.obs.q, cp.dot(n), cp.dot(bar), cp.z(), R(0, 2), R(1, 2), R(2, 2));
+    std::printf("%3d ph%d q=%.3f cp=(n %+.3f b %+.3f z %+.3f yh %+.3f) zh=(%+.2f %+.2f %+.2f) j=", t + 1, phase,
+                r.obs.q, cp.dot(n), cp.dot(bar), cp.z(), cp.dot(R.col(1)), R(0, 2), R(1, 2), R(2, 2));
     for (int i = 0; i < 9; ++i) std::printf("%+.2f ", r.obs.state[i]);
     std::printf("a=(%+.2f %+.2f %+.2f) fw=%.3f", a[2], a[3], a[4], r.obs.robot_q[9] + r.obs.robot_q[10]);
     for (size_t k = 0; k < r.contacts.size() && k < 2; ++k) {
@@ -120,7 +120,8 @@ int main(int argc, char** argv) {
   const std::vector<S> drawers = {S::kDrawerNoDoor, S::kDrawerWithDoor};
   const std::vector<Case> cases = {
       {"hook_pull", sim::Task::kPullDrawer, drawers}, {"grasp_pull", sim::Task::kPullDrawer, drawers},
-      {"grasp_pull", sim::Task::kOpenDoor, doors},    {"push", sim::Task::kPushDrawer, drawers},
+      {"grasp_pull", sim::Task::kOpenDoor, doors},    {"hook_pull", sim::Task::kOpenDoor, doors},
+      {"push", sim::Task::kPushDrawer, drawers},
       {"push", sim::Task::kCloseDoor, doors}};
   std::printf("%-10s %-12s %4s  max_q per seed 1..%d  (* = success)\n", "script", "task", "sub", seeds);
   for (const Case& c : cases) {
