@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "absl/status/status.h"
@@ -46,6 +47,8 @@ struct EeGoal {
   double elbow_pref = -0.3;  // normalised joint 4 (−1 fully bent, +1 straight)
   double elbow_gain = 0.4;   // base m/s per unit of elbow error
   double base_max_mps = 0.15;
+  // World y the base centres on (kElbow); NaN: the goal point's y.
+  double base_y = std::numeric_limits<double>::quiet_NaN();
 };
 
 // World position of the base carriage (the arm's link 0 footprint): the
@@ -97,7 +100,8 @@ std::vector<double> EeAction(const Env& env, const EeGoal& g) {
     const double elbow_pref = g.elbow_pref, k_elbow = g.elbow_gain;
     const double k_lat = 1.0, vmax = g.base_max_mps;
     const double vx = std::clamp(k_elbow * (elbow_pref - static_cast<double>(o.state[5])), -vmax, vmax);
-    const double vy = std::clamp(k_lat * (g.point.y() - BaseInWorld(o).y()), -vmax, vmax);
+    const double ref_y = std::isnan(g.base_y) ? g.point.y() : g.base_y;
+    const double vy = std::clamp(k_lat * (ref_y - BaseInWorld(o).y()), -vmax, vmax);
     a[0] = std::clamp(-vx * c.control_dt_s / per_action, -1.0, 1.0);
     a[1] = std::clamp(-vy * c.control_dt_s / per_action, -1.0, 1.0);
   }
@@ -196,8 +200,6 @@ Vector3d HandleAt(const Env& env, double q) {
   return env.object_in_world() * env.object().PartInObject(q) * h_part;
 }
 
-double kDoorHookSide = 1.0;
-
 class ScriptedController : public Controller {
  public:
   explicit ScriptedController(Script s) : script_(s) {}
@@ -220,14 +222,12 @@ class ScriptedController : public Controller {
     auto next_if = [&](bool cond, int max_steps) {
       if (cond || phase_steps_ >= max_steps) next();
     };
-    // Pull target: the handle a little further along its own path (a line
-    // for drawers, the hinge arc for doors), so that the goal moves with the
-    // part and the pull never ends before the episode does.
-    const double pull_step = door ? 0.3 : 0.15;
-    // Not past the joint's open limit (a pull against the stop only drags
+    // Pull target: the handle further along its own path (a line for
+    // drawers, the hinge arc for doors), so that the goal moves with the
+    // part. The pull ends at pull_to (0.2 m / 0.6 rad: well past the success
+    // threshold, short of the open limit; pulling against a stop only drags
     // the fingers off the handle).
-    // The pull ends at pull_to (0.2 m / 0.6 rad: well past the success
-    // threshold, short of the joints' far limits).
+    const double pull_step = door ? 0.6 : 0.15;
     const double pull_to = std::min(door ? 0.6 : 0.2, env.object().q_open_limit);
     const double q_pull = std::max(o.q, std::min(o.q + pull_step, pull_to));
     EeGoal g;
@@ -251,10 +251,25 @@ class ScriptedController : public Controller {
         // The approach is pitched down (45° at drawers, 20° at doors): with
         // a horizontal hand at the handle height (0.45 m above the root,
         // about shoulder height) joint 6 runs into its upper limit; at doors
-        // less pitch keeps the pads on the vertical bar's sides. Measured
-        // (bench/sim/script_sweep): drawers best at 45°, doors at 15–30°.
+        // less pitch keeps the pads on the vertical bar's sides. At doors the
+        // approach is also yawed 45° toward the free edge: the pads then
+        // close diagonally across the bar, so that the pull along the arc
+        // presses the far pad against the bar's back (normal force) instead
+        // of relying on pad friction alone (2 × 20 N × μ 0.5 = 20 N, less
+        // than a narrow door's 4–6 N·m of spring + friction needs). The base
+        // centres on the handle, not on the off-side pre-grasp point.
+        // Measured (bench/sim/script_sweep): drawers best at 45° pitch,
+        // doors at 15–30° pitch and −40…−50° yaw.
         const double pitch = (door ? 20.0 : 45.0) * 3.14159265358979 / 180.0;
-        const Vector3d z = -std::cos(pitch) * n - std::sin(pitch) * up;
+        Vector3d approach = n;  // the horizontal direction the hand comes from
+        if (door) {
+          const Vector3d hinge = env.object_in_world() * env.object().joint_in_object.translation();
+          Vector3d u = hinge - handle;
+          u -= u.dot(n) * n + u.dot(bar) * bar;
+          const double yaw = -45.0 * 3.14159265358979 / 180.0;
+          if (u.norm() > 1e-6) approach = std::cos(yaw) * n + std::sin(yaw) * u.normalized();
+        }
+        const Vector3d z = -std::cos(pitch) * approach - std::sin(pitch) * up;
         Vector3d y = z.cross(bar);
         if (y.norm() < 1e-6) y = up;
         g.rot = FrameFromZY(z, y, R.col(1));
@@ -262,14 +277,15 @@ class ScriptedController : public Controller {
         g.elbow_gain = 1.0;
         g.base_max_mps = 0.3;
         g.offset = 0.085;  // pad centre
+        g.base_y = handle.y();
         const double ang = Eigen::AngleAxisd(g.rot * R.transpose()).angle();
         if (phase_ == 0) {  // in front of the handle, fingers open
-          g.point = handle + 0.15 * n;
+          g.point = handle + 0.15 * approach;
           g.gripper = 1.0;
           next_if((control_point(g.offset) - g.point).norm() < 0.03 && ang < 0.15, 70);
           return EeAction(env, g);
         }
-        if (phase_ == 1) {  // straight in along −n
+        if (phase_ == 1) {  // straight in along −approach
           g.point = handle;
           g.gripper = 1.0;
           g.gain = 6.0;
@@ -300,16 +316,18 @@ class ScriptedController : public Controller {
         // comes over the slot low (5 cm above the bar centre) and slowly:
         // an overshoot toward the cabinet at the old 12 cm height put the
         // fingers onto the cabinet's top panel when the drawer is the top one.
-        // At a door (vertical bar) the same hook comes in sideways: `entry`
-        // points from the slot to where the fingertips come from (up at a
-        // drawer; at a door along the panel toward the hinge, away from a
-        // second door's handle at the meeting edge).
+        // At a door (vertical bar, the gap closed above and below by the
+        // standoffs) the hook comes in sideways: `entry` points from the slot
+        // to where the fingertips come from (up at a drawer; at a door along
+        // the panel toward the hinge). Not reliable at doors: the sideways
+        // hand tracks poorly and seldom reaches the slot (see
+        // docs/PERFORMANCE_sim.md); use the grasp there.
         Vector3d entry = up;
         if (door) {
           const Vector3d hinge = env.object_in_world() * env.object().joint_in_object.translation();
           Vector3d u = hinge - handle;
           u -= u.dot(n) * n + u.dot(bar) * bar;
-          entry = u.norm() > 1e-6 ? Vector3d(kDoorHookSide * u.normalized()) : Vector3d(n.cross(bar).normalized());
+          entry = u.norm() > 1e-6 ? Vector3d(u.normalized()) : Vector3d(n.cross(bar).normalized());
         }
         const double tilt = 30.0 * 3.14159265358979 / 180.0;
         g.rot = FrameFromZY(-std::cos(tilt) * entry - std::sin(tilt) * n, bar, R.col(1));

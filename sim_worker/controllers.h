@@ -1,7 +1,11 @@
 // Controllers that produce actions for an Env without a learner: a seeded
 // random controller (either mode) and scripted end-effector controllers
 // (push, grasp-and-pull, hook-and-pull) that drive the hand through the
-// Env's end-effector mode (differential IK) from the task object's geometry.
+// Env's end-effector mode (differential IK) from the task object's geometry
+// (handle point, bar axis, the gap behind the bar from the target's boxes).
+// The grasp opens drawers and doors (pulling along the hinge arc), the hook
+// drawers; measured success per subcategory: docs/PERFORMANCE_sim.md
+// "Known limitations" (bench/sim/script_sweep).
 //
 // Contract: Act() reads only the Env's public observation and object data and
 // returns an action of env.action_dim() entries in [−1, 1]. Scripted

@@ -81,6 +81,7 @@ int Trace(const std::string& script_name, int sub, int seed, int length, const s
     }
     const Eigen::Vector3d mid = r.obs.part.ToIsometry().inverse() *
                                 (0.5 * (r.obs.finger1.position + r.obs.finger2.position));
+    std::printf(" v=(%+.3f %+.3f %+.3f) w=(%+.2f %+.2f %+.2f)", r.obs.state[27], r.obs.state[28], r.obs.state[29], a[5], a[6], a[7]);
     std::printf(" nc=%d mid=(%+.3f %+.3f %+.3f)\n", r.num_contacts, mid.x(), mid.y(), mid.z());
   }
   std::printf("max q %.3f\n", r.obs.q);

@@ -334,12 +334,10 @@ TEST(Scripted, PushClosesDrawerWithTriangleMeshCollision) {
   EXPECT_LT(max_pen, 0.01);
 }
 
-// Generator seeds for the scripted open tasks. Over seeds 1..8
-// (`build/bench/sim/script_sweep`, docs/PERFORMANCE_sim.md "Known
-// limitations") the hook opens 8/8 drawer-without-door and 6/8
-// drawer-with-door cabinets (seeds 6 and 8 fail: door handles above a bottom
-// drawer block the wrist), the grasp 8/8 and 8/8; seeds 1–3 are the first
-// three, not a selection, and all of them pass.
+// Generator seeds for the scripted open tasks: the first three, not a
+// selection. Over seeds 1..8 (`build/bench/sim/script_sweep`,
+// docs/PERFORMANCE_sim.md "Known limitations") hook and grasp open 8/8
+// drawer-without-door and 8/8 drawer-with-door cabinets.
 constexpr uint64_t kOpenSeeds[] = {1, 2, 3};
 
 TEST(Scripted, HookAndPullOpensDrawerWithBarHandle) {
@@ -403,26 +401,22 @@ TEST(Scripted, GraspHoldsHandleWhilePulling) {
   }
 }
 
-TEST(Scripted, GraspOpensSingleDoorsAlongTheArc) {
-  // The grasp-and-pull on doors: the pull goal follows the hinge arc.
-  // Measured over seeds 1..8 (script_sweep): one-door-left 7/8, one-door-
-  // right 7/8 (built-in both open), two-door-left 4/8, two-door-right 3/8
-  // (a friction grasp slips on the narrower doors; not asserted here). On
-  // seeds 1–3 one-door-left opens 2 of 3 (seed 1 reaches 0.07 rad), so at
-  // least 2 of 3 per subcategory is asserted, plus the built-in door.
-  for (Subcategory sub : {Subcategory::kOneDoorLeft, Subcategory::kOneDoorRight}) {
+TEST(Scripted, GraspOpensEveryDoorSubcategoryAlongTheArc) {
+  // The grasp-and-pull on doors: a yawed grasp across the vertical bar, the
+  // pull goal on the hinge arc. Measured over seeds 1..8 (script_sweep):
+  // 8/8, 8/8, 7/8 (two-door-left seed 8 reaches 0.087 rad), 8/8; the
+  // built-in doors open too. Seeds 1–3 (the first three) all open.
+  for (Subcategory sub : kDoorSubs) {
     EpisodeStats s = RunScript(MakeBuiltinCabinet(sub), Task::kOpenDoor, Script::kGraspPull);
     EXPECT_TRUE(s.success_any) << "builtin " << static_cast<int>(sub) << " max q " << s.max_q;
-    int opened = 0;
     for (uint64_t seed : kOpenSeeds) {
       auto gen = Generated(sub, seed);
       ASSERT_TRUE(gen);
       s = RunScript(gen, Task::kOpenDoor, Script::kGraspPull);
-      opened += s.success_any;
+      EXPECT_TRUE(s.success_any) << gen->id << " seed " << seed << " max q " << s.max_q;
       EXPECT_LT(s.max_pen, 0.01);
       EXPECT_LE(s.max_q, gen->q_open_limit + 0.01);
     }
-    EXPECT_GE(opened, 2) << "subcategory " << static_cast<int>(sub);
   }
 }
 
