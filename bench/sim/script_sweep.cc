@@ -1,10 +1,19 @@
 // Success table of the scripted end-effector controllers on generated
 // cabinets (not a test): for each script and subcategory, one 192-step
-// episode per generator seed, printing the maximum opening q and whether the
-// task's success criterion held at some step.
+// episode per generator seed, printing the maximum opening q (minimum for
+// the close tasks) and whether the task's success criterion held at some
+// step, the success count over the generated seeds and the deepest
+// penetration of the row.
 //
 //   build/bench/sim/script_sweep [--seeds N] [--length L] [--out DIR]
 //                                [--only push|grasp_pull|hook_pull]
+//                                [--builtin] [--slip]
+//                                [--trace SCRIPT SUB SEED]
+//
+// --builtin adds the built-in cabinet as a first column (not counted);
+// --slip prints max_q/slip, the slip being the largest motion (cm) of the
+// finger midpoint in the part frame during the pull phase; --trace prints
+// one episode step by step (SEED 0 = the built-in cabinet).
 //
 // Generated objects (bar handles on the target part, as in
 // tests/sim_worker) are written under DIR (default /tmp/script_sweep) as
@@ -131,6 +140,7 @@ int main(int argc, char** argv) {
     for (S sub : c.subs) {
       std::printf("%-10s %-12s %4d ", c.script, sim::TaskName(c.task), static_cast<int>(sub));
       int ok = 0;
+      double row_pen = 0;
       for (int seed = with_builtin ? 0 : 1; seed <= seeds; ++seed) {
         auto obj = seed == 0 ? std::shared_ptr<const assets::TaskObject>(sim::MakeBuiltinCabinet(sub))
                              : Generated(sub, seed, out);
@@ -156,6 +166,7 @@ int main(int argc, char** argv) {
           if (pulling) max_slip = std::max(max_slip, (mid - mid0).norm());
           max_q = std::max(max_q, r.obs.q);
           min_q = std::min(min_q, r.obs.q);
+          row_pen = std::max(row_pen, r.max_penetration_m);
           success |= r.success;
         }
         ok += success && seed > 0;
@@ -164,7 +175,7 @@ int main(int argc, char** argv) {
         else
           std::printf(" %6.3f%s", sim::IsCloseTask(c.task) ? min_q : max_q, success ? "*" : " ");
       }
-      std::printf("   %d/%d\n", ok, seeds);
+      std::printf("   %d/%d  pen %.1f mm\n", ok, seeds, 1e3 * row_pen);
       std::fflush(stdout);
     }
   }
