@@ -11,7 +11,7 @@
 //                                [--trace SCRIPT SUB SEED]
 //
 // --builtin adds the built-in cabinet as a first column (not counted);
-// --slip prints max_q/slip, the slip being the largest motion (cm) of the
+// --slip prints max_q/final q/slip, the slip being the largest motion (cm) of the
 // finger midpoint in the part frame during the pull phase; --trace prints
 // one episode step by step (SEED 0 = the built-in cabinet).
 //
@@ -171,7 +171,7 @@ int main(int argc, char** argv) {
         }
         ok += success && seed > 0;
         if (show_slip && !sim::IsCloseTask(c.task))
-          std::printf(" %5.3f/%4.1f%s", max_q, 100 * max_slip, success ? "*" : " ");
+          std::printf(" %5.3f/%5.3f/%4.1f%s", max_q, r.obs.q, 100 * max_slip, success ? "*" : " ");
         else
           std::printf(" %6.3f%s", sim::IsCloseTask(c.task) ? min_q : max_q, success ? "*" : " ");
       }
