@@ -217,6 +217,7 @@ absl::StatusOr<EnvConfig> EnvConfig::FromJson(const json& j) {
     f.Num("part_stop_stiffness", &p.part_stop_stiffness, 0, 1e9);
     f.Num("part_stop_damping", &p.part_stop_damping, 0, 1e9);
     f.Num("stop_max_omega_h", &p.stop_max_omega_h, 0.01, 1.9);
+    f.Num("contact_max_omega_h", &p.contact_max_omega_h, 0.01, 1.9);
     f.Bool("robot_gravity", &p.robot_gravity);
     f.Bool("part_gravity", &p.part_gravity);
     f.Num("gravity_mps2", &p.gravity_mps2, -100, 100);
@@ -287,6 +288,7 @@ json EnvConfig::ToJson() const {
                   {"part_stop_stiffness", p.part_stop_stiffness},
                   {"part_stop_damping", p.part_stop_damping},
                   {"stop_max_omega_h", p.stop_max_omega_h},
+                  {"contact_max_omega_h", p.contact_max_omega_h},
                   {"robot_gravity", p.robot_gravity}, {"part_gravity", p.part_gravity},
                   {"gravity_mps2", p.gravity_mps2},
                   {"part_density_kgpm3", p.part_density_kgpm3},

@@ -90,6 +90,10 @@ struct PhysicsConfig {
   // this value: explicit Euler diverges at ω·h = 2, and a light door's hinge
   // stop at 1e5 N·m/rad would (docs/PERFORMANCE_sim.md "Step size").
   double stop_max_omega_h = 0.8;
+  // The same bound for contact: beyond the depth where Hunt–Crossley's
+  // tangent stiffness would exceed (contact_max_omega_h / h)^2 times the
+  // pair's reduced mass, the normal force grows linearly with that stiffness.
+  double contact_max_omega_h = 1.0;
   bool robot_gravity = false;            // method: gravity off for the robot
   bool part_gravity = true;              // gravity on the target part
   double gravity_mps2 = 9.81;

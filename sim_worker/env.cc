@@ -203,7 +203,9 @@ struct Env::Impl {
   EnvConfig cfg;
   assets::RobotModel robot;
   double h = 0.0;
-  double stop_stiffness_cap = 0.0;  // (stop_max_omega_h / h)^2, per unit inertia
+  double stop_stiffness_cap = 0.0;     // (stop_max_omega_h / h)^2, per unit inertia
+  double contact_stiffness_cap = 0.0;  // (contact_max_omega_h / h)^2, per unit mass
+  Vector3d part_axis_in_part = Vector3d::UnitZ();  // hinge or slide axis
 
   SimTK::MultibodySystem system;
   SimTK::SimbodyMatterSubsystem matter{system};
@@ -318,11 +320,27 @@ void Env::Impl::ApplyContact(const SimTK::State& s, const RobotBody& rb, const B
     const SimTK::SpatialVec& Vp = part_mb->getBodyVelocity(s);
     part_o = part_x.translation();
     v_rel -= V(Vp[1]) + V(Vp[0]).cross(c.point - part_o);
-    m_eff = std::min(m_eff, part_mass);
+    // The part's mass as felt at the contact: I/r⊥² for a hinge (a light
+    // door's edge feels far lighter than its mass), its mass for a slide.
+    double m_part = part_mass;
+    if (part_revolute) {
+      const Vector3d a = part_x.linear() * part_axis_in_part;
+      const Vector3d r = c.point - part_o;
+      m_part = part_inertia / std::max((r - r.dot(a) * a).squaredNorm(), 1e-6);
+    }
+    m_eff = m_eff * m_part / (m_eff + m_part);  // reduced mass of the pair
   }
   const double vn = v_rel.dot(c.normal);
   const double depth_rate = -vn;
-  const double f_el = p.contact_stiffness * c.depth * std::sqrt(c.depth);
+  // Hunt–Crossley k·δ^1.5 while its tangent stiffness 1.5·k·√δ stays below
+  // (contact_max_omega_h / h)²·m_eff, linear with that stiffness beyond: a
+  // stiff contact between light bodies would otherwise ring faster than the
+  // step can follow (a grasped light door diverged at h = 1.28 ms).
+  const double k_cap = contact_stiffness_cap * m_eff;
+  const double d_star = (k_cap / (1.5 * p.contact_stiffness)) * (k_cap / (1.5 * p.contact_stiffness));
+  const double f_el = c.depth <= d_star
+                          ? p.contact_stiffness * c.depth * std::sqrt(c.depth)
+                          : p.contact_stiffness * d_star * std::sqrt(d_star) + k_cap * (c.depth - d_star);
   // Damping capped for the step: 1.5·c·f_el ≤ m/h.
   double cdiss = p.contact_dissipation;
   if (f_el > 0) cdiss = std::min(cdiss, m_eff / (h * 1.5 * f_el));
@@ -490,6 +508,7 @@ absl::Status Env::Impl::Build(uint64_t seed) {
   const PhysicsConfig& pc = cfg.physics;
   h = cfg.control.control_dt_s / pc.substeps;
   stop_stiffness_cap = (pc.stop_max_omega_h / h) * (pc.stop_max_omega_h / h);
+  contact_stiffness_cap = (pc.contact_max_omega_h / h) * (pc.contact_max_omega_h / h);
   rng.seed(seed);
 
   // Collision source.
@@ -692,6 +711,7 @@ absl::Status Env::Impl::Build(uint64_t seed) {
       part_mb = &matter.getMobilizedBody(mb.getMobilizedBodyIndex());
     }
     part_revolute = revolute;
+    part_axis_in_part = axis.normalized();
   }
   SimTK::Force::Custom(forces, new EnvForce(this));
   forces.setNumberOfThreads(1);
