@@ -19,7 +19,7 @@ e2eaff_library(e2eaff_server
     step_validation.cc
     trainer_backend.cc
     worker_supervisor.cc
-  DEPS e2eaff_eval_metrics e2eaff_rpc e2eaff_proto e2eaff_learner e2eaff_assets e2eaff_robot_model
+  DEPS e2eaff_eval_metrics e2eaff_sim_config e2eaff_rpc e2eaff_proto e2eaff_learner e2eaff_assets e2eaff_robot_model
        gRPC::grpc++_reflection nlohmann_json::nlohmann_json
        absl::status absl::statusor absl::strings absl::str_format Threads::Threads)
 

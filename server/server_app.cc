@@ -36,6 +36,7 @@
 #include "server/query_batcher.h"
 #include "server/rollout_hub.h"
 #include "server/run_config.h"
+#include "sim_worker/config.h"
 #include "server/trainer_backend.h"
 #include "server/worker_supervisor.h"
 
@@ -225,6 +226,23 @@ int RunEvaluation(const ServerFlags& flags, const RunConfig& cfg, const RunObjec
 
 }  // namespace
 
+namespace {
+
+// The run's sim section on the method's defaults for its task, as the JSON
+// every worker receives (sim::EnvConfig::ToJson, all fields).
+absl::StatusOr<std::string> ResolveEnvConfig(const RunConfig& cfg) {
+  nlohmann::json sim_json = cfg.sim;
+  if (sim_json.contains("task") && !sim_json["task"].is_object()) {
+    return absl::InvalidArgumentError("sim.task: must be an object");
+  }
+  sim_json["task"]["task"] = cfg.task_name;  // the run's task wins, as in the workers
+  auto env_cfg = sim::EnvConfig::FromJson(sim_json);
+  if (!env_cfg.ok()) return absl::InvalidArgumentError(absl::StrCat("sim: ", env_cfg.status().message()));
+  return env_cfg->ToJson().dump();
+}
+
+}  // namespace
+
 int RunServer(const ServerFlags& flags) {
   // ---- configuration
   nlohmann::json doc = nlohmann::json::object();
@@ -254,6 +272,11 @@ int RunServer(const ServerFlags& flags) {
     cfg.train_split = flags.eval_split;
     cfg.replicas = flags.eval_replicas;
   }
+  // The environment spec is validated and resolved here: a bad `sim` section
+  // fails at start instead of in every worker, and the workers get every
+  // field, so all of them run the same physics whatever their build's defaults.
+  auto env_config_json = ResolveEnvConfig(cfg);
+  if (!env_config_json.ok()) return Fail(kExitBadInput, env_config_json.status());
   std::string token;
   if (!flags.token_file.empty()) {
     auto t = rpc::ReadTokenFile(flags.token_file);
@@ -273,6 +296,8 @@ int RunServer(const ServerFlags& flags) {
   if (ec) return Fail(kExitBadInput, absl::InvalidArgumentError(absl::StrCat("cannot create run dir '", flags.run_dir, "': ", ec.message())));
   const std::string ckpt_dir = (fs::path(flags.run_dir) / "checkpoints").string();
   std::ofstream(fs::path(flags.run_dir) / (eval_mode ? "eval_config.json" : "config.json")) << cfg.raw.dump(2) << "\n";
+  std::ofstream(fs::path(flags.run_dir) / (eval_mode ? "eval_env_config.json" : "env_config.json"))
+      << nlohmann::json::parse(*env_config_json).dump(2) << "\n";
 
   // ---- objects and learner
   auto cat = LoadOrGenerateCatalogue(cfg);
@@ -335,7 +360,7 @@ int RunServer(const ServerFlags& flags) {
   }
   HubOptions hub_opts;
   hub_opts.task = cfg.task;
-  hub_opts.env_config_json = cfg.sim.dump();
+  hub_opts.env_config_json = *env_config_json;
   hub_opts.horizon = lcfg->ppo.horizon;
   hub_opts.max_batch_delay = std::chrono::milliseconds(cfg.max_batch_delay_ms);
   hub_opts.worker_timeout = std::chrono::milliseconds(static_cast<int64_t>(cfg.worker_timeout_s * 1000));

@@ -1,11 +1,16 @@
 # sim_worker: see DESIGN.md "Layout".
 # e2eaff_sim: Simbody environments, tasks, contact, stepper (no gRPC, no LibTorch).
-set(E2EAFF_SIM_DEPS e2eaff_assets e2eaff_robot_model e2eaff_geometry
+set(E2EAFF_SIM_DEPS e2eaff_sim_config e2eaff_assets e2eaff_robot_model e2eaff_geometry
     SimTKsimbody SimTKmath SimTKcommon
     urdfdom::urdfdom_model absl::status absl::statusor absl::strings
     nlohmann_json::nlohmann_json Eigen3::Eigen Threads::Threads)
+# e2eaff_sim_config: the environment spec alone (no Simbody), so the server
+# can validate and resolve it before any worker sees it.
+e2eaff_library(e2eaff_sim_config
+  SOURCES config.cc
+  DEPS absl::status absl::statusor absl::strings nlohmann_json::nlohmann_json)
 e2eaff_library(e2eaff_sim
-  SOURCES config.cc collision.cc task.cc env.cc stepper.cc controllers.cc
+  SOURCES collision.cc task.cc env.cc stepper.cc controllers.cc
           builtin_objects.cc episode.cc
   DEPS ${E2EAFF_SIM_DEPS})
 

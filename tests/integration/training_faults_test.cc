@@ -1,5 +1,6 @@
 // Fault tests of the real system: e2eaff-server and sim_worker processes over
 // loopback gRPC, real physics, real networks (tiny configuration).
+#include <fstream>
 #include <signal.h>
 
 #include <chrono>
@@ -147,6 +148,24 @@ TEST_F(TrainingFaults, SpawnedWorkersTrainToTheIterationLimitAndStop) {
   // Workers were stopped with the server: nothing is left in its process group.
   EXPECT_TRUE(std::filesystem::exists(h.run_dir() + "/checkpoints"));
   ExpectWholeSegments(rows, 4);
+  // The resolved environment spec the workers ran is kept with the run.
+  std::ifstream env_in(h.run_dir() + "/env_config.json");
+  ASSERT_TRUE(env_in) << "no env_config.json in " << h.run_dir();
+  const nlohmann::json env = nlohmann::json::parse(env_in, nullptr, false);
+  ASSERT_TRUE(env.is_object());
+  EXPECT_EQ(env["task"].value("task", ""), cfg.value("task", ""));
+  EXPECT_GE(env["physics"].value("substeps", 0), 1);
+}
+
+TEST_F(TrainingFaults, BadSimSectionFailsAtStartNamingTheField) {
+  ServerHarness h("bad_sim");
+  auto cfg = TinyRunConfig(catalogue_);
+  cfg["sim"]["physics"]["substeps"] = 0;
+  ASSERT_TRUE(h.StartServer(cfg, {"--spawn-workers", "1"}));
+  const int status = h.server().Wait(seconds(60));
+  ASSERT_NE(status, -1) << "server kept running with a bad sim section\n" << h.server_log();
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << h.server_log();
+  EXPECT_NE(h.server_log().find("sim: env.physics.substeps"), std::string::npos) << h.server_log();
 }
 
 }  // namespace
