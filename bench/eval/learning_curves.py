@@ -1,0 +1,86 @@
+#!/usr/bin/env python3
+"""Learning curves of an experiment directory as a markdown table (not a test).
+
+    python3 bench/eval/learning_curves.py EXPERIMENT_DIR [--every 80]
+
+For every METHOD/TASK/train/metrics.jsonl under EXPERIMENT_DIR: the
+training-object success EMA (final step of each episode, stochastic actions)
+every N iterations, the first iteration and env-step count at which it
+reached 0.1 and 0.25, its maximum, and the share of episodes that succeeded
+at the final step / at some step over the last 10 % of iterations.
+"""
+import argparse
+import json
+import os
+import sys
+
+
+def rows_of(path):
+    rows = []
+    with open(path) as f:
+        for n, line in enumerate(f, 1):
+            line = line.strip()
+            if not line:
+                continue
+            try:
+                rows.append(json.loads(line))
+            except json.JSONDecodeError as e:
+                sys.exit(f"{path}:{n}: not JSON: {e}")
+    return rows
+
+
+def first_reaching(rows, level):
+    for r in rows:
+        if r.get("mean_success_train", 0.0) >= level:
+            return f"{r['iteration']} ({r['env_steps'] / 1000:.0f} k)"
+    return "—"
+
+
+def episode_share(rows, key):
+    n = sum(r.get("episodes", 0) for r in rows)
+    s = sum(r.get(key, 0.0) * r.get("episodes", 0) for r in rows)
+    return s / n if n else float("nan"), n
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("dir")
+    ap.add_argument("--every", type=int, default=80)
+    a = ap.parse_args()
+    if not os.path.isdir(a.dir):
+        sys.exit(f"{a.dir}: not a directory")
+    runs = []
+    for method in sorted(os.listdir(a.dir)):
+        mdir = os.path.join(a.dir, method)
+        if not os.path.isdir(mdir):
+            continue
+        for task in sorted(os.listdir(mdir)):
+            p = os.path.join(mdir, task, "train", "metrics.jsonl")
+            if os.path.exists(p):
+                runs.append((method, task, rows_of(p)))
+    if not runs:
+        sys.exit(f"{a.dir}: no METHOD/TASK/train/metrics.jsonl")
+    last_it = max(r[-1]["iteration"] for _, _, r in runs if r)
+    marks = list(range(a.every, last_it + 1, a.every))
+    head = ["method", "task"] + [f"EMA @{m}" for m in marks] + [
+        "max EMA", "EMA ≥ 0.1 at it (steps)", "≥ 0.25 at", "last 10 %: final / any step (episodes)"]
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for method, task, rows in runs:
+        by_it = {r["iteration"]: r for r in rows}
+        cells = [method, task]
+        for m in marks:
+            r = by_it.get(m)
+            cells.append(f"{r['mean_success_train']:.2f}" if r else "—")
+        cells.append(f"{max(r.get('mean_success_train', 0.0) for r in rows):.2f}")
+        cells.append(first_reaching(rows, 0.1))
+        cells.append(first_reaching(rows, 0.25))
+        tail = rows[int(len(rows) * 0.9):]
+        f, n = episode_share(tail, "episode_success_final")
+        y, _ = episode_share(tail, "episode_success_any")
+        cells.append(f"{f:.2f} / {y:.2f} ({n})")
+        print("| " + " | ".join(cells) + " |")
+
+
+if __name__ == "__main__":
+    main()
