@@ -430,25 +430,40 @@ TEST(Scripted, GraspOpensEveryDoorSubcategoryAlongTheArc) {
 // ---------------------------------------------------------------- physics limits
 
 TEST(Physics, FingerAtMaxSpeedDoesNotPassThroughPanels) {
-  for (Subcategory sub : {Subcategory::kOneDoorLeft, Subcategory::kDrawerNoDoor}) {
-    for (const char* source : {"boxes", "meshes"}) {
-      auto obj = MakeBuiltinCabinet(sub);
+  // Built-in and generated cabinets of every subcategory, collided as boxes
+  // and as triangle soups.
+  std::vector<std::shared_ptr<const assets::TaskObject>> objects;
+  for (Subcategory sub : kDoorSubs) objects.push_back(Generated(sub, 1));
+  for (Subcategory sub : kDrawerSubs) objects.push_back(Generated(sub, 1));
+  objects.push_back(MakeBuiltinCabinet(Subcategory::kOneDoorLeft));
+  objects.push_back(MakeBuiltinCabinet(Subcategory::kDrawerNoDoor));
+  for (const auto& obj : objects) {
+    ASSERT_TRUE(obj);
+    for (const char* source : {"auto", "meshes"}) {
       const Task task = obj->joint_kind == assets::JointKind::kRevolute ? Task::kOpenDoor : Task::kPullDrawer;
       EnvConfig cfg = Cfg(task);
       cfg.physics.collision_source = source;
       cfg.control.ee_max_linear_mps = 3.0;  // faster than any controller here needs
       auto env = std::move(*Env::Create(obj, cfg, 2));
-      // Aim 0.2 m behind the panel face, beside the handle.
+      // Aim 0.2 m behind the panel face, 5 cm below and beside the handle
+      // (doors: toward the hinge, so the point stays on the panel).
       const Eigen::Isometry3d part = env->observation().part.ToIsometry();
       const Vector3d face_n = PartFrontNormal(*env);
-      const Vector3d goal = part * obj->handle_in_part + Vector3d(0, 0, -0.05) +
-                            (IsDoorTask(task) ? Vector3d(0, -0.08, 0) : Vector3d(0, 0.12, 0)) - 0.2 * face_n;
+      const Vector3d handle = part * obj->handle_in_part;
+      Vector3d side(0, 0.12, 0);
+      if (IsDoorTask(task)) {
+        Vector3d to_hinge = part.translation() - handle;
+        to_hinge.z() = 0;
+        to_hinge -= to_hinge.dot(face_n) * face_n;
+        side = 0.08 * to_hinge.normalized();
+      }
+      const Vector3d goal = handle + Vector3d(0, 0, -0.05) + side - 0.2 * face_n;
       auto ram = MakeRamController(goal, -1.0);
       StepResult r;
       double max_pen = 0, min_front = 1e9;
       // The panel's front plane: the part frame's outer face, world x of the
       // closed panel minus its thickness.
-      const double panel_back_x = (part * obj->handle_in_part).x() - 0.07;
+      const double panel_back_x = handle.x() - 0.07;
       for (int t = 0; t < 120; ++t) {
         auto a = ram->Act(*env);
         ASSERT_TRUE(env->Step(a, &r).ok());
@@ -456,10 +471,11 @@ TEST(Physics, FingerAtMaxSpeedDoesNotPassThroughPanels) {
         for (const Pose& p : {r.obs.finger1, r.obs.finger2, r.obs.hand_tip})
           min_front = std::min(min_front, p.position.x());
       }
-      EXPECT_GT(min_front, panel_back_x - 0.02) << source << " " << static_cast<int>(sub);
-      EXPECT_LT(max_pen, 0.01) << source;
-      EXPECT_LT(r.obs.q, 0.01);  // pushed shut, not through
-      EXPECT_GT(r.obs.q, -0.01);
+      EXPECT_GT(min_front, panel_back_x - 0.02) << source << " " << obj->id;
+      EXPECT_GT(max_pen, 0.0) << source << " " << obj->id << ": the ram never touched the panel";
+      EXPECT_LT(max_pen, 0.01) << source << " " << obj->id;
+      EXPECT_LT(r.obs.q, 0.01) << source << " " << obj->id;  // pushed shut, not through
+      EXPECT_GT(r.obs.q, -0.01) << source << " " << obj->id;
     }
   }
 }
