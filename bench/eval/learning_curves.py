@@ -10,23 +10,11 @@ reached 0.1 and 0.25, its maximum, and the share of episodes that succeeded
 at the final step / at some step over the last 10 % of iterations.
 """
 import argparse
-import json
 import os
 import sys
 
-
-def rows_of(path):
-    rows = []
-    with open(path) as f:
-        for n, line in enumerate(f, 1):
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError as e:
-                sys.exit(f"{path}:{n}: not JSON: {e}")
-    return rows
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "server"))
+from summarize_metrics import load  # noqa: E402  (one metrics.jsonl reader)
 
 
 def first_reaching(rows, level):
@@ -55,9 +43,9 @@ def main():
         if not os.path.isdir(mdir):
             continue
         for task in sorted(os.listdir(mdir)):
-            p = os.path.join(mdir, task, "train", "metrics.jsonl")
-            if os.path.exists(p):
-                runs.append((method, task, rows_of(p)))
+            train_dir = os.path.join(mdir, task, "train")
+            if os.path.exists(os.path.join(train_dir, "metrics.jsonl")):
+                runs.append((method, task, load(train_dir)))
     if not runs:
         sys.exit(f"{a.dir}: no METHOD/TASK/train/metrics.jsonl")
     last_it = max(r[-1]["iteration"] for _, _, r in runs if r)
