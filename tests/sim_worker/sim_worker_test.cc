@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iterator>
 #include <map>
 
@@ -162,6 +163,22 @@ TEST(Collision, TriangleSoupWithThickness) {
 }
 
 // ---------------------------------------------------------------- config
+
+TEST(Config, ShippedTaskConfigsEqualTheDefaults) {
+  // configs/sim/env_<task>.json document the defaults (`e2eaff-sim config
+  // --task T`); they must not drift from the code.
+  const char* src = std::getenv("E2EAFF_SOURCE_DIR");
+  if (src == nullptr) GTEST_SKIP() << "E2EAFF_SOURCE_DIR not set (run through ctest)";
+  for (Task task : {Task::kCloseDoor, Task::kOpenDoor, Task::kPushDrawer, Task::kPullDrawer}) {
+    const std::string path = std::string(src) + "/configs/sim/env_" + TaskName(task) + ".json";
+    std::ifstream in(path);
+    ASSERT_TRUE(in) << path;
+    const nlohmann::json shipped = nlohmann::json::parse(in, nullptr, false);
+    ASSERT_FALSE(shipped.is_discarded()) << path;
+    EXPECT_EQ(shipped, EnvConfig::Defaults(task).ToJson())
+        << path << " differs from the defaults; regenerate with e2eaff-sim config --task " << TaskName(task);
+  }
+}
 
 TEST(Config, FromJsonDefaultsOverridesAndErrors) {
   auto c = EnvConfig::FromJson(nlohmann::json::parse(
