@@ -36,9 +36,9 @@
 #include "server/query_batcher.h"
 #include "server/rollout_hub.h"
 #include "server/run_config.h"
-#include "sim_worker/config.h"
 #include "server/trainer_backend.h"
 #include "server/worker_supervisor.h"
+#include "sim_worker/config.h"
 
 namespace e2eaff::server {
 
@@ -224,13 +224,9 @@ int RunEvaluation(const ServerFlags& flags, const RunConfig& cfg, const RunObjec
   return 0;
 }
 
-}  // namespace
-
-namespace {
-
 // The run's sim section on the method's defaults for its task, as the JSON
 // every worker receives (sim::EnvConfig::ToJson, all fields).
-absl::StatusOr<std::string> ResolveEnvConfig(const RunConfig& cfg) {
+absl::StatusOr<nlohmann::json> ResolveEnvConfig(const RunConfig& cfg) {
   nlohmann::json sim_json = cfg.sim;
   if (sim_json.contains("task") && !sim_json["task"].is_object()) {
     return absl::InvalidArgumentError("sim.task: must be an object");
@@ -238,7 +234,7 @@ absl::StatusOr<std::string> ResolveEnvConfig(const RunConfig& cfg) {
   sim_json["task"]["task"] = cfg.task_name;  // the run's task wins, as in the workers
   auto env_cfg = sim::EnvConfig::FromJson(sim_json);
   if (!env_cfg.ok()) return absl::InvalidArgumentError(absl::StrCat("sim: ", env_cfg.status().message()));
-  return env_cfg->ToJson().dump();
+  return env_cfg->ToJson();
 }
 
 }  // namespace
@@ -297,7 +293,7 @@ int RunServer(const ServerFlags& flags) {
   const std::string ckpt_dir = (fs::path(flags.run_dir) / "checkpoints").string();
   std::ofstream(fs::path(flags.run_dir) / (eval_mode ? "eval_config.json" : "config.json")) << cfg.raw.dump(2) << "\n";
   std::ofstream(fs::path(flags.run_dir) / (eval_mode ? "eval_env_config.json" : "env_config.json"))
-      << nlohmann::json::parse(*env_config_json).dump(2) << "\n";
+      << env_config_json->dump(2) << "\n";
 
   // ---- objects and learner
   auto cat = LoadOrGenerateCatalogue(cfg);
@@ -360,7 +356,7 @@ int RunServer(const ServerFlags& flags) {
   }
   HubOptions hub_opts;
   hub_opts.task = cfg.task;
-  hub_opts.env_config_json = *env_config_json;
+  hub_opts.env_config_json = env_config_json->dump();
   hub_opts.horizon = lcfg->ppo.horizon;
   hub_opts.max_batch_delay = std::chrono::milliseconds(cfg.max_batch_delay_ms);
   hub_opts.worker_timeout = std::chrono::milliseconds(static_cast<int64_t>(cfg.worker_timeout_s * 1000));

@@ -1,6 +1,11 @@
 #include "sim_worker/builtin_objects.h"
 
+#include <algorithm>
 #include <string>
+
+#include "absl/strings/str_cat.h"
+#include "assets/cabinet_generator.h"
+#include "assets/partnet_loader.h"
 
 namespace e2eaff::sim {
 namespace {
@@ -134,6 +139,25 @@ std::shared_ptr<assets::TaskObject> MakeBuiltinCabinet(assets::Subcategory sub,
   obj->bounds_min_in_object = lo;
   obj->bounds_max_in_object = hi;
   return obj;
+}
+
+absl::StatusOr<std::shared_ptr<const assets::TaskObject>> MakeGeneratedBarCabinet(
+    assets::Subcategory subcategory, uint64_t seed, const std::string& root_dir) {
+  assets::GeneratorConfig gc;
+  const double vertical_bar[4] = {1, 0, 0, 0}, horizontal_bar[4] = {0, 1, 0, 0};
+  std::copy(vertical_bar, vertical_bar + 4, gc.door_handle_weights);
+  std::copy(horizontal_bar, horizontal_bar + 4, gc.drawer_handle_weights);
+  const std::string name = absl::StrCat("gen_", static_cast<int>(subcategory), "_", seed);
+  auto gen = assets::GenerateCabinet(subcategory, seed, name, gc);
+  if (!gen.ok()) return gen.status();
+  const std::string dir = root_dir + "/" + name;
+  if (auto st = assets::WriteGeneratedObject(*gen, dir); !st.ok()) return st;
+  assets::LoaderOptions lo;
+  lo.only_link = gen->target_link;
+  auto loaded = assets::LoadPartNetObject(dir, lo);
+  if (!loaded.ok()) return loaded.status();
+  if (loaded->objects.empty()) return absl::NotFoundError(absl::StrCat(dir, ": no task object in the generated cabinet"));
+  return std::make_shared<const assets::TaskObject>(loaded->objects.front());
 }
 
 }  // namespace e2eaff::sim

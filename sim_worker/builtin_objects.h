@@ -11,8 +11,11 @@
 // Pure functions; each call builds a new object.
 #pragma once
 
+#include <cstdint>
 #include <memory>
+#include <string>
 
+#include "absl/status/statusor.h"
 #include "assets/task_object.h"
 
 namespace e2eaff::sim {
@@ -28,5 +31,13 @@ struct BuiltinCabinetOptions {
 // Only the six generated subcategories (not kUnknown).
 std::shared_ptr<assets::TaskObject> MakeBuiltinCabinet(
     assets::Subcategory subcategory, const BuiltinCabinetOptions& options = {});
+
+// A cabinet of the assets' generator with bar handles on every part (the
+// handles the scripted grasp and hook are made for), written in PartNet
+// layout to `root_dir`/gen_<subcategory>_<seed> and loaded back, so it goes
+// through the same loader as real assets. The target part is the
+// generator's target link. Errors name the failing step.
+absl::StatusOr<std::shared_ptr<const assets::TaskObject>> MakeGeneratedBarCabinet(
+    assets::Subcategory subcategory, uint64_t seed, const std::string& root_dir);
 
 }  // namespace e2eaff::sim

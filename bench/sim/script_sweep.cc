@@ -25,8 +25,6 @@
 #include <string>
 #include <vector>
 
-#include "assets/cabinet_generator.h"
-#include "assets/partnet_loader.h"
 #include "sim_worker/builtin_objects.h"
 #include "sim_worker/controllers.h"
 #include "sim_worker/env.h"
@@ -37,20 +35,12 @@ namespace {
 
 std::shared_ptr<const assets::TaskObject> Generated(assets::Subcategory sub, uint64_t seed,
                                                     const std::string& root) {
-  assets::GeneratorConfig gc;
-  const double vbar[4] = {1, 0, 0, 0}, hbar[4] = {0, 1, 0, 0};
-  std::copy(vbar, vbar + 4, gc.door_handle_weights);
-  std::copy(hbar, hbar + 4, gc.drawer_handle_weights);
-  const std::string name = "gen_" + std::to_string(static_cast<int>(sub)) + "_" + std::to_string(seed);
-  auto gen = assets::GenerateCabinet(sub, seed, name, gc);
-  if (!gen.ok()) return nullptr;
-  const std::string dir = root + "/" + name;
-  if (!assets::WriteGeneratedObject(*gen, dir).ok()) return nullptr;
-  assets::LoaderOptions lo;
-  lo.only_link = gen->target_link;
-  auto loaded = assets::LoadPartNetObject(dir, lo);
-  if (!loaded.ok() || loaded->objects.empty()) return nullptr;
-  return std::make_shared<const assets::TaskObject>(loaded->objects.front());
+  auto obj = sim::MakeGeneratedBarCabinet(sub, seed, root);
+  if (!obj.ok()) {
+    std::fprintf(stderr, "script_sweep: %s\n", std::string(obj.status().message()).c_str());
+    return nullptr;
+  }
+  return *obj;
 }
 
 // Per-step trace of one episode: controller phase, control point (hand +

@@ -12,8 +12,6 @@
 #include <gtest/gtest.h>
 #include <urdf_parser/urdf_parser.h>
 
-#include "assets/cabinet_generator.h"
-#include "assets/partnet_loader.h"
 #include "assets/robot_model.h"
 #include "sim_worker/builtin_objects.h"
 #include "sim_worker/collision.h"
@@ -31,25 +29,11 @@ const Subcategory kDoorSubs[] = {Subcategory::kOneDoorLeft, Subcategory::kOneDoo
                                  Subcategory::kTwoDoorLeft, Subcategory::kTwoDoorRight};
 const Subcategory kDrawerSubs[] = {Subcategory::kDrawerNoDoor, Subcategory::kDrawerWithDoor};
 
-// A generated cabinet (assets' generator → PartNet layout on disk → loader),
-// with bar handles on the target part.
+// A generated cabinet with bar handles (sim::MakeGeneratedBarCabinet).
 std::shared_ptr<const assets::TaskObject> Generated(Subcategory sub, uint64_t seed) {
-  assets::GeneratorConfig gc;
-  const double vbar[4] = {1, 0, 0, 0}, hbar[4] = {0, 1, 0, 0};
-  std::copy(vbar, vbar + 4, gc.door_handle_weights);
-  std::copy(hbar, hbar + 4, gc.drawer_handle_weights);
-  const std::string name = "gen_" + std::to_string(static_cast<int>(sub)) + "_" + std::to_string(seed);
-  auto gen = assets::GenerateCabinet(sub, seed, name, gc);
-  EXPECT_TRUE(gen.ok()) << gen.status();
-  if (!gen.ok()) return nullptr;
-  const std::string dir = ::testing::TempDir() + "/sim_gen/" + name;
-  EXPECT_TRUE(assets::WriteGeneratedObject(*gen, dir).ok());
-  assets::LoaderOptions lo;
-  lo.only_link = gen->target_link;
-  auto loaded = assets::LoadPartNetObject(dir, lo);
-  EXPECT_TRUE(loaded.ok()) << loaded.status();
-  if (!loaded.ok() || loaded->objects.empty()) return nullptr;
-  return std::make_shared<const assets::TaskObject>(loaded->objects.front());
+  auto obj = MakeGeneratedBarCabinet(sub, seed, ::testing::TempDir() + "/sim_gen");
+  EXPECT_TRUE(obj.ok()) << obj.status();
+  return obj.ok() ? *obj : nullptr;
 }
 
 EnvConfig Cfg(Task task, ControlMode mode = ControlMode::kEndEffector) {
