@@ -157,6 +157,53 @@ nlohmann::json LastMetricsRow(const std::string& path) {
   return j.is_discarded() ? nlohmann::json::object() : j;
 }
 
+bool IsMultiTaskMethod(const std::vector<std::string>& sets) {
+  return std::any_of(sets.begin(), sets.end(), [](const std::string& s) { return s.rfind("tasks=", 0) == 0; });
+}
+
+// catalogue.max_objects of a base config (0 = all, also when unreadable).
+int BaseMaxObjects(const std::string& config_path) {
+  std::ifstream in(config_path);
+  nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.contains("catalogue") || !j["catalogue"].is_object()) return 0;
+  const nlohmann::json& v = j["catalogue"].value("max_objects", nlohmann::json(0));
+  return v.is_number_integer() ? v.get<int>() : 0;
+}
+
+// Trains one run (resuming its checkpoints if the directory has them) and
+// returns the final checkpoint and the result fields of the training.
+absl::StatusOr<std::pair<std::string, nlohmann::json>> TrainRun(const std::string& method, const std::string& what,
+                                                                const std::string& base,
+                                                                const std::vector<std::string>& sets,
+                                                                const fs::path& train_dir, double budget,
+                                                                int workers) {
+  std::cerr << "[experiment] " << method << " / " << what << ": training (" << base;
+  for (const auto& s : sets) std::cerr << " --set " << s;
+  std::cerr << ")\n";
+  const auto t0 = std::chrono::steady_clock::now();
+  LocalTrainOptions to;
+  to.config = base;
+  to.overrides = sets;
+  to.run_dir = train_dir.string();
+  to.workers = workers;
+  to.timeout_s = budget > 0 ? budget + 900 : 30 * 24 * 3600.0;
+  auto ckpt = RunLocalTraining(to);
+  if (!ckpt.ok()) return ckpt.status();
+  const double train_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const nlohmann::json last = LastMetricsRow((train_dir / "metrics.jsonl").string());
+  nlohmann::json fields = {{"base_config", base},
+                           {"overrides", sets},
+                           {"budget_s", budget},
+                           {"train_dir", train_dir.string()},
+                           {"train_wall_s", train_wall},
+                           {"iterations", last.value("iteration", int64_t{0})},
+                           {"env_steps", last.value("env_steps", int64_t{0})},
+                           {"final_train_success_ema", last.value("mean_success_train", 0.0)},
+                           {"checkpoint", *ckpt}};
+  if (last.contains("mean_success_by_task")) fields["final_train_success_ema_by_task"] = last["mean_success_by_task"];
+  return std::make_pair(*ckpt, fields);
+}
+
 int WriteTables(const std::string& dir, bool print);
 int WriteFigures(const std::string& dir);
 
@@ -189,66 +236,70 @@ int RunExperiment(const RunFlags& f) {
   if (f.eval_rounds > 0) preset->eval_rounds = f.eval_rounds;
   if (f.eval_replicas > 0) preset->eval_replicas = f.eval_replicas;
   int failures = 0;
+  // Shared trainings (multi-task methods), by method: checkpoint and result fields.
+  std::map<std::string, absl::StatusOr<std::pair<std::string, nlohmann::json>>> shared;
   for (const auto& t : tasks) {
     for (const auto& m : methods) {
       const fs::path dir = fs::path(f.out) / m / t;
       if (fs::exists(dir / "result.json") && !f.force) {
         std::cerr << "[experiment] " << m << " / " << t << ": " << (dir / "result.json").string()
-                  << " exists (--force to redo)\n";
+                  << " exists (--force to redo)
+";
         continue;
       }
+      // A method whose overrides name `tasks=` trains one policy on those
+      // tasks once (OUT/<method>/all_tasks/train); each task evaluates it.
+      const bool multi = IsMultiTaskMethod(preset->methods[m]);
       std::string base = preset->base_config;
       auto tc = preset->task_configs.find(t);
-      if (tc != preset->task_configs.end() && fs::exists(tc->second)) base = tc->second;
-      std::vector<std::string> sets = {"task=" + t};
+      if (!multi && tc != preset->task_configs.end() && fs::exists(tc->second)) base = tc->second;
+      std::vector<std::string> sets;
+      if (!multi) sets.push_back("task=" + t);
       sets.insert(sets.end(), preset->set.begin(), preset->set.end());
-      if (preset->task_set.count(t)) sets.insert(sets.end(), preset->task_set[t].begin(), preset->task_set[t].end());
+      if (!multi && preset->task_set.count(t)) {
+        sets.insert(sets.end(), preset->task_set[t].begin(), preset->task_set[t].end());
+      }
       sets.insert(sets.end(), preset->methods[m].begin(), preset->methods[m].end());
       sets.insert(sets.end(), f.overrides.begin(), f.overrides.end());
       if (budget > 0) sets.push_back(absl::StrCat("server.time_budget_s=", budget));
-      std::cerr << "[experiment] " << m << " / " << t << ": training (" << base;
-      for (const auto& s : sets) std::cerr << " --set " << s;
-      std::cerr << ")\n";
-      const auto t0 = std::chrono::steady_clock::now();
-      LocalTrainOptions to;
-      to.config = base;
-      to.overrides = sets;
-      to.run_dir = (dir / "train").string();
-      to.workers = preset->workers;
-      to.timeout_s = budget > 0 ? budget + 900 : 30 * 24 * 3600.0;
-      auto ckpt = RunLocalTraining(to);
-      if (!ckpt.ok()) {
-        std::cerr << "[experiment] " << m << " / " << t << ": " << ckpt.status().message() << "\n";
+      const fs::path train_dir = multi ? fs::path(f.out) / m / "all_tasks" / "train" : dir / "train";
+      absl::StatusOr<std::pair<std::string, nlohmann::json>> trained = absl::UnknownError("not trained");
+      if (multi && shared.count(m)) {
+        trained = shared.at(m);
+      } else {
+        trained = TrainRun(m, multi ? "all tasks" : t, base, sets, train_dir, budget, preset->workers);
+        if (multi) shared.emplace(m, trained);
+      }
+      if (!trained.ok()) {
+        std::cerr << "[experiment] " << m << " / " << t << ": " << trained.status().message() << "\n";
         ++failures;
         continue;
       }
-      const double train_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      const nlohmann::json last = LastMetricsRow((dir / "train" / "metrics.jsonl").string());
-      nlohmann::json result = {{"method", m},
-                               {"task", t},
-                               {"preset", f.preset},
-                               {"base_config", base},
-                               {"overrides", sets},
-                               {"budget_s", budget},
-                               {"train_wall_s", train_wall},
-                               {"iterations", last.value("iteration", int64_t{0})},
-                               {"env_steps", last.value("env_steps", int64_t{0})},
-                               {"final_train_success_ema", last.value("mean_success_train", 0.0)},
-                               {"checkpoint", *ckpt},
-                               {"eval_rounds", preset->eval_rounds},
-                               {"eval_replicas", preset->eval_replicas}};
+      const std::string& ckpt = trained->first;
+      nlohmann::json result = trained->second;
+      result["method"] = m;
+      result["task"] = t;
+      result["preset"] = f.preset;
+      result["eval_rounds"] = preset->eval_rounds;
+      result["eval_replicas"] = preset->eval_replicas;
+      // A multi-task policy is evaluated on this task's objects, as many per
+      // split as the base config's single-task runs use.
+      std::vector<std::string> eval_sets = preset->eval_set;
+      if (multi) {
+        eval_sets.insert(eval_sets.begin(), {"task=" + t, absl::StrCat("catalogue.max_objects=", BaseMaxObjects(base))});
+      }
       bool ok = true;
       for (const std::string split : {"train", "test"}) {
         LocalEvalOptions eo;
-        eo.config = (dir / "train" / "config.json").string();
-        eo.checkpoint = *ckpt;
+        eo.config = (train_dir / "config.json").string();
+        eo.checkpoint = ckpt;
         eo.split = split;
         eo.rounds = preset->eval_rounds;
         eo.replicas = preset->eval_replicas;
         eo.workers = preset->eval_workers;
-        eo.overrides = preset->eval_set;
+        eo.overrides = eval_sets;
         eo.run_dir = (dir / ("eval_" + split)).string();
-        std::cerr << "[experiment] " << m << " / " << t << ": evaluating " << *ckpt << " on " << split << "\n";
+        std::cerr << "[experiment] " << m << " / " << t << ": evaluating " << ckpt << " on " << split << "\n";
         auto r = RunLocalEvaluation(eo);
         if (!r.ok()) {
           std::cerr << "[experiment] " << m << " / " << t << " " << split << ": " << r.status().message() << "\n";

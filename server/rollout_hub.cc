@@ -204,6 +204,11 @@ v1::Assignment RolloutHub::MakeAssignmentLocked(const Worker& w) const {
   a.set_assignment_version(w.assignment_version);
   a.set_task(options_.task);
   a.set_env_config_json(options_.env_config_json);
+  for (const auto& [task, json] : options_.task_env_configs) {
+    auto* tc = a.add_task_env_configs();
+    tc->set_task(task);
+    tc->set_env_config_json(json);
+  }
   for (int sid : w.slot_ids) {
     const SlotSpec& spec = slots_.at(sid).spec;
     auto* es = a.add_slots();
@@ -213,6 +218,7 @@ v1::Assignment RolloutHub::MakeAssignmentLocked(const Worker& w) const {
     es->set_seed(spec.seed);
     es->set_target_link(spec.target_link);
     es->set_scale(spec.scale);
+    if (spec.task != options_.task) es->set_task(spec.task);
   }
   return a;
 }

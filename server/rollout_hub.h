@@ -58,11 +58,13 @@ struct SlotSpec {
   std::string target_link;
   float scale = 0;
   uint64_t seed = 0;
+  v1::Task task = v1::TASK_UNSPECIFIED;  // multi-task runs; UNSPECIFIED = HubOptions::task
 };
 
 struct HubOptions {
   v1::Task task = v1::TASK_UNSPECIFIED;
   std::string env_config_json;  // sent to workers in every Assignment
+  std::map<v1::Task, std::string> task_env_configs;  // multi-task runs: the other tasks' specs
   int horizon = 16;
   int max_slots_per_worker = 1024;
   std::chrono::milliseconds max_batch_delay{20};

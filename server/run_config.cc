@@ -2,6 +2,7 @@
 
 #include "server/query_batcher.h"
 
+#include <algorithm>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -19,6 +20,37 @@ absl::StatusOr<v1::Task> ParseTask(const std::string& name) {
   if (name == "pull_drawer") return v1::TASK_PULL_DRAWER;
   return absl::InvalidArgumentError(absl::StrCat(
       "unknown task '", name, "'; expected close_door, open_door, push_drawer or pull_drawer"));
+}
+
+absl::StatusOr<std::vector<v1::Task>> ParseTaskList(const nlohmann::json& j) {
+  std::vector<std::string> names;
+  if (j.is_null()) return std::vector<v1::Task>{};
+  if (j.is_string()) {
+    const std::string v = j.get<std::string>();
+    if (v == "all") {
+      names = {"close_door", "open_door", "push_drawer", "pull_drawer"};
+    } else {
+      names = absl::StrSplit(v, ',', absl::SkipEmpty());
+    }
+  } else if (j.is_array()) {
+    for (const auto& e : j) {
+      if (!e.is_string()) return absl::InvalidArgumentError("tasks: every entry must be a task name");
+      names.push_back(e.get<std::string>());
+    }
+  } else {
+    return absl::InvalidArgumentError("tasks: must be a list of task names, a comma list or \"all\"");
+  }
+  if (names.empty()) return absl::InvalidArgumentError("tasks: must name at least one task");
+  std::vector<v1::Task> out;
+  for (const std::string& n : names) {
+    auto t = ParseTask(n);
+    if (!t.ok()) return absl::InvalidArgumentError(absl::StrCat("tasks: ", t.status().message()));
+    if (std::find(out.begin(), out.end(), *t) != out.end()) {
+      return absl::InvalidArgumentError(absl::StrCat("tasks: '", n, "' is named twice"));
+    }
+    out.push_back(*t);
+  }
+  return out;
 }
 
 std::string TaskName(v1::Task task) {
@@ -131,10 +163,19 @@ absl::StatusOr<RunConfig> RunConfigFromJson(const nlohmann::json& doc) {
   RunConfig c;
   c.raw = doc;
   Reader top(doc, "");
+  nlohmann::json tasks_json;
+  E2EAFF_RETURN_IF_ERROR(top.Get("tasks", &tasks_json));
+  auto tasks = ParseTaskList(tasks_json);
+  if (!tasks.ok()) return tasks.status();
+  if (!tasks->empty() && !doc.contains("task")) c.task_name = TaskName(tasks->front());
   E2EAFF_RETURN_IF_ERROR(top.Get("task", &c.task_name));
   auto task = ParseTask(c.task_name);
   if (!task.ok()) return absl::InvalidArgumentError(absl::StrCat("task: ", task.status().message()));
   c.task = *task;
+  c.tasks = tasks->empty() ? std::vector<v1::Task>{c.task} : *tasks;
+  if (std::find(c.tasks.begin(), c.tasks.end(), c.task) == c.tasks.end()) {
+    return absl::InvalidArgumentError(absl::StrCat("task: '", c.task_name, "' is not one of tasks"));
+  }
   E2EAFF_RETURN_IF_ERROR(top.Get("seed", &c.seed));
   E2EAFF_RETURN_IF_ERROR(top.Get("replicas", &c.replicas));
   E2EAFF_RETURN_IF_ERROR(top.Section("sim", &c.sim));

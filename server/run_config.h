@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -19,8 +20,13 @@
 namespace e2eaff::server {
 
 struct RunConfig {
+  // The run's task; a multi-task run (the oracle of method.md §10) trains
+  // one policy on every task of `tasks` (JSON: a list of task names or
+  // "all"; default [task]; `task` defaults to tasks[0] and must be one of
+  // them). Single-task code (queries, the CP, evaluation) uses `task`.
   v1::Task task = v1::TASK_PUSH_DRAWER;
   std::string task_name = "push_drawer";
+  std::vector<v1::Task> tasks = {v1::TASK_PUSH_DRAWER};
   std::string description;  // free text
   // Objects: the catalogue directory (generated on first use when missing),
   // the split to train on and how many of its objects (0 = all); "train+test"
@@ -57,6 +63,8 @@ struct RunConfig {
 
 absl::StatusOr<v1::Task> ParseTask(const std::string& name);
 std::string TaskName(v1::Task task);
+// "all", "close_door,push_drawer" or ["close_door", ...]; null gives {}.
+absl::StatusOr<std::vector<v1::Task>> ParseTaskList(const nlohmann::json& tasks);
 
 absl::Status ApplyOverride(nlohmann::json& doc, const std::string& assignment);
 absl::StatusOr<RunConfig> RunConfigFromJson(const nlohmann::json& doc);

@@ -82,36 +82,52 @@ absl::StatusOr<assets::Catalogue> LoadOrGenerateCatalogue(const RunConfig& cfg) 
   return cat;
 }
 
-// Everything one run needs about its objects, in object-index order.
+// Everything one run needs about its objects, in object-index order. A
+// multi-task run lists each task's objects in turn (the same door can appear
+// for close_door and for open_door: two objects of the run).
 struct RunObjects {
   std::vector<const assets::CatalogueObject*> objects;
+  std::vector<v1::Task> tasks;  // the task of object i
   std::vector<learner::ObjectInfo> infos;
   std::vector<std::string> hashes;
 };
 
-absl::StatusOr<RunObjects> SelectObjects(const RunConfig& cfg, const assets::Catalogue& cat) {
-  std::optional<assets::Split> split;
-  RunObjects run;
+// The objects of one task under the run's split rules.
+absl::StatusOr<std::vector<const assets::CatalogueObject*>> SelectTaskObjects(const RunConfig& cfg, v1::Task task,
+                                                                               const assets::Catalogue& cat) {
+  std::vector<const assets::CatalogueObject*> out;
   if (cfg.train_split == "train+test") {
     // The oracle's objects: the first max_objects of each split.
     for (assets::Split sp : {assets::Split::kTrain, assets::Split::kTest}) {
-      auto part = cat.Select(FamilyOfTask(cfg.task), sp);
+      auto part = cat.Select(FamilyOfTask(task), sp);
       if (cfg.max_objects > 0 && static_cast<int>(part.size()) > cfg.max_objects) part.resize(cfg.max_objects);
-      run.objects.insert(run.objects.end(), part.begin(), part.end());
+      out.insert(out.end(), part.begin(), part.end());
     }
-  } else if (cfg.train_split != "all") {
-    auto s = assets::ParseSplit(cfg.train_split);
-    if (!s.ok()) return s.status();
-    split = *s;
+  } else {
+    std::optional<assets::Split> split;
+    if (cfg.train_split != "all") {
+      auto s = assets::ParseSplit(cfg.train_split);
+      if (!s.ok()) return s.status();
+      split = *s;
+    }
+    out = cat.Select(FamilyOfTask(task), split);
+    if (cfg.max_objects > 0 && static_cast<int>(out.size()) > cfg.max_objects) out.resize(cfg.max_objects);
   }
-  if (cfg.train_split != "train+test") run.objects = cat.Select(FamilyOfTask(cfg.task), split);
-  if (cfg.train_split != "train+test" && cfg.max_objects > 0 && static_cast<int>(run.objects.size()) > cfg.max_objects) {
-    run.objects.resize(cfg.max_objects);
-  }
-  if (run.objects.empty()) {
+  if (out.empty()) {
     return absl::InvalidArgumentError(absl::StrCat("catalogue '", cfg.catalogue_dir, "' has no ",
-                                                   assets::FamilyName(FamilyOfTask(cfg.task)),
-                                                   " objects in split '", cfg.train_split, "'"));
+                                                   assets::FamilyName(FamilyOfTask(task)), " objects in split '",
+                                                   cfg.train_split, "'"));
+  }
+  return out;
+}
+
+absl::StatusOr<RunObjects> SelectObjects(const RunConfig& cfg, const assets::Catalogue& cat) {
+  RunObjects run;
+  for (v1::Task task : cfg.tasks) {
+    auto part = SelectTaskObjects(cfg, task, cat);
+    if (!part.ok()) return part.status();
+    run.objects.insert(run.objects.end(), part->begin(), part->end());
+    run.tasks.insert(run.tasks.end(), part->size(), task);
   }
   auto cloud_cfg = assets::CanonicalCloudConfig::FromJson(cfg.clouds);
   if (!cloud_cfg.ok()) {
@@ -136,15 +152,32 @@ absl::StatusOr<RunObjects> SelectObjects(const RunConfig& cfg, const assets::Cat
     info.cloud = std::move(*cloud);
     info.part_in_object_closed = obj.PartInObject(0.0).cast<float>();
     info.has_handle = obj.has_handle;
-    info.task_index = std::max(0, static_cast<int>(cfg.task) - 1);  // one-hot of variant.multi_task
-    info.family = FamilyOfTask(cfg.task) == assets::TaskFamily::kDoor ? learner::Family::kDoor
-                                                                       : learner::Family::kDrawer;
+    info.task_index = std::max(0, static_cast<int>(run.tasks[i]) - 1);  // one-hot of variant.multi_task
+    info.family = FamilyOfTask(run.tasks[i]) == assets::TaskFamily::kDoor ? learner::Family::kDoor
+                                                                           : learner::Family::kDrawer;
     run.infos.push_back(std::move(info));
     run.hashes.push_back(absl::StrCat(obj.id, "=", obj.content_hash));
   }
   std::cerr << absl::StrFormat("[server] %zu objects ready in %.1f s\n", run.objects.size(),
                                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   return run;
+}
+
+// Multi-task runs: the mean success EMA of each task's objects.
+nlohmann::json SuccessByTask(const RunObjects& run, const learner::Trainer& trainer, std::mutex& trainer_mu) {
+  std::vector<float> rates;
+  {
+    std::lock_guard<std::mutex> lock(trainer_mu);
+    rates = trainer.ObjectSuccessRates();
+  }
+  std::map<v1::Task, std::pair<double, int>> sums;
+  for (size_t i = 0; i < run.tasks.size() && i < rates.size(); ++i) {
+    sums[run.tasks[i]].first += rates[i];
+    sums[run.tasks[i]].second += 1;
+  }
+  nlohmann::json out = nlohmann::json::object();
+  for (const auto& [t, s] : sums) out[TaskName(t)] = s.first / s.second;
+  return out;
 }
 
 learner::FingerClouds FingerCloudsOf(const assets::RobotModel& robot) {
@@ -226,12 +259,12 @@ int RunEvaluation(const ServerFlags& flags, const RunConfig& cfg, const RunObjec
 
 // The run's sim section on the method's defaults for its task, as the JSON
 // every worker receives (sim::EnvConfig::ToJson, all fields).
-absl::StatusOr<nlohmann::json> ResolveEnvConfig(const RunConfig& cfg) {
+absl::StatusOr<nlohmann::json> ResolveEnvConfig(const RunConfig& cfg, v1::Task task) {
   nlohmann::json sim_json = cfg.sim;
   if (sim_json.contains("task") && !sim_json["task"].is_object()) {
     return absl::InvalidArgumentError("sim.task: must be an object");
   }
-  sim_json["task"]["task"] = cfg.task_name;  // the run's task wins, as in the workers
+  sim_json["task"]["task"] = TaskName(task);  // the run's task wins, as in the workers
   auto env_cfg = sim::EnvConfig::FromJson(sim_json);
   if (!env_cfg.ok()) return absl::InvalidArgumentError(absl::StrCat("sim: ", env_cfg.status().message()));
   return env_cfg->ToJson();
@@ -267,12 +300,18 @@ int RunServer(const ServerFlags& flags) {
     }
     cfg.train_split = flags.eval_split;
     cfg.replicas = flags.eval_replicas;
+    cfg.tasks = {cfg.task};  // a multi-task policy is evaluated one task at a time
   }
   // The environment spec is validated and resolved here: a bad `sim` section
   // fails at start instead of in every worker, and the workers get every
   // field, so all of them run the same physics whatever their build's defaults.
-  auto env_config_json = ResolveEnvConfig(cfg);
-  if (!env_config_json.ok()) return Fail(kExitBadInput, env_config_json.status());
+  std::map<v1::Task, nlohmann::json> env_configs;
+  for (v1::Task t : cfg.tasks) {
+    auto resolved = ResolveEnvConfig(cfg, t);
+    if (!resolved.ok()) return Fail(kExitBadInput, resolved.status());
+    env_configs[t] = std::move(*resolved);
+  }
+  const nlohmann::json* env_config_json = &env_configs.at(cfg.task);
   std::string token;
   if (!flags.token_file.empty()) {
     auto t = rpc::ReadTokenFile(flags.token_file);
@@ -287,6 +326,13 @@ int RunServer(const ServerFlags& flags) {
   if (!lcfg.ok()) {
     return Fail(kExitBadInput, absl::InvalidArgumentError(absl::StrCat("learner: ", lcfg.status().message())));
   }
+  if (cfg.tasks.size() > 1 && (!lcfg->variant.multi_task || lcfg->CpEnabled())) {
+    // One policy over several tasks needs the task id in its state, and the
+    // CP, its buffers and the affordance queries are per task.
+    return Fail(kExitBadInput, absl::InvalidArgumentError(
+                                   "tasks: a run over more than one task needs learner.variant.multi_task=true "
+                                   "and learner.variant.mode=no_cp (multi-task PPO)"));
+  }
   std::error_code ec;
   fs::create_directories(flags.run_dir, ec);
   if (ec) return Fail(kExitBadInput, absl::InvalidArgumentError(absl::StrCat("cannot create run dir '", flags.run_dir, "': ", ec.message())));
@@ -294,6 +340,9 @@ int RunServer(const ServerFlags& flags) {
   std::ofstream(fs::path(flags.run_dir) / (eval_mode ? "eval_config.json" : "config.json")) << cfg.raw.dump(2) << "\n";
   std::ofstream(fs::path(flags.run_dir) / (eval_mode ? "eval_env_config.json" : "env_config.json"))
       << env_config_json->dump(2) << "\n";
+  for (const auto& [t, j] : env_configs) {
+    if (t != cfg.task) std::ofstream(fs::path(flags.run_dir) / ("env_config_" + TaskName(t) + ".json")) << j.dump(2) << "\n";
+  }
 
   // ---- objects and learner
   auto cat = LoadOrGenerateCatalogue(cfg);
@@ -343,6 +392,7 @@ int RunServer(const ServerFlags& flags) {
       s.slot_id = static_cast<int>(i) * cfg.replicas + r;
       s.object_index = static_cast<int>(i);
       s.object_id = obj.id;
+      s.task = run->tasks[i];
       s.asset_hash = obj.content_hash;
       s.target_link = obj.target_link;
       s.seed = cfg.seed * 1000003ull + static_cast<uint64_t>(s.slot_id);
@@ -357,6 +407,9 @@ int RunServer(const ServerFlags& flags) {
   HubOptions hub_opts;
   hub_opts.task = cfg.task;
   hub_opts.env_config_json = env_config_json->dump();
+  for (const auto& [t, j] : env_configs) {
+    if (t != cfg.task) hub_opts.task_env_configs[t] = j.dump();
+  }
   hub_opts.horizon = lcfg->ppo.horizon;
   hub_opts.max_batch_delay = std::chrono::milliseconds(cfg.max_batch_delay_ms);
   hub_opts.worker_timeout = std::chrono::milliseconds(static_cast<int64_t>(cfg.worker_timeout_s * 1000));
@@ -608,6 +661,7 @@ int RunServer(const ServerFlags& flags) {
       nlohmann::json row = row_in;
       row["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
       row["time"] = static_cast<int64_t>(std::time(nullptr));
+      if (cfg.tasks.size() > 1) row["mean_success_by_task"] = SuccessByTask(*run, *trainer, trainer_mu);
       const double success = row.value("mean_success_train", 0.0);
       if (first_success < 0) first_success = success;
       last_success = success;

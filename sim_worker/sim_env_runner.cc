@@ -1,7 +1,9 @@
 #include "sim_worker/sim_env_runner.h"
 
+#include <algorithm>
 #include <map>
 #include <memory>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -52,6 +54,22 @@ absl::StatusOr<Task> TaskOf(v1::Task t) {
   }
 }
 
+// The env spec of `task`: the JSON an assignment sent for it, with the task
+// field set to the task (the assignment's task wins over the JSON's).
+absl::StatusOr<EnvConfig> EnvConfigOf(Task task, const std::string& json, const std::string& field) {
+  nlohmann::json cfg = nlohmann::json::parse(json.empty() ? "{}" : json, nullptr, false);
+  if (cfg.is_discarded() || !cfg.is_object()) {
+    return absl::InvalidArgumentError(absl::StrCat(field, " is not a JSON object"));
+  }
+  if (!cfg.contains("task")) cfg["task"] = nlohmann::json::object();
+  cfg["task"]["task"] = TaskName(task);
+  auto env_cfg = EnvConfig::FromJson(cfg);
+  if (!env_cfg.ok()) return absl::InvalidArgumentError(absl::StrCat(field, ": ", env_cfg.status().message()));
+  return env_cfg;
+}
+
+// Environments of every task an assignment names: one Stepper per task (a
+// Stepper runs one EnvConfig), slots mapped to (group, index in group).
 class SimEnvRunner final : public EnvRunner {
  public:
   explicit SimEnvRunner(int threads) : threads_(threads) {}
@@ -60,75 +78,62 @@ class SimEnvRunner final : public EnvRunner {
 
   absl::Status Configure(const v1::Assignment& a,
                          const std::map<std::string, std::string>& asset_dirs) override {
-    stepper_.reset();
+    groups_.clear();
     slot_to_env_.clear();
-    env_slots_.clear();
     if (a.slots_size() == 0) return absl::OkStatus();
-    auto task = TaskOf(a.task());
-    if (!task.ok()) return task.status();
-    nlohmann::json cfg = nlohmann::json::parse(a.env_config_json().empty() ? "{}" : a.env_config_json(),
-                                               nullptr, false);
-    if (cfg.is_discarded() || !cfg.is_object()) {
-      return absl::InvalidArgumentError("assignment.env_config_json is not a JSON object");
-    }
-    if (!cfg.contains("task")) cfg["task"] = nlohmann::json::object();
-    cfg["task"]["task"] = TaskName(*task);
-    auto env_cfg = EnvConfig::FromJson(cfg);
-    if (!env_cfg.ok()) {
-      return absl::InvalidArgumentError(absl::StrCat("assignment.env_config_json: ", env_cfg.status().message()));
-    }
-    std::vector<std::shared_ptr<const assets::TaskObject>> objects;
-    for (const auto& slot : a.slots()) {
-      const std::string key = slot.asset_hash() + "/" + slot.target_link();
-      auto it = objects_.find(key);
-      if (it == objects_.end()) {
-        auto dir = asset_dirs.find(slot.asset_hash());
-        if (dir == asset_dirs.end()) {
-          return absl::InternalError(absl::StrCat("no local copy of asset ", slot.asset_hash()));
-        }
-        assets::LoaderOptions opts;
-        opts.only_link = slot.target_link();
-        if (slot.scale() > 0) {
-          opts.scale = slot.scale();
-          opts.use_object_json_scale = false;
-        }
-        auto loaded = assets::LoadPartNetObject(dir->second, opts);
-        if (!loaded.ok()) return loaded.status();
-        if (loaded->objects.empty()) {
-          return absl::DataLossError(absl::StrCat("asset ", slot.asset_hash(), " has no target link '",
-                                                  slot.target_link(), "'"));
-        }
-        if (loaded->objects.front().content_hash != slot.asset_hash()) {
-          return absl::DataLossError(absl::StrCat("asset ", slot.asset_hash(), " arrived with content hash ",
-                                                  loaded->objects.front().content_hash));
-        }
-        it = objects_.emplace(key, std::make_shared<const assets::TaskObject>(loaded->objects.front())).first;
-      }
-      objects.push_back(it->second);
-    }
-    StepperOptions so;
-    so.threads = threads_;
-    so.auto_reset = true;
-    auto stepper = Stepper::Create(objects, *env_cfg, a.slots(0).seed(), so);
-    if (!stepper.ok()) return stepper.status();
-    stepper_ = std::move(*stepper);
+    auto configs = TaskConfigs(a);
+    if (!configs.ok()) return configs.status();
+    // Slots in assignment order, grouped by task (groups in first-seen order).
+    std::map<int, int> group_of_task;
+    std::vector<std::vector<int>> members;
     for (int i = 0; i < a.slots_size(); ++i) {
-      slot_to_env_[a.slots(i).slot_id()] = i;
-      env_slots_.push_back(a.slots(i).slot_id());
-      stepper_->env(i).Reset(a.slots(i).seed());
+      const int t = a.slots(i).task() == v1::TASK_UNSPECIFIED ? a.task() : a.slots(i).task();
+      if (!configs->count(t)) {
+        return absl::InvalidArgumentError(absl::StrCat("assignment.slots[", i, "].task ", v1::Task_Name(
+                                                           static_cast<v1::Task>(t)), " has no env config"));
+      }
+      auto [it, fresh] = group_of_task.emplace(t, static_cast<int>(members.size()));
+      if (fresh) members.emplace_back();
+      members[it->second].push_back(i);
     }
+    // Built apart and swapped in, so a failed assignment leaves no half-built group.
+    std::vector<Group> groups(members.size());
+    std::map<int, std::pair<int, int>> slot_to_env;
+    for (auto& [t, g] : group_of_task) {
+      std::vector<std::shared_ptr<const assets::TaskObject>> objects;
+      for (int i : members[g]) {
+        auto obj = ObjectOf(a.slots(i), asset_dirs);
+        if (!obj.ok()) return obj.status();
+        objects.push_back(*obj);
+      }
+      StepperOptions so;
+      so.threads = threads_;
+      so.auto_reset = true;
+      auto stepper = Stepper::Create(objects, configs->at(t), a.slots(members[g][0]).seed(), so);
+      if (!stepper.ok()) return stepper.status();
+      groups[g].stepper = std::move(*stepper);
+      for (size_t k = 0; k < members[g].size(); ++k) {
+        const v1::EnvironmentSlot& slot = a.slots(members[g][k]);
+        slot_to_env[slot.slot_id()] = {g, static_cast<int>(k)};
+        groups[g].slot_ids.push_back(slot.slot_id());
+        groups[g].stepper->env(static_cast<int>(k)).Reset(slot.seed());
+      }
+    }
+    groups_ = std::move(groups);
+    slot_to_env_ = std::move(slot_to_env);
     return absl::OkStatus();
   }
 
   absl::Status ResetAll(std::vector<v1::EnvStep>* reports) override {
     reports->clear();
-    if (!stepper_) return absl::OkStatus();
-    for (int i = 0; i < stepper_->size(); ++i) {
-      v1::EnvStep e;
-      e.set_slot_id(env_slots_[i]);
-      e.set_episode_step(0);
-      ToWire(stepper_->env(i).observation(), e.mutable_obs());
-      reports->push_back(std::move(e));
+    for (Group& g : groups_) {
+      for (int i = 0; i < g.stepper->size(); ++i) {
+        v1::EnvStep e;
+        e.set_slot_id(g.slot_ids[i]);
+        e.set_episode_step(0);
+        ToWire(g.stepper->env(i).observation(), e.mutable_obs());
+        reports->push_back(std::move(e));
+      }
     }
     return absl::OkStatus();
   }
@@ -136,50 +141,30 @@ class SimEnvRunner final : public EnvRunner {
   absl::Status Step(const std::vector<int>& slot_ids, const std::vector<float>& actions,
                     const std::vector<int>& reset_ids, std::vector<v1::EnvStep>* reports) override {
     reports->clear();
-    if (!stepper_) return absl::FailedPreconditionError("no environments are configured");
-    const int dim = stepper_->action_dim();
-    std::vector<int> envs;
-    std::vector<double> act;
+    if (groups_.empty()) return absl::FailedPreconditionError("no environments are configured");
+    // Per group: the envs to step, their actions and their position in the request.
+    std::vector<std::vector<int>> envs(groups_.size()), order(groups_.size());
+    std::vector<std::vector<double>> act(groups_.size());
     for (size_t k = 0; k < slot_ids.size(); ++k) {
       auto it = slot_to_env_.find(slot_ids[k]);
       if (it == slot_to_env_.end()) {
         return absl::InvalidArgumentError(absl::StrCat("server sent an action for unknown slot ", slot_ids[k]));
       }
-      envs.push_back(it->second);
-      for (int d = 0; d < dim; ++d) act.push_back(actions[k * kJointActionDim + d]);
+      const auto [g, i] = it->second;
+      envs[g].push_back(i);
+      order[g].push_back(static_cast<int>(k));
+      for (int d = 0; d < kJointActionDim; ++d) act[g].push_back(actions[k * kJointActionDim + d]);
     }
-    std::vector<StepResult> results;
-    if (!envs.empty()) {
-      if (auto st = stepper_->StepSome(envs, act, &results); !st.ok()) return st;
-    }
-    for (size_t k = 0; k < envs.size(); ++k) {
-      const StepResult& r = results[k];
-      v1::EnvStep e;
-      e.set_slot_id(slot_ids[k]);
-      e.set_has_outcome(true);
-      e.set_reward(static_cast<float>(r.reward));
-      e.set_success(r.success);
-      e.set_done(r.done);
-      e.set_timeout(r.timeout);
-      if (r.done) {
-        ToWire(r.obs, e.mutable_terminal());
-        ToWire(r.next_episode ? *r.next_episode : stepper_->env(envs[k]).observation(), e.mutable_obs());
-        e.set_episode_step(0);
-      } else {
-        ToWire(r.obs, e.mutable_obs());
-        e.set_episode_step(r.step);
+    std::vector<v1::EnvStep> stepped(slot_ids.size());
+    for (size_t g = 0; g < groups_.size(); ++g) {
+      if (envs[g].empty()) continue;
+      std::vector<StepResult> results;
+      if (auto st = groups_[g].stepper->StepSome(envs[g], act[g], &results); !st.ok()) return st;
+      for (size_t j = 0; j < envs[g].size(); ++j) {
+        stepped[order[g][j]] = ToReport(slot_ids[order[g][j]], results[j], groups_[g].stepper->env(envs[g][j]));
       }
-      if (!r.contacts.empty()) {
-        const size_t n = std::min<size_t>(r.contacts.size(), 64);
-        auto* c = e.mutable_contacts_in_part();
-        c->add_shape(static_cast<int64_t>(n));
-        c->add_shape(3);
-        for (size_t j = 0; j < n; ++j) {
-          for (int d = 0; d < 3; ++d) c->add_values(static_cast<float>(r.contacts[j].point_in_part[d]));
-        }
-      }
-      reports->push_back(std::move(e));
     }
+    for (auto& e : stepped) reports->push_back(std::move(e));
     for (int sid : reset_ids) {
       auto it = slot_to_env_.find(sid);
       if (it == slot_to_env_.end()) {
@@ -187,18 +172,97 @@ class SimEnvRunner final : public EnvRunner {
       }
       v1::EnvStep e;
       e.set_slot_id(sid);
-      ToWire(stepper_->env(it->second).Reset(), e.mutable_obs());
+      ToWire(groups_[it->second.first].stepper->env(it->second.second).Reset(), e.mutable_obs());
       reports->push_back(std::move(e));
     }
     return absl::OkStatus();
   }
 
  private:
+  struct Group {
+    std::unique_ptr<Stepper> stepper;
+    std::vector<int> slot_ids;  // slot of env i
+  };
+
+  // The env spec of every task of the assignment, by v1::Task value.
+  static absl::StatusOr<std::map<int, EnvConfig>> TaskConfigs(const v1::Assignment& a) {
+    std::map<int, EnvConfig> out;
+    auto task = TaskOf(a.task());
+    if (!task.ok()) return task.status();
+    auto main = EnvConfigOf(*task, a.env_config_json(), "assignment.env_config_json");
+    if (!main.ok()) return main.status();
+    out.emplace(a.task(), *main);
+    for (int i = 0; i < a.task_env_configs_size(); ++i) {
+      const v1::TaskEnvConfig& tc = a.task_env_configs(i);
+      const std::string field = absl::StrCat("assignment.task_env_configs[", i, "]");
+      auto t = TaskOf(tc.task());
+      if (!t.ok()) return absl::InvalidArgumentError(absl::StrCat(field, ".task: ", t.status().message()));
+      if (out.count(tc.task())) return absl::InvalidArgumentError(absl::StrCat(field, ".task is given twice"));
+      auto c = EnvConfigOf(*t, tc.env_config_json(), field + ".env_config_json");
+      if (!c.ok()) return c.status();
+      out.emplace(tc.task(), *c);
+    }
+    return out;
+  }
+
+  absl::StatusOr<std::shared_ptr<const assets::TaskObject>> ObjectOf(
+      const v1::EnvironmentSlot& slot, const std::map<std::string, std::string>& asset_dirs) {
+    const std::string key = slot.asset_hash() + "/" + slot.target_link();
+    auto it = objects_.find(key);
+    if (it != objects_.end()) return it->second;
+    auto dir = asset_dirs.find(slot.asset_hash());
+    if (dir == asset_dirs.end()) return absl::InternalError(absl::StrCat("no local copy of asset ", slot.asset_hash()));
+    assets::LoaderOptions opts;
+    opts.only_link = slot.target_link();
+    if (slot.scale() > 0) {
+      opts.scale = slot.scale();
+      opts.use_object_json_scale = false;
+    }
+    auto loaded = assets::LoadPartNetObject(dir->second, opts);
+    if (!loaded.ok()) return loaded.status();
+    if (loaded->objects.empty()) {
+      return absl::DataLossError(absl::StrCat("asset ", slot.asset_hash(), " has no target link '",
+                                              slot.target_link(), "'"));
+    }
+    if (loaded->objects.front().content_hash != slot.asset_hash()) {
+      return absl::DataLossError(absl::StrCat("asset ", slot.asset_hash(), " arrived with content hash ",
+                                              loaded->objects.front().content_hash));
+    }
+    return objects_.emplace(key, std::make_shared<const assets::TaskObject>(loaded->objects.front())).first->second;
+  }
+
+  static v1::EnvStep ToReport(int slot_id, const StepResult& r, const Env& env) {
+    v1::EnvStep e;
+    e.set_slot_id(slot_id);
+    e.set_has_outcome(true);
+    e.set_reward(static_cast<float>(r.reward));
+    e.set_success(r.success);
+    e.set_done(r.done);
+    e.set_timeout(r.timeout);
+    if (r.done) {
+      ToWire(r.obs, e.mutable_terminal());
+      ToWire(r.next_episode ? *r.next_episode : env.observation(), e.mutable_obs());
+      e.set_episode_step(0);
+    } else {
+      ToWire(r.obs, e.mutable_obs());
+      e.set_episode_step(r.step);
+    }
+    if (!r.contacts.empty()) {
+      const size_t n = std::min<size_t>(r.contacts.size(), 64);
+      auto* c = e.mutable_contacts_in_part();
+      c->add_shape(static_cast<int64_t>(n));
+      c->add_shape(3);
+      for (size_t j = 0; j < n; ++j) {
+        for (int d = 0; d < 3; ++d) c->add_values(static_cast<float>(r.contacts[j].point_in_part[d]));
+      }
+    }
+    return e;
+  }
+
   int threads_;
-  std::unique_ptr<Stepper> stepper_;
+  std::vector<Group> groups_;
   std::map<std::string, std::shared_ptr<const assets::TaskObject>> objects_;  // by hash/link
-  std::map<int, int> slot_to_env_;
-  std::vector<int> env_slots_;
+  std::map<int, std::pair<int, int>> slot_to_env_;                            // slot -> (group, env)
 };
 
 }  // namespace

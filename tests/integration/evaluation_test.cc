@@ -189,5 +189,55 @@ TEST_F(Evaluation, TinyExperimentProducesTablesAndFigures) {
   EXPECT_EQ(ReadFile(out + "/tables.md"), md);
 }
 
+// Multi-task PPO: one training over two tasks (a door and a drawer task, so
+// workers run two env specs side by side), evaluated on each task's objects.
+TEST_F(Evaluation, MultiTaskExperimentTrainsOnePolicyForEveryTask) {
+  const std::string dir = fs::temp_directory_path() / ("e2eaff-mt-" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  nlohmann::json base = EvalConfig(catalogue_);
+  base["server"]["max_iterations"] = 2;
+  std::ofstream(dir + "/base.json") << base.dump(2);
+  const nlohmann::json preset = {
+      {"base_config", "base.json"},
+      {"workers", 1},
+      {"eval", {{"rounds", 1}, {"replicas", 1}, {"workers", 1}}},
+      {"methods",
+       {{"multi_task", {"learner.variant.mode=no_cp", "learner.variant.multi_task=true", "catalogue.split=train+test",
+                        "tasks=close_door,push_drawer", "catalogue.max_objects=1", "replicas=1"}}}}};
+  std::ofstream(dir + "/preset.json") << preset.dump(2);
+  const std::string out = dir + "/out";
+  ASSERT_EQ(RunCommand(BinaryPath("cli/e2eaffctl") + " experiment run --preset " + dir +
+                       "/preset.json --method multi_task --task close_door,push_drawer --no-figures --out " + out +
+                       " > " + dir + "/stdout.txt 2> " + dir + "/stderr.txt"),
+            0)
+      << ReadFile(dir + "/stderr.txt");
+  const std::string train = out + "/multi_task/all_tasks/train";
+  // 2 tasks x (1 train + 1 test object): one environment each, both tasks' rates logged.
+  std::ifstream metrics(train + "/metrics.jsonl");
+  std::string line, last;
+  while (std::getline(metrics, line)) if (!line.empty()) last = line;
+  const nlohmann::json row = nlohmann::json::parse(last, nullptr, false);
+  ASSERT_TRUE(row.contains("mean_success_by_task")) << last;
+  EXPECT_EQ(row["mean_success_by_task"].size(), 2u) << last;
+  EXPECT_TRUE(row["mean_success_by_task"].contains("close_door")) << last;
+  EXPECT_TRUE(fs::exists(train + "/env_config_close_door.json"));
+  std::string checkpoint;
+  for (const std::string task : {"close_door", "push_drawer"}) {
+    const nlohmann::json r = ReadJson(out + "/multi_task/" + task + "/result.json");
+    ASSERT_FALSE(r.is_discarded()) << task << ReadFile(dir + "/stderr.txt");
+    EXPECT_EQ(r["iterations"], 2) << task;
+    if (checkpoint.empty()) checkpoint = r["checkpoint"];
+    EXPECT_EQ(r["checkpoint"], checkpoint) << "one policy for both tasks";
+    for (const std::string split : {"train", "test"}) {
+      // Evaluated on this task's family: base.json's max_objects (2) per split.
+      ASSERT_EQ(r[split]["objects"].size(), 2u) << task << " " << split;
+      for (const auto& o : r[split]["objects"]) {
+        const std::string id = o["object_id"];
+        EXPECT_EQ(id.find("drawer") != std::string::npos, task == "push_drawer") << task << " " << id;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace e2eaff::testing

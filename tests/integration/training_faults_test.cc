@@ -168,5 +168,30 @@ TEST_F(TrainingFaults, BadSimSectionFailsAtStartNamingTheField) {
   EXPECT_NE(h.server_log().find("sim: env.physics.substeps"), std::string::npos) << h.server_log();
 }
 
+// A run over several tasks must be multi-task PPO; a bad task list names
+// the field. Both fail at start with the bad-input exit code.
+TEST_F(TrainingFaults, BadTaskListsFailAtStartNamingTheField) {
+  struct Case {
+    const char* name;
+    nlohmann::json tasks;
+    bool multi_task;
+    const char* message;
+  };
+  for (const Case& c : {Case{"tasks_not_multi", "all", false, "learner.variant.multi_task=true"},
+                        Case{"tasks_unknown", nlohmann::json::array({"push_drawer", "wipe_table"}), true,
+                             "tasks: unknown task 'wipe_table'"},
+                        Case{"tasks_twice", "push_drawer,push_drawer", true, "tasks: 'push_drawer' is named twice"}}) {
+    ServerHarness h(c.name);
+    auto cfg = TinyRunConfig(catalogue_);
+    cfg["tasks"] = c.tasks;
+    cfg["learner"]["variant"] = {{"mode", "no_cp"}, {"multi_task", c.multi_task}};
+    ASSERT_TRUE(h.StartServer(cfg, {"--spawn-workers", "1"}));
+    const int status = h.server().Wait(seconds(60));
+    ASSERT_NE(status, -1) << c.name << ": server kept running\n" << h.server_log();
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << c.name << "\n" << h.server_log();
+    EXPECT_NE(h.server_log().find(c.message), std::string::npos) << c.name << "\n" << h.server_log();
+  }
+}
+
 }  // namespace
 }  // namespace e2eaff::testing
