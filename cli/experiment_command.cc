@@ -243,8 +243,7 @@ int RunExperiment(const RunFlags& f) {
       const fs::path dir = fs::path(f.out) / m / t;
       if (fs::exists(dir / "result.json") && !f.force) {
         std::cerr << "[experiment] " << m << " / " << t << ": " << (dir / "result.json").string()
-                  << " exists (--force to redo)
-";
+                  << " exists (--force to redo)\n";
         continue;
       }
       // A method whose overrides name `tasks=` trains one policy on those

@@ -288,6 +288,9 @@ int RunServer(const ServerFlags& flags) {
   RunConfig cfg = std::move(*cfg_or);
   if (!flags.listen.empty()) cfg.listen = flags.listen;
   const bool eval_mode = !flags.evaluate_checkpoint.empty() || !flags.evaluate_policy.empty();
+  // The learner's per-task defaults come from one task; a multi-task run
+  // takes its first, so evaluating any of its tasks rebuilds the same learner.
+  const std::string learner_task = cfg.tasks.size() > 1 ? TaskName(cfg.tasks.front()) : cfg.task_name;
   if (eval_mode) {
     if (!flags.evaluate_checkpoint.empty() && !flags.evaluate_policy.empty()) {
       return Fail(kExitBadInput, absl::InvalidArgumentError("--evaluate and --evaluate-policy exclude each other"));
@@ -319,7 +322,7 @@ int RunServer(const ServerFlags& flags) {
     token = *t;
   }
   nlohmann::json learner_json = cfg.learner;
-  learner_json["task"] = cfg.task_name;
+  learner_json["task"] = learner_task;
   if (!learner_json.contains("seed")) learner_json["seed"] = cfg.seed;
   if (!learner_json.contains("threads")) learner_json["threads"] = cfg.learner_threads;
   auto lcfg = learner::LearnerConfig::FromJson(learner_json);

@@ -80,6 +80,7 @@ class SimEnvRunner final : public EnvRunner {
                          const std::map<std::string, std::string>& asset_dirs) override {
     groups_.clear();
     slot_to_env_.clear();
+    slot_order_.clear();
     if (a.slots_size() == 0) return absl::OkStatus();
     auto configs = TaskConfigs(a);
     if (!configs.ok()) return configs.status();
@@ -115,25 +116,24 @@ class SimEnvRunner final : public EnvRunner {
       for (size_t k = 0; k < members[g].size(); ++k) {
         const v1::EnvironmentSlot& slot = a.slots(members[g][k]);
         slot_to_env[slot.slot_id()] = {g, static_cast<int>(k)};
-        groups[g].slot_ids.push_back(slot.slot_id());
         groups[g].stepper->env(static_cast<int>(k)).Reset(slot.seed());
       }
     }
     groups_ = std::move(groups);
     slot_to_env_ = std::move(slot_to_env);
+    for (const auto& slot : a.slots()) slot_order_.push_back(slot.slot_id());
     return absl::OkStatus();
   }
 
   absl::Status ResetAll(std::vector<v1::EnvStep>* reports) override {
     reports->clear();
-    for (Group& g : groups_) {
-      for (int i = 0; i < g.stepper->size(); ++i) {
-        v1::EnvStep e;
-        e.set_slot_id(g.slot_ids[i]);
-        e.set_episode_step(0);
-        ToWire(g.stepper->env(i).observation(), e.mutable_obs());
-        reports->push_back(std::move(e));
-      }
+    for (int sid : slot_order_) {
+      const auto [g, i] = slot_to_env_.at(sid);
+      v1::EnvStep e;
+      e.set_slot_id(sid);
+      e.set_episode_step(0);
+      ToWire(groups_[g].stepper->env(i).observation(), e.mutable_obs());
+      reports->push_back(std::move(e));
     }
     return absl::OkStatus();
   }
@@ -153,7 +153,9 @@ class SimEnvRunner final : public EnvRunner {
       const auto [g, i] = it->second;
       envs[g].push_back(i);
       order[g].push_back(static_cast<int>(k));
-      for (int d = 0; d < kJointActionDim; ++d) act[g].push_back(actions[k * kJointActionDim + d]);
+      // The wire carries kJointActionDim floats per slot; a mode may use fewer.
+      const int dim = groups_[g].stepper->action_dim();
+      for (int d = 0; d < dim; ++d) act[g].push_back(actions[k * kJointActionDim + d]);
     }
     std::vector<v1::EnvStep> stepped(slot_ids.size());
     for (size_t g = 0; g < groups_.size(); ++g) {
@@ -181,7 +183,6 @@ class SimEnvRunner final : public EnvRunner {
  private:
   struct Group {
     std::unique_ptr<Stepper> stepper;
-    std::vector<int> slot_ids;  // slot of env i
   };
 
   // The env spec of every task of the assignment, by v1::Task value.
@@ -263,6 +264,7 @@ class SimEnvRunner final : public EnvRunner {
   std::vector<Group> groups_;
   std::map<std::string, std::shared_ptr<const assets::TaskObject>> objects_;  // by hash/link
   std::map<int, std::pair<int, int>> slot_to_env_;                            // slot -> (group, env)
+  std::vector<int> slot_order_;                                               // slots in assignment order
 };
 
 }  // namespace

@@ -1,7 +1,7 @@
 // Tests of the simulator with real physics: scripted controllers on built-in
 // and generated cabinets of every subcategory, pass-through, joint limits,
 // rewards against hand computation, determinism, reset, stepper, configs,
-// collision primitives, the robot model.
+// collision primitives, the robot model, the worker's env runner.
 #include <cstdlib>
 #include <cmath>
 #include <filesystem>
@@ -17,6 +17,7 @@
 #include "sim_worker/collision.h"
 #include "sim_worker/controllers.h"
 #include "sim_worker/episode.h"
+#include "sim_worker/sim_env_runner.h"
 #include "sim_worker/stepper.h"
 
 namespace e2eaff::sim {
@@ -651,6 +652,62 @@ TEST(Episode, WritesJsonWithPosesPerStep) {
   EXPECT_EQ((*j)["steps"].size(), 193u);
   EXPECT_EQ((*j)["steps"][5]["links"].size(), env->robot().links.size());
   EXPECT_EQ((*j)["steps"][5]["part"].size(), 7u);
+}
+
+// The worker's env runner on a multi-task assignment: each slot runs its own
+// task's env spec (open door starts closed, push drawer 0.2 m open) in the
+// control mode of that spec, reports come in assignment order, and a slot
+// naming a task without a spec fails the whole assignment, naming the slot.
+TEST(EnvRunner, MultiTaskAssignmentRunsEachSlotsTask) {
+  auto door = Generated(Subcategory::kOneDoorLeft, 1);
+  auto drawer = Generated(Subcategory::kDrawerNoDoor, 1);
+  ASSERT_TRUE(door && drawer);
+  const std::map<std::string, std::string> dirs = {{door->content_hash, door->asset_dir},
+                                                   {drawer->content_hash, drawer->asset_dir}};
+  v1::Assignment a;
+  a.set_assignment_version(1);
+  a.set_task(v1::TASK_OPEN_DOOR);
+  a.set_env_config_json(R"({"control": {"mode": "joint"}})");
+  auto* tc = a.add_task_env_configs();
+  tc->set_task(v1::TASK_PUSH_DRAWER);
+  tc->set_env_config_json(R"({"control": {"mode": "end_effector"}})");
+  auto add_slot = [&](int id, const assets::TaskObject& obj, v1::Task task) {
+    auto* s = a.add_slots();
+    s->set_slot_id(id);
+    s->set_object_id(obj.id);
+    s->set_asset_hash(obj.content_hash);
+    s->set_target_link(obj.target_link);
+    s->set_seed(100 + id);
+    s->set_task(task);
+  };
+  add_slot(7, *door, v1::TASK_UNSPECIFIED);
+  add_slot(3, *drawer, v1::TASK_PUSH_DRAWER);
+  add_slot(5, *door, v1::TASK_OPEN_DOOR);
+  auto runner = MakeSimEnvRunner(1);
+  ASSERT_TRUE(runner->Configure(a, dirs).ok());
+  std::vector<v1::EnvStep> reports;
+  ASSERT_TRUE(runner->ResetAll(&reports).ok());
+  ASSERT_EQ(reports.size(), 3u);
+  EXPECT_EQ(reports[0].slot_id(), 7);
+  EXPECT_EQ(reports[1].slot_id(), 3);
+  EXPECT_EQ(reports[2].slot_id(), 5);
+  EXPECT_NEAR(reports[0].obs().joint_q(), 0.0, 0.02);
+  EXPECT_NEAR(reports[1].obs().joint_q(), 0.2, 0.02);
+  EXPECT_NEAR(reports[2].obs().joint_q(), 0.0, 0.02);
+  // Full-size actions for all three (the drawer's end-effector mode reads fewer).
+  std::vector<float> actions(3 * kJointActionDim, 0.0f);
+  ASSERT_TRUE(runner->Step({3, 5, 7}, actions, {}, &reports).ok());
+  ASSERT_EQ(reports.size(), 3u);
+  EXPECT_EQ(reports[0].slot_id(), 3);
+  EXPECT_EQ(reports[1].slot_id(), 5);
+  EXPECT_EQ(reports[2].slot_id(), 7);
+  for (const auto& r : reports) EXPECT_TRUE(r.has_outcome());
+
+  a.mutable_slots(1)->set_task(v1::TASK_PULL_DRAWER);
+  const absl::Status bad = runner->Configure(a, dirs);
+  EXPECT_FALSE(bad.ok());
+  EXPECT_NE(bad.message().find("slots[1].task"), std::string::npos) << bad;
+  EXPECT_FALSE(runner->Step({3}, std::vector<float>(kJointActionDim, 0.0f), {}, &reports).ok());
 }
 
 }  // namespace
