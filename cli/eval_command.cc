@@ -64,22 +64,28 @@ int RunEval(const EvalFlags& f) {
       return kExitUsage;
     }
     const std::string cfg_task = cfg.value("task", std::string("push_drawer"));
-    if (!f.task.empty() && f.task != cfg_task) {
+    // A multi-task run ("tasks" in its config) is evaluated on the task
+    // --task picks (the server checks it is one of them); a single-task
+    // run only on its own task.
+    const bool multi_task = cfg.contains("tasks");
+    if (!f.task.empty() && f.task != cfg_task && !multi_task) {
       std::cerr << "e2eaffctl eval: --task " << f.task << " but " << o.config << " trained " << cfg_task << "\n";
       return kExitUsage;
     }
+    const std::string eval_task = f.task.empty() ? cfg_task : f.task;
     o.split = f.split;
     o.rounds = f.rounds;
     o.replicas = f.replicas;
     o.workers = f.workers;
     o.seed = f.seed;
     o.overrides = f.overrides;
+    if (multi_task) o.overrides.insert(o.overrides.begin(), "task=" + eval_task);
     o.timeout_s = f.timeout_s;
     o.run_dir = f.run_dir.empty() ? (fs::temp_directory_path() / absl::StrCat("e2eaff-eval-", getpid())).string()
                                   : f.run_dir;
     std::cerr << "[eval] " << (f.checkpoint.empty() ? "policy:" + f.policy : f.checkpoint) << " on the " << f.split
               << " split: " << f.rounds << " rounds x " << f.replicas << " replicas, " << f.workers
-              << " local workers (server log " << o.run_dir << "/server.log)\n";
+              << " local workers, task " << eval_task << " (server log " << o.run_dir << "/server.log)\n";
     result = RunLocalEvaluation(o);
   }
   if (!result.ok()) {
@@ -110,7 +116,7 @@ void RegisterEvalCommand(CLI::App& app, Action* action) {
   CLI::App* cmd = app.add_subcommand("eval", "evaluate a checkpoint: per-object success, AR and MP (method.md §10)");
   cmd->add_option("--checkpoint", f.checkpoint, "checkpoint file (ckpt-N.e2ck of a training run)");
   cmd->add_option("--policy", f.policy, "a scripted policy instead of a checkpoint: zero");
-  cmd->add_option("--task", f.task, "expected task (checked against the run configuration)");
+  cmd->add_option("--task", f.task, "expected task (checked against the run configuration); of a multi-task run: the task to evaluate");
   cmd->add_option("--split", f.split, "train or test")->check(CLI::IsMember({"train", "test"}))->capture_default_str();
   cmd->add_option("--rounds", f.rounds, "rounds of full resets")->check(CLI::Range(1, 1000))->capture_default_str();
   cmd->add_option("--replicas", f.replicas, "replicas per object")->check(CLI::Range(1, 1024))->capture_default_str();

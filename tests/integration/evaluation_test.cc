@@ -237,6 +237,17 @@ TEST_F(Evaluation, MultiTaskExperimentTrainsOnePolicyForEveryTask) {
       }
     }
   }
+  // `e2eaffctl eval --task` picks one of the run's tasks, and only one of them.
+  const std::string eval = BinaryPath("cli/e2eaffctl") + " eval --checkpoint " + checkpoint +
+                           " --split test --rounds 1 --replicas 1 --workers 1 --set catalogue.max_objects=1";
+  ASSERT_EQ(RunCommand(eval + " --task close_door --out " + dir + "/door.json > /dev/null 2> " + dir + "/e1.txt"), 0)
+      << ReadFile(dir + "/e1.txt");
+  const nlohmann::json door = ReadJson(dir + "/door.json");
+  ASSERT_EQ(door["objects"].size(), 1u) << door;
+  EXPECT_EQ(door["task"], "close_door");
+  EXPECT_EQ(door["objects"][0]["object_id"].get<std::string>().find("drawer"), std::string::npos) << door;
+  EXPECT_NE(RunCommand(eval + " --task pull_drawer > /dev/null 2> " + dir + "/e2.txt"), 0);
+  EXPECT_NE(ReadFile(dir + "/e2.txt").find("is not one of tasks"), std::string::npos) << ReadFile(dir + "/e2.txt");
 }
 
 }  // namespace
