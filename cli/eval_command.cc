@@ -78,8 +78,19 @@ int RunEval(const EvalFlags& f) {
     o.replicas = f.replicas;
     o.workers = f.workers;
     o.seed = f.seed;
-    o.overrides = f.overrides;
+    auto recorded = RecordedSimOverride(o.config, eval_task, cfg_task);
+    if (!recorded.ok()) {
+      std::cerr << "e2eaffctl eval: " << recorded.status().message() << "\n";
+      return kExitUsage;
+    }
+    if (recorded->empty()) {
+      std::cerr << "[eval] the run recorded no environment spec beside " << o.config
+                << ": its sim section is resolved with this build's defaults\n";
+    } else {
+      o.overrides.push_back(*recorded);  // the training's physics; --set sim.* still applies after it
+    }
     if (multi_task) o.overrides.insert(o.overrides.begin(), "task=" + eval_task);
+    o.overrides.insert(o.overrides.end(), f.overrides.begin(), f.overrides.end());
     o.timeout_s = f.timeout_s;
     o.run_dir = f.run_dir.empty() ? (fs::temp_directory_path() / absl::StrCat("e2eaff-eval-", getpid())).string()
                                   : f.run_dir;

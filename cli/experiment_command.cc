@@ -161,11 +161,16 @@ bool IsMultiTaskMethod(const std::vector<std::string>& sets) {
   return std::any_of(sets.begin(), sets.end(), [](const std::string& s) { return s.rfind("tasks=", 0) == 0; });
 }
 
+nlohmann::json ReadJsonObject(const std::string& path) {
+  std::ifstream in(path);
+  nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  return j.is_object() ? j : nlohmann::json::object();
+}
+
 // catalogue.max_objects of a base config (0 = all, also when unreadable).
 int BaseMaxObjects(const std::string& config_path) {
-  std::ifstream in(config_path);
-  nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
-  if (j.is_discarded() || !j.contains("catalogue") || !j["catalogue"].is_object()) return 0;
+  const nlohmann::json j = ReadJsonObject(config_path);
+  if (!j.contains("catalogue") || !j["catalogue"].is_object()) return 0;
   const nlohmann::json& v = j["catalogue"].value("max_objects", nlohmann::json(0));
   return v.is_number_integer() ? v.get<int>() : 0;
 }
@@ -283,10 +288,13 @@ int RunExperiment(const RunFlags& f) {
       result["eval_replicas"] = preset->eval_replicas;
       // A multi-task policy is evaluated on this task's objects, as many per
       // split as the base config's single-task runs use.
-      std::vector<std::string> eval_sets = preset->eval_set;
-      if (multi) {
-        eval_sets.insert(eval_sets.begin(), {"task=" + t, absl::StrCat("catalogue.max_objects=", BaseMaxObjects(base))});
-      }
+      std::vector<std::string> eval_sets;
+      if (multi) eval_sets = {"task=" + t, absl::StrCat("catalogue.max_objects=", BaseMaxObjects(base))};
+      const nlohmann::json run_cfg = ReadJsonObject((train_dir / "config.json").string());
+      auto recorded = RecordedSimOverride((train_dir / "config.json").string(), t,
+                                          run_cfg.value("task", std::string("push_drawer")));
+      if (recorded.ok() && !recorded->empty()) eval_sets.push_back(*recorded);
+      eval_sets.insert(eval_sets.end(), preset->eval_set.begin(), preset->eval_set.end());
       bool ok = true;
       for (const std::string split : {"train", "test"}) {
         LocalEvalOptions eo;

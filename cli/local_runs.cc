@@ -15,6 +15,7 @@
 #include <thread>
 
 #include <grpcpp/grpcpp.h>
+#include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "e2eaff/v1/admin.grpc.pb.h"
@@ -196,6 +197,19 @@ absl::StatusOr<server::EvalResult> EvaluateRemote(const RemoteOptions& remote, c
   r.replicas = replicas;
   r.checkpoint = checkpoint;
   return r;
+}
+
+absl::StatusOr<std::string> RecordedSimOverride(const std::string& config_path, const std::string& task,
+                                                const std::string& run_task) {
+  const fs::path file = fs::path(config_path).parent_path() /
+                        (task == run_task ? std::string("env_config.json") : "env_config_" + task + ".json");
+  if (!fs::exists(file)) return std::string();
+  std::ifstream in(file);
+  nlohmann::json spec = nlohmann::json::parse(in, nullptr, false);
+  if (spec.is_discarded() || !spec.is_object()) {
+    return absl::InvalidArgumentError(absl::StrCat(file.string(), ": not a JSON object (the run's recorded environment spec)"));
+  }
+  return "sim=" + spec.dump();
 }
 
 absl::StatusOr<server::EvalResult> RunLocalEvaluation(const LocalEvalOptions& o) {

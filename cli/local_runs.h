@@ -21,6 +21,15 @@ namespace e2eaff::cli {
 // the build tree (build/cli/e2eaffctl -> build/<folder>/<name>).
 std::string SiblingBinary(const std::string& folder, const std::string& name);
 
+// The environment spec a training run recorded for `task`
+// (<config dir>/env_config.json for the run's task `run_task`, else
+// env_config_<task>.json) as a "sim=<json>" server override, so an evaluation
+// runs the physics the policy was trained in even under a build with other
+// defaults. Empty when the run recorded none (older runs); an error when the
+// file is there but unreadable.
+absl::StatusOr<std::string> RecordedSimOverride(const std::string& config_path, const std::string& task,
+                                                const std::string& run_task);
+
 struct LocalEvalOptions {
   std::string server_binary;     // default: SiblingBinary("server", "e2eaff-server")
   std::string config;            // run configuration (the training run's config.json)

@@ -240,8 +240,17 @@ TEST_F(Evaluation, MultiTaskExperimentTrainsOnePolicyForEveryTask) {
   // `e2eaffctl eval --task` picks one of the run's tasks, and only one of them.
   const std::string eval = BinaryPath("cli/e2eaffctl") + " eval --checkpoint " + checkpoint +
                            " --split test --rounds 1 --replicas 1 --workers 1 --set catalogue.max_objects=1";
-  ASSERT_EQ(RunCommand(eval + " --task close_door --out " + dir + "/door.json > /dev/null 2> " + dir + "/e1.txt"), 0)
+  // The evaluation runs the environment spec the training recorded for that
+  // task (edited here, so it differs from this build's defaults).
+  nlohmann::json spec = ReadJson(train + "/env_config_close_door.json");
+  ASSERT_TRUE(spec.is_object());
+  spec["physics"]["substeps"] = 11;
+  std::ofstream(train + "/env_config_close_door.json") << spec.dump(2);
+  ASSERT_EQ(RunCommand(eval + " --task close_door --out " + dir + "/door.json --run-dir " + dir +
+                       "/door_eval > /dev/null 2> " + dir + "/e1.txt"),
+            0)
       << ReadFile(dir + "/e1.txt");
+  EXPECT_EQ(ReadJson(dir + "/door_eval/eval_env_config.json")["physics"]["substeps"], 11);
   const nlohmann::json door = ReadJson(dir + "/door.json");
   ASSERT_EQ(door["objects"].size(), 1u) << door;
   EXPECT_EQ(door["task"], "close_door");
