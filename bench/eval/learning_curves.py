@@ -7,7 +7,9 @@ For every METHOD/TASK/train/metrics.jsonl under EXPERIMENT_DIR: the
 training-object success EMA (final step of each episode, stochastic actions)
 every N iterations, the first iteration and env-step count at which it
 reached 0.1 and 0.25, its maximum, and the share of episodes that succeeded
-at the final step / at some step over the last 10 % of iterations.
+at the final step / at some step over the last 10 % of iterations. A
+multi-task run (METHOD/all_tasks) gets a row per task from its
+mean_success_by_task besides its overall row.
 """
 import argparse
 import os
@@ -54,7 +56,15 @@ def main():
         "max EMA", "EMA ≥ 0.1 at it (steps)", "≥ 0.25 at", "last 10 %: final / any step (episodes)"]
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
+    # A multi-task run also gets one row per task from mean_success_by_task
+    # (its episode shares are over all tasks, so those rows leave them out).
+    expanded = []
     for method, task, rows in runs:
+        expanded.append((method, task, rows, True))
+        for t in (rows[-1].get("mean_success_by_task", {}) if rows else {}):
+            per = [dict(r, mean_success_train=r.get("mean_success_by_task", {}).get(t, 0.0)) for r in rows]
+            expanded.append((method, f"{task}: {t}", per, False))
+    for method, task, rows, shares in expanded:
         by_it = {r["iteration"]: r for r in rows}
         cells = [method, task]
         for m in marks:
@@ -66,7 +76,7 @@ def main():
         tail = rows[int(len(rows) * 0.9):]
         f, n = episode_share(tail, "episode_success_final")
         y, _ = episode_share(tail, "episode_success_any")
-        cells.append(f"{f:.2f} / {y:.2f} ({n})")
+        cells.append(f"{f:.2f} / {y:.2f} ({n})" if shares else "(all tasks: row above)")
         print("| " + " | ".join(cells) + " |")
 
 
