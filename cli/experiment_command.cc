@@ -9,6 +9,8 @@
 //   OUT/<method>/<task>/train/       the training run (config.json, checkpoints, metrics.jsonl, server.log)
 //   OUT/<method>/<task>/eval_<split>/ evaluation server run (eval_<split>.json, maps_<split>.json, server.log)
 //   OUT/<method>/<task>/result.json  {method, task, budget, iterations, env_steps, train: {...}, test: {...}}
+//   OUT/<method>/all_tasks/train/    a multi-task method's one training (its overrides name tasks=);
+//                                    each OUT/<method>/<task>/ then holds only that task's evaluations
 //   OUT/tables.md, OUT/fig4_affordance_maps.png, OUT/fig5_vs_two_stage.png
 #include <algorithm>
 #include <chrono>
