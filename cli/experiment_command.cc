@@ -159,8 +159,30 @@ nlohmann::json LastMetricsRow(const std::string& path) {
   return j.is_discarded() ? nlohmann::json::object() : j;
 }
 
-bool IsMultiTaskMethod(const std::vector<std::string>& sets) {
-  return std::any_of(sets.begin(), sets.end(), [](const std::string& s) { return s.rfind("tasks=", 0) == 0; });
+// The tasks a multi-task method trains on (its last `tasks=` override: "all",
+// a comma list or a JSON list); empty for a single-task method.
+std::vector<std::string> MethodTasks(const std::vector<std::string>& sets) {
+  std::vector<std::string> out;
+  for (const std::string& s : sets) {
+    if (s.rfind("tasks=", 0) != 0) continue;
+    const std::string v = s.substr(6);
+    out.clear();
+    const nlohmann::json j = nlohmann::json::parse(v, nullptr, false);
+    if (j.is_array()) {
+      for (const auto& e : j) if (e.is_string()) out.push_back(e.get<std::string>());
+    } else if (v == "all") {
+      out = kTasks;
+    } else {
+      std::stringstream ss(v);
+      std::string item;
+      while (std::getline(ss, item, ',')) {
+        item.erase(0, item.find_first_not_of(' '));
+        item.erase(item.find_last_not_of(' ') + 1);
+        if (!item.empty()) out.push_back(item);
+      }
+    }
+  }
+  return out;
 }
 
 nlohmann::json ReadJsonObject(const std::string& path) {
@@ -255,12 +277,16 @@ int RunExperiment(const RunFlags& f) {
       }
       // A method whose overrides name `tasks=` trains one policy on those
       // tasks once (OUT/<method>/all_tasks/train); each task evaluates it.
-      const bool multi = IsMultiTaskMethod(preset->methods[m]);
+      const std::vector<std::string> method_tasks = MethodTasks(preset->methods[m]);
+      const bool multi = !method_tasks.empty();
+      if (multi && std::find(method_tasks.begin(), method_tasks.end(), t) == method_tasks.end()) {
+        std::cerr << "[experiment] " << m << " / " << t << ": not one of the method's tasks; skipped\n";
+        continue;
+      }
       std::string base = preset->base_config;
       auto tc = preset->task_configs.find(t);
       if (!multi && tc != preset->task_configs.end() && fs::exists(tc->second)) base = tc->second;
-      std::vector<std::string> sets;
-      if (!multi) sets.push_back("task=" + t);
+      std::vector<std::string> sets = {"task=" + (multi ? method_tasks.front() : t)};
       sets.insert(sets.end(), preset->set.begin(), preset->set.end());
       if (!multi && preset->task_set.count(t)) {
         sets.insert(sets.end(), preset->task_set[t].begin(), preset->task_set[t].end());
@@ -270,11 +296,26 @@ int RunExperiment(const RunFlags& f) {
       if (budget > 0) sets.push_back(absl::StrCat("server.time_budget_s=", budget));
       const fs::path train_dir = multi ? fs::path(f.out) / m / "all_tasks" / "train" : dir / "train";
       absl::StatusOr<std::pair<std::string, nlohmann::json>> trained = absl::UnknownError("not trained");
+      // A finished multi-task training is kept in training.json beside it, so
+      // a rerun evaluates the remaining tasks on the same checkpoint.
+      const fs::path shared_record = train_dir.parent_path() / "training.json";
+      if (multi && !shared.count(m) && !f.force && fs::exists(shared_record)) {
+        const nlohmann::json rec = ReadJsonObject(shared_record.string());
+        const std::string ck = rec.value("checkpoint", std::string());
+        if (!ck.empty() && fs::exists(ck)) {
+          std::cerr << "[experiment] " << m << " / all tasks: " << shared_record.string()
+                    << " records the finished training (--force to retrain)\n";
+          shared.emplace(m, std::make_pair(ck, rec));
+        }
+      }
       if (multi && shared.count(m)) {
         trained = shared.at(m);
       } else {
         trained = TrainRun(m, multi ? "all tasks" : t, base, sets, train_dir, budget, preset->workers);
-        if (multi) shared.emplace(m, trained);
+        if (multi) {
+          shared.emplace(m, trained);
+          if (trained.ok()) std::ofstream(shared_record) << trained->second.dump(2) << "\n";
+        }
       }
       if (!trained.ok()) {
         std::cerr << "[experiment] " << m << " / " << t << ": " << trained.status().message() << "\n";
@@ -289,13 +330,19 @@ int RunExperiment(const RunFlags& f) {
       result["eval_rounds"] = preset->eval_rounds;
       result["eval_replicas"] = preset->eval_replicas;
       // A multi-task policy is evaluated on this task's objects, as many per
-      // split as the base config's single-task runs use.
+      // split as the base config's single-task runs use (the oracle may have
+      // trained on fewer of them: docs/EVALUATION.md).
       std::vector<std::string> eval_sets;
       if (multi) eval_sets = {"task=" + t, absl::StrCat("catalogue.max_objects=", BaseMaxObjects(base))};
       const nlohmann::json run_cfg = ReadJsonObject((train_dir / "config.json").string());
       auto recorded = RecordedSimOverride((train_dir / "config.json").string(), t,
                                           run_cfg.value("task", std::string("push_drawer")));
-      if (recorded.ok() && !recorded->empty()) eval_sets.push_back(*recorded);
+      if (!recorded.ok()) {
+        std::cerr << "[experiment] " << m << " / " << t << ": " << recorded.status().message() << "\n";
+        ++failures;
+        continue;
+      }
+      if (!recorded->empty()) eval_sets.push_back(*recorded);
       eval_sets.insert(eval_sets.end(), preset->eval_set.begin(), preset->eval_set.end());
       bool ok = true;
       for (const std::string split : {"train", "test"}) {

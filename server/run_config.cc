@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
 
 namespace e2eaff::server {
 
@@ -30,7 +31,9 @@ absl::StatusOr<std::vector<v1::Task>> ParseTaskList(const nlohmann::json& j) {
     if (v == "all") {
       names = {"close_door", "open_door", "push_drawer", "pull_drawer"};
     } else {
-      names = absl::StrSplit(v, ',', absl::SkipEmpty());
+      for (absl::string_view n : absl::StrSplit(v, ',', absl::SkipWhitespace())) {
+        names.emplace_back(absl::StripAsciiWhitespace(n));
+      }
     }
   } else if (j.is_array()) {
     for (const auto& e : j) {
@@ -176,6 +179,9 @@ absl::StatusOr<RunConfig> RunConfigFromJson(const nlohmann::json& doc) {
   if (std::find(c.tasks.begin(), c.tasks.end(), c.task) == c.tasks.end()) {
     return absl::InvalidArgumentError(absl::StrCat("task: '", c.task_name, "' is not one of tasks"));
   }
+  // The stored document names the task it resolved to (the default or
+  // tasks[0] when absent), so tools reading config.json see the same task.
+  c.raw["task"] = c.task_name;
   E2EAFF_RETURN_IF_ERROR(top.Get("seed", &c.seed));
   E2EAFF_RETURN_IF_ERROR(top.Get("replicas", &c.replicas));
   E2EAFF_RETURN_IF_ERROR(top.Section("sim", &c.sim));

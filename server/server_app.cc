@@ -156,7 +156,10 @@ absl::StatusOr<RunObjects> SelectObjects(const RunConfig& cfg, const assets::Cat
     info.family = FamilyOfTask(run.tasks[i]) == assets::TaskFamily::kDoor ? learner::Family::kDoor
                                                                            : learner::Family::kDrawer;
     run.infos.push_back(std::move(info));
-    run.hashes.push_back(absl::StrCat(obj.id, "=", obj.content_hash));
+    // With several tasks the same object can appear twice: the task keeps a
+    // resumed checkpoint's per-object state on the right copy.
+    run.hashes.push_back(cfg.tasks.size() > 1 ? absl::StrCat(TaskName(run.tasks[i]), ":", obj.id, "=", obj.content_hash)
+                                              : absl::StrCat(obj.id, "=", obj.content_hash));
   }
   std::cerr << absl::StrFormat("[server] %zu objects ready in %.1f s\n", run.objects.size(),
                                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());

@@ -62,6 +62,7 @@ absl::StatusOr<EnvConfig> EnvConfigOf(Task task, const std::string& json, const 
     return absl::InvalidArgumentError(absl::StrCat(field, " is not a JSON object"));
   }
   if (!cfg.contains("task")) cfg["task"] = nlohmann::json::object();
+  if (!cfg["task"].is_object()) return absl::InvalidArgumentError(absl::StrCat(field, ": task must be an object"));
   cfg["task"]["task"] = TaskName(task);
   auto env_cfg = EnvConfig::FromJson(cfg);
   if (!env_cfg.ok()) return absl::InvalidArgumentError(absl::StrCat(field, ": ", env_cfg.status().message()));

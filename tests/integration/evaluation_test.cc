@@ -190,11 +190,13 @@ TEST_F(Evaluation, TinyExperimentProducesTablesAndFigures) {
 }
 
 // Multi-task PPO: one training over two tasks (a door and a drawer task, so
-// workers run two env specs side by side), evaluated on each task's objects.
+// workers run two env specs side by side, neither the base config's task),
+// evaluated on each task's objects; the other tasks of --task all are
+// skipped, and a rerun evaluates on the same finished training.
 TEST_F(Evaluation, MultiTaskExperimentTrainsOnePolicyForEveryTask) {
   const std::string dir = fs::temp_directory_path() / ("e2eaff-mt-" + std::to_string(getpid()));
   fs::create_directories(dir);
-  nlohmann::json base = EvalConfig(catalogue_);
+  nlohmann::json base = EvalConfig(catalogue_);  // task push_drawer
   base["server"]["max_iterations"] = 2;
   std::ofstream(dir + "/base.json") << base.dump(2);
   const nlohmann::json preset = {
@@ -203,15 +205,15 @@ TEST_F(Evaluation, MultiTaskExperimentTrainsOnePolicyForEveryTask) {
       {"eval", {{"rounds", 1}, {"replicas", 1}, {"workers", 1}}},
       {"methods",
        {{"multi_task", {"learner.variant.mode=no_cp", "learner.variant.multi_task=true", "catalogue.split=train+test",
-                        "tasks=close_door,push_drawer", "catalogue.max_objects=1", "replicas=1"}}}}};
+                        "tasks=close_door, pull_drawer", "catalogue.max_objects=1", "replicas=1"}}}}};
   std::ofstream(dir + "/preset.json") << preset.dump(2);
   const std::string out = dir + "/out";
-  ASSERT_EQ(RunCommand(BinaryPath("cli/e2eaffctl") + " experiment run --preset " + dir +
-                       "/preset.json --method multi_task --task close_door,push_drawer --no-figures --out " + out +
-                       " > " + dir + "/stdout.txt 2> " + dir + "/stderr.txt"),
-            0)
+  const std::string run = BinaryPath("cli/e2eaffctl") + " experiment run --preset " + dir +
+                          "/preset.json --method multi_task --no-figures --out " + out;
+  ASSERT_EQ(RunCommand(run + " --task all > " + dir + "/stdout.txt 2> " + dir + "/stderr.txt"), 0)
       << ReadFile(dir + "/stderr.txt");
   const std::string train = out + "/multi_task/all_tasks/train";
+  EXPECT_EQ(ReadJson(train + "/config.json")["task"], "close_door") << "the first of the method's tasks";
   // 2 tasks x (1 train + 1 test object): one environment each, both tasks' rates logged.
   std::ifstream metrics(train + "/metrics.jsonl");
   std::string line, last;
@@ -219,10 +221,10 @@ TEST_F(Evaluation, MultiTaskExperimentTrainsOnePolicyForEveryTask) {
   const nlohmann::json row = nlohmann::json::parse(last, nullptr, false);
   ASSERT_TRUE(row.contains("mean_success_by_task")) << last;
   EXPECT_EQ(row["mean_success_by_task"].size(), 2u) << last;
-  EXPECT_TRUE(row["mean_success_by_task"].contains("close_door")) << last;
-  EXPECT_TRUE(fs::exists(train + "/env_config_close_door.json"));
+  EXPECT_TRUE(row["mean_success_by_task"].contains("pull_drawer")) << last;
+  EXPECT_TRUE(fs::exists(train + "/env_config_pull_drawer.json"));
   std::string checkpoint;
-  for (const std::string task : {"close_door", "push_drawer"}) {
+  for (const std::string task : {"close_door", "pull_drawer"}) {
     const nlohmann::json r = ReadJson(out + "/multi_task/" + task + "/result.json");
     ASSERT_FALSE(r.is_discarded()) << task << ReadFile(dir + "/stderr.txt");
     EXPECT_EQ(r["iterations"], 2) << task;
@@ -233,29 +235,38 @@ TEST_F(Evaluation, MultiTaskExperimentTrainsOnePolicyForEveryTask) {
       ASSERT_EQ(r[split]["objects"].size(), 2u) << task << " " << split;
       for (const auto& o : r[split]["objects"]) {
         const std::string id = o["object_id"];
-        EXPECT_EQ(id.find("drawer") != std::string::npos, task == "push_drawer") << task << " " << id;
+        EXPECT_EQ(id.find("drawer") != std::string::npos, task == "pull_drawer") << task << " " << id;
       }
     }
   }
-  // `e2eaffctl eval --task` picks one of the run's tasks, and only one of them.
-  const std::string eval = BinaryPath("cli/e2eaffctl") + " eval --checkpoint " + checkpoint +
-                           " --split test --rounds 1 --replicas 1 --workers 1 --set catalogue.max_objects=1";
-  // The evaluation runs the environment spec the training recorded for that
-  // task (edited here, so it differs from this build's defaults).
-  nlohmann::json spec = ReadJson(train + "/env_config_close_door.json");
+  for (const char* skipped : {"open_door", "push_drawer"}) EXPECT_FALSE(fs::exists(out + "/multi_task/" + skipped));
+  // A rerun with one task's result gone evaluates it on the recorded training.
+  fs::remove(out + "/multi_task/pull_drawer/result.json");
+  ASSERT_EQ(RunCommand(run + " --task pull_drawer > /dev/null 2> " + dir + "/stderr2.txt"), 0)
+      << ReadFile(dir + "/stderr2.txt");
+  EXPECT_NE(ReadFile(dir + "/stderr2.txt").find("records the finished training"), std::string::npos)
+      << ReadFile(dir + "/stderr2.txt");
+  EXPECT_EQ(ReadJson(out + "/multi_task/pull_drawer/result.json")["checkpoint"], checkpoint);
+
+  // `e2eaffctl eval --task` picks one of the run's tasks, and only one of
+  // them; the evaluation runs the environment spec the training recorded for
+  // that task (edited here, so it differs from this build's defaults).
+  nlohmann::json spec = ReadJson(train + "/env_config_pull_drawer.json");
   ASSERT_TRUE(spec.is_object());
   spec["physics"]["substeps"] = 11;
-  std::ofstream(train + "/env_config_close_door.json") << spec.dump(2);
-  ASSERT_EQ(RunCommand(eval + " --task close_door --out " + dir + "/door.json --run-dir " + dir +
-                       "/door_eval > /dev/null 2> " + dir + "/e1.txt"),
+  std::ofstream(train + "/env_config_pull_drawer.json") << spec.dump(2);
+  const std::string eval = BinaryPath("cli/e2eaffctl") + " eval --checkpoint " + checkpoint +
+                           " --split test --rounds 1 --replicas 1 --workers 1 --set catalogue.max_objects=1";
+  ASSERT_EQ(RunCommand(eval + " --task pull_drawer --out " + dir + "/pull.json --run-dir " + dir +
+                       "/pull_eval > /dev/null 2> " + dir + "/e1.txt"),
             0)
       << ReadFile(dir + "/e1.txt");
-  EXPECT_EQ(ReadJson(dir + "/door_eval/eval_env_config.json")["physics"]["substeps"], 11);
-  const nlohmann::json door = ReadJson(dir + "/door.json");
-  ASSERT_EQ(door["objects"].size(), 1u) << door;
-  EXPECT_EQ(door["task"], "close_door");
-  EXPECT_EQ(door["objects"][0]["object_id"].get<std::string>().find("drawer"), std::string::npos) << door;
-  EXPECT_NE(RunCommand(eval + " --task pull_drawer > /dev/null 2> " + dir + "/e2.txt"), 0);
+  EXPECT_EQ(ReadJson(dir + "/pull_eval/eval_env_config.json")["physics"]["substeps"], 11);
+  const nlohmann::json pull = ReadJson(dir + "/pull.json");
+  ASSERT_EQ(pull["objects"].size(), 1u) << pull;
+  EXPECT_EQ(pull["task"], "pull_drawer");
+  EXPECT_NE(pull["objects"][0]["object_id"].get<std::string>().find("drawer"), std::string::npos) << pull;
+  EXPECT_NE(RunCommand(eval + " --task push_drawer > /dev/null 2> " + dir + "/e2.txt"), 0);
   EXPECT_NE(ReadFile(dir + "/e2.txt").find("is not one of tasks"), std::string::npos) << ReadFile(dir + "/e2.txt");
 }
 

@@ -180,7 +180,9 @@ TEST_F(TrainingFaults, BadTaskListsFailAtStartNamingTheField) {
   for (const Case& c : {Case{"tasks_not_multi", "all", false, "learner.variant.multi_task=true"},
                         Case{"tasks_unknown", nlohmann::json::array({"push_drawer", "wipe_table"}), true,
                              "tasks: unknown task 'wipe_table'"},
-                        Case{"tasks_twice", "push_drawer,push_drawer", true, "tasks: 'push_drawer' is named twice"}}) {
+                        Case{"tasks_twice", "push_drawer,push_drawer", true, "tasks: 'push_drawer' is named twice"},
+                        Case{"task_not_in_tasks", "close_door,open_door", true,
+                             "task: 'push_drawer' is not one of tasks"}}) {
     ServerHarness h(c.name);
     auto cfg = TinyRunConfig(catalogue_);
     cfg["tasks"] = c.tasks;

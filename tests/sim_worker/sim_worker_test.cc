@@ -708,6 +708,11 @@ TEST(EnvRunner, MultiTaskAssignmentRunsEachSlotsTask) {
   EXPECT_FALSE(bad.ok());
   EXPECT_NE(bad.message().find("slots[1].task"), std::string::npos) << bad;
   EXPECT_FALSE(runner->Step({3}, std::vector<float>(kJointActionDim, 0.0f), {}, &reports).ok());
+  a.mutable_slots(1)->set_task(v1::TASK_PUSH_DRAWER);
+  a.mutable_task_env_configs(0)->set_env_config_json(R"({"task": 3})");
+  const absl::Status bad_spec = runner->Configure(a, dirs);
+  EXPECT_NE(bad_spec.message().find("task_env_configs[0].env_config_json: task must be an object"), std::string::npos)
+      << bad_spec;
 }
 
 }  // namespace
