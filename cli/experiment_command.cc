@@ -27,6 +27,7 @@
 #include "absl/strings/str_format.h"
 #include "cli/command.h"
 #include "cli/local_runs.h"
+#include "server/task_names.h"
 #include "viz/cloud_picture.h"
 #include "viz/draw.h"
 #include "viz/png.h"
@@ -159,28 +160,19 @@ nlohmann::json LastMetricsRow(const std::string& path) {
   return j.is_discarded() ? nlohmann::json::object() : j;
 }
 
-// The tasks a multi-task method trains on (its last `tasks=` override: "all",
-// a comma list or a JSON list); empty for a single-task method.
-std::vector<std::string> MethodTasks(const std::vector<std::string>& sets) {
+// The tasks a multi-task method trains on (its last `tasks=` override, read
+// as the server reads it: "all", a comma list or a JSON list); empty for a
+// single-task method.
+absl::StatusOr<std::vector<std::string>> MethodTasks(const std::vector<std::string>& sets) {
   std::vector<std::string> out;
   for (const std::string& s : sets) {
     if (s.rfind("tasks=", 0) != 0) continue;
-    const std::string v = s.substr(6);
+    nlohmann::json value = nlohmann::json::parse(s.substr(6), nullptr, false);
+    if (value.is_discarded()) value = s.substr(6);  // a bare string, as in --set
+    auto tasks = server::ParseTaskList(value);
+    if (!tasks.ok()) return tasks.status();
     out.clear();
-    const nlohmann::json j = nlohmann::json::parse(v, nullptr, false);
-    if (j.is_array()) {
-      for (const auto& e : j) if (e.is_string()) out.push_back(e.get<std::string>());
-    } else if (v == "all") {
-      out = kTasks;
-    } else {
-      std::stringstream ss(v);
-      std::string item;
-      while (std::getline(ss, item, ',')) {
-        item.erase(0, item.find_first_not_of(' '));
-        item.erase(item.find_last_not_of(' ') + 1);
-        if (!item.empty()) out.push_back(item);
-      }
-    }
+    for (v1::Task t : *tasks) out.push_back(server::TaskName(t));
   }
   return out;
 }
@@ -277,7 +269,13 @@ int RunExperiment(const RunFlags& f) {
       }
       // A method whose overrides name `tasks=` trains one policy on those
       // tasks once (OUT/<method>/all_tasks/train); each task evaluates it.
-      const std::vector<std::string> method_tasks = MethodTasks(preset->methods[m]);
+      auto method_tasks_or = MethodTasks(preset->methods[m]);
+      if (!method_tasks_or.ok()) {
+        std::cerr << "[experiment] " << m << ": " << f.preset << ": " << method_tasks_or.status().message() << "\n";
+        ++failures;
+        continue;
+      }
+      const std::vector<std::string>& method_tasks = *method_tasks_or;
       const bool multi = !method_tasks.empty();
       if (multi && std::find(method_tasks.begin(), method_tasks.end(), t) == method_tasks.end()) {
         std::cerr << "[experiment] " << m << " / " << t << ": not one of the method's tasks; skipped\n";

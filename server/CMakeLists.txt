@@ -4,6 +4,11 @@ e2eaff_library(e2eaff_eval_metrics
   SOURCES eval_metrics.cc
   DEPS nlohmann_json::nlohmann_json absl::status absl::statusor absl::strings absl::str_format)
 
+# Task names and task lists, shared with e2eaffctl (no LibTorch).
+e2eaff_library(e2eaff_task_names
+  SOURCES task_names.cc
+  DEPS e2eaff_proto nlohmann_json::nlohmann_json absl::status absl::statusor absl::strings)
+
 e2eaff_library(e2eaff_server
   SOURCES
     admin_service.cc
@@ -19,7 +24,7 @@ e2eaff_library(e2eaff_server
     step_validation.cc
     trainer_backend.cc
     worker_supervisor.cc
-  DEPS e2eaff_eval_metrics e2eaff_sim_config e2eaff_rpc e2eaff_proto e2eaff_learner e2eaff_assets e2eaff_robot_model
+  DEPS e2eaff_eval_metrics e2eaff_task_names e2eaff_sim_config e2eaff_rpc e2eaff_proto e2eaff_learner e2eaff_assets e2eaff_robot_model
        gRPC::grpc++_reflection nlohmann_json::nlohmann_json
        absl::status absl::statusor absl::strings absl::str_format Threads::Threads)
 

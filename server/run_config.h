@@ -16,6 +16,7 @@
 
 #include "absl/status/statusor.h"
 #include "e2eaff/v1/common.pb.h"
+#include "server/task_names.h"
 
 namespace e2eaff::server {
 
@@ -60,11 +61,6 @@ struct RunConfig {
   nlohmann::json learner = nlohmann::json::object();
   nlohmann::json raw;  // the whole validated document, stored in checkpoints
 };
-
-absl::StatusOr<v1::Task> ParseTask(const std::string& name);
-std::string TaskName(v1::Task task);
-// "all", "close_door,push_drawer" or ["close_door", ...]; null gives {}.
-absl::StatusOr<std::vector<v1::Task>> ParseTaskList(const nlohmann::json& tasks);
 
 absl::Status ApplyOverride(nlohmann::json& doc, const std::string& assignment);
 absl::StatusOr<RunConfig> RunConfigFromJson(const nlohmann::json& doc);

@@ -99,7 +99,7 @@ class SimEnvRunner final : public EnvRunner {
       members[it->second].push_back(i);
     }
     // Built apart and swapped in, so a failed assignment leaves no half-built group.
-    std::vector<Group> groups(members.size());
+    std::vector<std::unique_ptr<Stepper>> groups(members.size());
     std::map<int, std::pair<int, int>> slot_to_env;
     for (auto& [t, g] : group_of_task) {
       std::vector<std::shared_ptr<const assets::TaskObject>> objects;
@@ -113,11 +113,11 @@ class SimEnvRunner final : public EnvRunner {
       so.auto_reset = true;
       auto stepper = Stepper::Create(objects, configs->at(t), a.slots(members[g][0]).seed(), so);
       if (!stepper.ok()) return stepper.status();
-      groups[g].stepper = std::move(*stepper);
+      groups[g] = std::move(*stepper);
       for (size_t k = 0; k < members[g].size(); ++k) {
         const v1::EnvironmentSlot& slot = a.slots(members[g][k]);
         slot_to_env[slot.slot_id()] = {g, static_cast<int>(k)};
-        groups[g].stepper->env(static_cast<int>(k)).Reset(slot.seed());
+        groups[g]->env(static_cast<int>(k)).Reset(slot.seed());
       }
     }
     groups_ = std::move(groups);
@@ -133,7 +133,7 @@ class SimEnvRunner final : public EnvRunner {
       v1::EnvStep e;
       e.set_slot_id(sid);
       e.set_episode_step(0);
-      ToWire(groups_[g].stepper->env(i).observation(), e.mutable_obs());
+      ToWire(groups_[g]->env(i).observation(), e.mutable_obs());
       reports->push_back(std::move(e));
     }
     return absl::OkStatus();
@@ -155,16 +155,16 @@ class SimEnvRunner final : public EnvRunner {
       envs[g].push_back(i);
       order[g].push_back(static_cast<int>(k));
       // The wire carries kJointActionDim floats per slot; a mode may use fewer.
-      const int dim = groups_[g].stepper->action_dim();
+      const int dim = groups_[g]->action_dim();
       for (int d = 0; d < dim; ++d) act[g].push_back(actions[k * kJointActionDim + d]);
     }
     std::vector<v1::EnvStep> stepped(slot_ids.size());
     for (size_t g = 0; g < groups_.size(); ++g) {
       if (envs[g].empty()) continue;
       std::vector<StepResult> results;
-      if (auto st = groups_[g].stepper->StepSome(envs[g], act[g], &results); !st.ok()) return st;
+      if (auto st = groups_[g]->StepSome(envs[g], act[g], &results); !st.ok()) return st;
       for (size_t j = 0; j < envs[g].size(); ++j) {
-        stepped[order[g][j]] = ToReport(slot_ids[order[g][j]], results[j], groups_[g].stepper->env(envs[g][j]));
+        stepped[order[g][j]] = ToReport(slot_ids[order[g][j]], results[j], groups_[g]->env(envs[g][j]));
       }
     }
     for (auto& e : stepped) reports->push_back(std::move(e));
@@ -175,17 +175,13 @@ class SimEnvRunner final : public EnvRunner {
       }
       v1::EnvStep e;
       e.set_slot_id(sid);
-      ToWire(groups_[it->second.first].stepper->env(it->second.second).Reset(), e.mutable_obs());
+      ToWire(groups_[it->second.first]->env(it->second.second).Reset(), e.mutable_obs());
       reports->push_back(std::move(e));
     }
     return absl::OkStatus();
   }
 
  private:
-  struct Group {
-    std::unique_ptr<Stepper> stepper;
-  };
-
   // The env spec of every task of the assignment, by v1::Task value.
   static absl::StatusOr<std::map<int, EnvConfig>> TaskConfigs(const v1::Assignment& a) {
     std::map<int, EnvConfig> out;
@@ -262,7 +258,7 @@ class SimEnvRunner final : public EnvRunner {
   }
 
   int threads_;
-  std::vector<Group> groups_;
+  std::vector<std::unique_ptr<Stepper>> groups_;                              // one per task
   std::map<std::string, std::shared_ptr<const assets::TaskObject>> objects_;  // by hash/link
   std::map<int, std::pair<int, int>> slot_to_env_;                            // slot -> (group, env)
   std::vector<int> slot_order_;                                               // slots in assignment order
