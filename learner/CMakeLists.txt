@@ -4,5 +4,6 @@
 # checkpoint_file.h are torch-free.
 e2eaff_library(e2eaff_learner
   SOURCES config.cc observation.cc contact_buffer.cc checkpoint_file.cc
-          point_ops.cc networks.cc ppo.cc trainer.cc
+          point_ops.cc networks.cc ppo.cc rollout_storage.cc
+          trainer.cc trainer_update.cc trainer_checkpoint.cc trainer_query.cc
   DEPS e2eaff_geometry absl::status absl::statusor absl::strings absl::str_format Eigen3::Eigen nlohmann_json::nlohmann_json torch)

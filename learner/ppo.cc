@@ -44,6 +44,8 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
   for (torch::Tensor* t : {&b.cloud, &b.state, &b.actions, &b.old_logp, &b.old_mean, &b.old_log_std, &b.returns,
                            &b.advantages})
     *t = t->detach();
+  const bool per_sample_std = b.old_log_std.dim() == 2;
+  const bool has_lag = b.policy_lag.defined() && b.policy_lag.numel() == b.state.size(0);
   const int64_t M = b.state.size(0);
   if (config.normalize_advantages && M > 1)
     b.advantages = (b.advantages - b.advantages.mean()) / (b.advantages.std() + 1e-8);
@@ -73,7 +75,7 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
         torch::Tensor cloud = sel(b.cloud), state = sel(b.state), act = sel(b.actions);
         torch::Tensor old_logp = sel(b.old_logp), old_mean = sel(b.old_mean);
         torch::Tensor ret = sel(b.returns), adv = sel(b.advantages);
-        torch::Tensor old_ls = b.old_log_std.to(device);
+        torch::Tensor old_ls = per_sample_std ? sel(b.old_log_std) : b.old_log_std.to(device);
         PolicyOut out = policy.Evaluate(cloud, state);
         torch::Tensor logp = GaussianLogProb(act, out.mean, out.log_std);
         torch::Tensor ratio = torch::exp(logp - old_logp);
@@ -91,6 +93,15 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
                                   .sum(-1)
                                   .mean();
           kl += k_t.item<double>() * share;
+          if (ep == 0 && k == 0 && has_lag) {
+            torch::Tensor dev = (ratio.detach() - 1).abs().to(torch::kCPU);
+            torch::Tensor lag = b.policy_lag.index_select(0, sub.to(b.policy_lag.device())).to(torch::kCPU);
+            for (auto [mask, out] : {std::pair{lag == 0, &stats.first_ratio_dev_current},
+                                     std::pair{lag > 0, &stats.first_ratio_dev_lagged}}) {
+              if (mask.any().item<bool>())
+                *out = std::max(*out, dev.masked_select(mask).max().item<double>());
+            }
+          }
           clipfrac += ((ratio.detach() - 1).abs() > config.clip).to(torch::kFloat).mean().item<double>() * share;
         }
         loss.backward();

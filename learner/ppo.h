@@ -11,7 +11,9 @@
 // new Gaussian, mean over samples, computed before the step:
 // KL > kl_high -> lr / factor, KL < kl_low -> lr * factor, clamped to
 // [lr_min, lr_max]); grad-norm clipping; one Adam step. Advantages are
-// normalised over the whole batch first. The permutation comes from `rng`
+// normalised over the whole batch first. The ratio and the KL are taken
+// against the stored behaviour policy (old_logp, old_mean, old_log_std) of
+// each sample. The permutation comes from `rng`
 // (so a run is reproducible). `lr` is read and updated in place.
 // Threading: one caller at a time; uses torch's intra-op threads.
 #pragma once
@@ -31,14 +33,19 @@ struct RolloutBatch {
   torch::Tensor actions;     // [M,A] (unclipped samples)
   torch::Tensor old_logp;    // [M]
   torch::Tensor old_mean;    // [M,A]
-  torch::Tensor old_log_std; // [A]
+  torch::Tensor old_log_std; // [A], or [M,A]: the behaviour policy's per sample
   torch::Tensor returns;     // [M]
   torch::Tensor advantages;  // [M]
+  torch::Tensor policy_lag;  // optional [M]: versions between the behaviour and the trained policy
 };
 
 struct PpoStats {
   double policy_loss = 0, value_loss = 0, entropy = 0, kl = 0, lr = 0, clip_fraction = 0;
   int minibatch_steps = 0;
+  // max |ratio - 1| in the first minibatch, before any step, over samples of
+  // lag 0 (acted by the policy being trained: 1 up to rounding) and of lag >= 1
+  // (acted by an older one); -1 when the minibatch has none (or no policy_lag).
+  double first_ratio_dev_current = -1, first_ratio_dev_lagged = -1;
 };
 
 void ComputeGae(const torch::Tensor& rewards, const torch::Tensor& values, const torch::Tensor& dones,

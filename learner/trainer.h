@@ -20,11 +20,26 @@
 //      new one. It returns an 11-D action per slot — except for slots that
 //      have completed a horizon of transitions this iteration: those are
 //      "waiting" (acted = 0) and get their action from Update().
-//   3. When ReadyForUpdate() (every recording slot is waiting), Update()
-//      bootstraps V(s_H), runs GAE + PPO, then the CP update (when the mean
-//      success over objects exceeds the gate), recomputes the maps, bumps
-//      iteration(), and returns the actions for all waiting slots, computed
-//      by the new policy from their stored observations.
+//   3. When ReadyForUpdate() (every recording slot is waiting), either
+//      - Update() (the synchronous schedule): bootstraps V(s_H), runs GAE +
+//        PPO, then the CP update (when the mean success over objects exceeds
+//        the gate), recomputes the maps, bumps iteration(), and returns the
+//        actions for all waiting slots, computed by the new policy from their
+//        stored observations; or
+//      - StartUpdate() (the overlapped schedule): snapshots the rollout,
+//        returns the waiting slots' actions from the current policy at once
+//        and runs the same update on the trainer's update thread while the
+//        caller goes on calling Act with the current policy (version k; its
+//        samples record k). UpdateFinished() says when it is done (and the
+//        callback of SetUpdateDoneCallback fires, from the update thread);
+//        FinishUpdate() (blocking if not done) commits it: the new policy,
+//        CP and maps act from then on and iteration() becomes k + 1. The
+//        next update then trains on samples of versions k and k + 1 (a
+//        policy lag of at most one), each against the log-probability, mean
+//        and std of the policy that acted, as recorded (IMPALA / APPO's
+//        bounded lag without V-trace; PPO's clip bounds the off-policy step).
+//      Both compute the same update from the same snapshot; only when the
+//      released actions are sampled, and by which policy, differs.
 // Slots are keyed by the caller's slot id (any int32 >= 0, stable while the
 // env lives). A slot that first appears while an iteration is under way is
 // acted for but not recorded until the next iteration ("joining"). If a
@@ -43,6 +58,11 @@
 // two_stage_rl_iterations the CP trains two_stage_cp_rounds rounds, then the
 // policy is fine-tuned with all features on the frozen CP; SetStage forces a
 // stage). Multi-task: ObjectInfo::task_index one-hot appended to the state.
+// An update in flight (StartUpdate .. FinishUpdate) holds the learning side:
+// Save, SetStage, TrainCpRounds and SetUpdateDoneCallback wait for it and
+// commit it first (FinishUpdate then returns its statistics at once); Load
+// and LoadPolicy refuse (FailedPrecondition); Update and StartUpdate refuse
+// until FinishUpdate. Act, DropSlots, queries and accessors do not wait.
 // Checkpoints: Save writes everything (networks, optimisers + lrs, buffers,
 // success EMAs, rollout storage, maps, counters, RNG states, config, the
 // catalogue hashes) atomically; Load restores it (the file's configuration
@@ -53,11 +73,17 @@
 // message.
 // Units: metres; frames as in EnvState (world) and contacts (target part).
 // Threading: NOT thread-safe; call every method from one thread (or under one
-// mutex). Errors are absl::Status values; bad input never aborts.
+// mutex); the only other thread is the trainer's own update thread, which
+// touches nothing the caller uses. Errors are absl::Status values; bad input
+// never aborts.
+// Process-wide effect: Create keeps glibc's freed memory in the heap
+// (mallopt mmap/trim thresholds of 1 GiB): LibTorch's per-step activations
+// otherwise page-fault in afresh on every PPO step (docs/PERFORMANCE_learner.md).
 #pragma once
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -130,6 +156,18 @@ struct UpdateStats {
   double mean_success = 0;  // mean over objects with slots
   std::string stage;        // "end_to_end", "no_cp", "two_stage_rl", "two_stage_finetune"
   double ppo_seconds = 0, cp_seconds = 0, map_seconds = 0;
+  double update_seconds = 0;    // the whole update (PPO + CP + maps), on whichever thread ran it
+  // Acting since the previous commit: observation assembly and policy forward
+  // (wall), and both together as CPU time of the acting thread.
+  double assemble_seconds = 0, act_seconds = 0, act_cpu_seconds = 0;
+  // CPU time of the thread that ran PPO, and the CP update + maps.
+  double ppo_cpu_seconds = 0, cp_cpu_seconds = 0;
+  // Policy lag of the samples trained (versions between the policy that acted
+  // and the one trained): 0 everywhere under Update(), <= 1 under StartUpdate().
+  double policy_lag_mean = 0;
+  int64_t policy_lag_max = 0;
+  // max |ratio - 1| in the first minibatch before any step (PpoStats).
+  double first_ratio_dev_current = -1, first_ratio_dev_lagged = -1;
 };
 
 // One cloud of a batched affordance query (Trainer::QueryMaps); the pointers
@@ -156,6 +194,13 @@ struct LoadReport {
 
 enum class Stage { kEndToEnd, kNoCp, kTwoStageRl, kTwoStageFinetune };
 
+// Keeps glibc's freed memory in the heap instead of unmapping it (mallopt
+// mmap and trim thresholds of 1 GiB, once per process): LibTorch allocates a
+// PPO step's activations afresh, and as fresh mappings they page-fault in
+// zeroed on every step (2-10x slower, docs/PERFORMANCE_learner.md). Create
+// calls it; benchmarks call it before timing.
+void RetainFreedHeapMemory();
+
 class Trainer {
  public:
   // objects: the catalogue for this run (object index = position);
@@ -168,8 +213,16 @@ class Trainer {
   Trainer& operator=(const Trainer&) = delete;
 
   absl::StatusOr<ActResult> Act(const StepBatch& batch, ActMode mode = ActMode::kTrain);
-  bool ReadyForUpdate() const;
+  bool ReadyForUpdate() const;  // false while an update is in flight
   absl::StatusOr<UpdateResult> Update();
+  // The overlapped schedule (see the protocol above).
+  absl::StatusOr<ActResult> StartUpdate();
+  bool UpdateInFlight() const;
+  bool UpdateFinished() const;
+  absl::StatusOr<UpdateResult> FinishUpdate();  // `released` is empty: StartUpdate released them
+  // Called on the update thread when an overlapped update has finished
+  // running; it must not call into the trainer or wait for its caller's lock.
+  void SetUpdateDoneCallback(std::function<void()> callback);
   void DropSlots(const std::vector<int32_t>& slots);
   void RestartAllSlots();
 
@@ -205,7 +258,7 @@ class Trainer {
   int action_dim() const;
   int PolicyStateDim() const;
 
-  absl::Status Save(const std::string& path) const;
+  absl::Status Save(const std::string& path);
   absl::Status Load(const std::string& path);
   // Loads only the networks, stage and counters of a checkpoint (for
   // evaluating a policy on other objects, e.g. the test split): the
@@ -213,7 +266,7 @@ class Trainer {
   // hashes may not; the maps are recomputed for this trainer's objects.
   absl::Status LoadPolicy(const std::string& path);
   // Writes dir/ckpt-<iteration>.e2ck and prunes to checkpoint.keep_last.
-  absl::StatusOr<std::string> SaveToDirectory(const std::string& dir) const;
+  absl::StatusOr<std::string> SaveToDirectory(const std::string& dir);
   // Loads the newest valid checkpoint of dir (NotFound when none is valid).
   absl::StatusOr<LoadReport> LoadLatest(const std::string& dir);
 

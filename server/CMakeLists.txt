@@ -18,7 +18,7 @@ e2eaff_library(e2eaff_server
     learner_service.cc
     metrics_log.cc
     query_batcher.cc
-    rollout_hub.cc
+    rollout_hub.cc rollout_schedule.cc
     run_config.cc
     server_app.cc
     step_validation.cc

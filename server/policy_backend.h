@@ -12,9 +12,17 @@
 //  - DropSlots() discards every transition of those slots in the current
 //    iteration (a worker died or misbehaved), so no partial segment reaches
 //    PPO; a dropped slot id may reappear later as a new slot.
+//  - The overlapped schedule, for backends where SupportsOverlap(): once
+//    ReadyForUpdate(), StartUpdate() returns the held slots' next actions from
+//    the current policy and starts the update in the background; Process()
+//    goes on with the current policy meanwhile and ReadyForUpdate() stays
+//    false. The callback given to SetUpdateDoneCallback (called from another
+//    thread, before the first StartUpdate) says the update has finished;
+//    FinishUpdate() then commits it and returns the iteration's metrics.
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -53,6 +61,15 @@ class PolicyBackend {
   virtual absl::StatusOr<nlohmann::json> Update(std::vector<ReleasedAction>* released) = 0;
   virtual void DropSlots(const std::vector<int>& slot_ids) = 0;
   virtual int64_t policy_version() const = 0;
+
+  virtual bool SupportsOverlap() const { return false; }
+  virtual void SetUpdateDoneCallback(std::function<void()> /*callback*/) {}
+  virtual absl::Status StartUpdate(std::vector<ReleasedAction>* /*released*/) {
+    return absl::UnimplementedError("this backend has no overlapped update");
+  }
+  virtual absl::StatusOr<nlohmann::json> FinishUpdate() {
+    return absl::UnimplementedError("this backend has no overlapped update");
+  }
 };
 
 }  // namespace e2eaff::server

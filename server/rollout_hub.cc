@@ -91,7 +91,13 @@ grpc::Status RolloutHub::ServeStream(
     grpc::ServerContext* ctx,
     grpc::ServerReaderWriter<v1::ServerMessage, v1::WorkerMessage>* stream) {
   v1::WorkerMessage msg;
-  if (!stream->Read(&msg)) return grpc::Status::OK;
+  if (!stream->Read(&msg)) {
+    // Nothing arrived, or the bytes did not parse as a WorkerMessage: say so,
+    // so that a client can tell a refused stream from a finished one.
+    if (ctx->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "stream cancelled before its first message");
+    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                        "Rollout: the first message is missing or is not a valid WorkerMessage");
+  }
   Worker* w = nullptr;
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -422,6 +428,7 @@ absl::Status RolloutHub::ProcessInboxesLocked(std::unique_lock<std::mutex>& lock
     w->inbox.reset();
     if (!ValidateInboxLocked(*w, step)) continue;
     timing_.worker_physics_seconds += step.physics_seconds();
+    timing_.worker_cpu_seconds += step.cpu_seconds();
     batch.push_back(std::move(step));
     owners.push_back(w.get());
   }
@@ -482,142 +489,6 @@ void RolloutHub::CountEpisodeLocked(const v1::EnvStep& e) {
   timing_.episodes_final_success += e.success() ? 1 : 0;
   timing_.episodes_any_success += any ? 1 : 0;
   any = false;
-}
-
-// Shares are of this iteration's wall time (the time from one update's end
-// to the next's end, which includes that update): inference and the update
-// run on the training thread, physics on the workers, so physics_share is
-// the mean busy fraction of one attached worker.
-void RolloutHub::AddTimingLocked(double iteration_s, nlohmann::json* row) const {
-  const IterationTiming& t = timing_;
-  std::vector<double> lat = t.inference_latency_s;
-  std::sort(lat.begin(), lat.end());
-  auto quantile_ms = [&](double q) {
-    if (lat.empty()) return 0.0;
-    return 1e3 * lat[std::min(lat.size() - 1, static_cast<size_t>(q * static_cast<double>(lat.size())))];
-  };
-  const int workers = std::max(1, AttachedWorkersLocked());
-  auto share = [&](double s) { return iteration_s > 0 ? s / iteration_s : 0.0; };
-  (*row)["episodes"] = t.episodes;
-  if (t.episodes > 0) {
-    (*row)["episode_success_final"] = static_cast<double>(t.episodes_final_success) / t.episodes;
-    (*row)["episode_success_any"] = static_cast<double>(t.episodes_any_success) / t.episodes;
-  }
-  (*row)["inference_calls"] = t.inference_calls;
-  (*row)["inference_batch_mean"] =
-      t.inference_calls > 0 ? static_cast<double>(t.inference_reports) / t.inference_calls : 0.0;
-  (*row)["inference_seconds"] = t.inference_seconds;
-  (*row)["inference_latency_p50_ms"] = quantile_ms(0.5);
-  (*row)["inference_latency_p99_ms"] = quantile_ms(0.99);
-  (*row)["inference_share"] = share(t.inference_seconds);
-  (*row)["worker_physics_seconds"] = t.worker_physics_seconds;
-  (*row)["physics_share"] = share(t.worker_physics_seconds / workers);
-  const double ppo = row->value("ppo_seconds", 0.0);
-  const double cp = row->value("cp_seconds", 0.0) + row->value("map_seconds", 0.0);
-  (*row)["ppo_share"] = share(ppo);
-  (*row)["cp_share"] = share(cp);
-}
-
-absl::Status RolloutHub::UpdateLocked(std::unique_lock<std::mutex>& lock,
-                                      const std::function<bool(const nlohmann::json&)>& on_iteration,
-                                      bool* go_on) {
-  ApplyDropsLocked(lock);
-  std::vector<ReleasedAction> released;
-  lock.unlock();
-  auto metrics = backend_->Update(&released);
-  lock.lock();
-  if (!metrics.ok()) return metrics.status();
-  ++iteration_;
-  const double secs = std::chrono::duration<double>(Clock::now() - iteration_started_).count();
-  nlohmann::json row = *metrics;
-  row["iteration"] = iteration_;
-  row["env_steps"] = env_steps_;
-  row["iteration_seconds"] = secs;
-  row["env_steps_per_s"] = secs > 0 ? (env_steps_ - steps_at_iteration_start_) / secs : 0.0;
-  row["workers"] = AttachedWorkersLocked();
-  row["policy_version"] = backend_->policy_version();
-  AddTimingLocked(secs, &row);
-  timing_ = IterationTiming{};
-  for (ReleasedAction& r : released) {
-    auto it = slots_.find(r.slot_id);
-    if (it == slots_.end() || it->second.worker_id.empty()) continue;
-    workers_.at(it->second.worker_id)->pending[r.slot_id] = std::move(r.action);
-  }
-  lock.unlock();
-  *go_on = on_iteration(row);
-  lock.lock();
-  iteration_started_ = Clock::now();
-  steps_at_iteration_start_ = env_steps_;
-  AssignSlotsLocked();
-  ApplyDropsLocked(lock);
-  FlushPendingLocked();
-  return absl::OkStatus();
-}
-
-absl::Status RolloutHub::Run(const std::function<bool(const nlohmann::json&)>& on_iteration) {
-  std::unique_lock<std::mutex> lock(mu_);
-  const auto wait_start = Clock::now();
-  // Wait for the first workers, so the first assignment spreads slots well.
-  while (!stop_) {
-    if (auto st = ProcessInboxesLocked(lock); !st.ok()) return st;  // hellos
-    // Count only workers whose hello was processed: an attached worker whose
-    // hello is still in flight would get no share of the first assignment.
-    int attached = 0;
-    for (const auto& [id, w] : workers_) attached += (w->attached && w->ready && !w->dropped) ? 1 : 0;
-    if (attached >= options_.min_workers_to_start) break;
-    if (attached > 0 && Clock::now() - wait_start > options_.start_grace) break;
-    hub_cv_.wait_for(lock, std::chrono::milliseconds(50));
-  }
-  iteration_started_ = Clock::now();
-  steps_at_iteration_start_ = env_steps_;
-  while (!stop_) {
-    CheckTimeoutsLocked();
-    ApplyDropsLocked(lock);
-    if (backend_->ReadyForUpdate()) {
-      bool go_on = true;
-      if (auto st = UpdateLocked(lock, on_iteration, &go_on); !st.ok()) return st;
-      if (!go_on) {
-        stop_reason_ = "training finished";
-        break;
-      }
-      continue;
-    }
-    if (!AnyAssignedLocked()) {
-      // Nothing running (start, or every worker was dropped): assign as soon
-      // as a worker is idle.
-      if (auto st = ProcessInboxesLocked(lock); !st.ok()) return st;
-      if (AssignSlotsLocked()) {
-        iteration_started_ = Clock::now();
-        steps_at_iteration_start_ = env_steps_;
-      }
-      ApplyDropsLocked(lock);
-      hub_cv_.wait_for(lock, std::chrono::milliseconds(50));
-      continue;
-    }
-    // Wait for reports; then give the others up to max_batch_delay to join the batch.
-    hub_cv_.wait_for(lock, std::chrono::milliseconds(100), [&] {
-      if (stop_ || !pending_drops_.empty()) return true;
-      for (auto& [id, w] : workers_) {
-        if (w->inbox.has_value()) return true;
-      }
-      return false;
-    });
-    bool any = false;
-    for (auto& [id, w] : workers_) any |= w->inbox.has_value();
-    if (!any) continue;
-    const auto deadline = Clock::now() + options_.max_batch_delay;
-    hub_cv_.wait_until(lock, deadline, [&] {
-      if (stop_) return true;
-      for (auto& [id, w] : workers_) {
-        if (!w->dropped && w->attached && w->awaiting_report && !w->inbox.has_value()) return false;
-      }
-      return true;
-    });
-    if (auto st = ProcessInboxesLocked(lock); !st.ok()) return st;
-  }
-  stop_ = true;
-  for (auto& [id, w] : workers_) w->cv.notify_all();
-  return absl::OkStatus();
 }
 
 }  // namespace e2eaff::server

@@ -1,7 +1,8 @@
 // The rollout hub: joins workers, assigns environment slots to them, runs the
-// per-worker rollout streams and the synchronous PPO iteration schedule, and
-// batches every worker's environment reports into one PolicyBackend call
-// (SEED RL's central batched inference).
+// per-worker rollout streams and the PPO iteration schedule (sync or
+// overlapped: server/rollout_schedule.cc), and batches every worker's
+// environment reports into one PolicyBackend call (SEED RL's central batched
+// inference).
 //
 // Protocol per worker (strict ping-pong): after Join the worker opens the
 // Rollout stream and sends one empty WorkerStep (hello). For every WorkerStep
@@ -14,9 +15,11 @@
 // its episode ends.
 //
 // Iterations: the backend decides when every recording slot is held; the hub
-// then calls PolicyBackend::Update(), assigns unassigned slots (e.g. of a
-// worker that died, or to a worker that joined mid-iteration) and sends the
-// released actions. A worker whose stream breaks, that sends an invalid
+// then runs the update (sync: PolicyBackend::Update(), the workers wait;
+// overlapped: StartUpdate() releases the held slots at once and the update
+// runs while they collect, see rollout_schedule.cc), assigns unassigned slots
+// (e.g. of a worker that died, or to a worker that joined mid-iteration) and
+// sends the released actions. A worker whose stream breaks, that sends an invalid
 // message (it is answered INVALID_ARGUMENT / FAILED_PRECONDITION naming the
 // field), or that does not answer within `worker_timeout` is dropped: its
 // slots' partial segments are discarded (PolicyBackend::DropSlots) and the
@@ -27,6 +30,7 @@
 // training thread, the only caller of the backend. Thread-safe.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -61,8 +65,14 @@ struct SlotSpec {
   v1::Task task = v1::TASK_UNSPECIFIED;  // multi-task runs; UNSPECIFIED = HubOptions::task
 };
 
+enum class Schedule { kSync, kOverlapped };
+const char* ScheduleName(Schedule s);
+absl::StatusOr<Schedule> ParseSchedule(const std::string& name);  // "sync" | "overlapped"
+
 struct HubOptions {
   v1::Task task = v1::TASK_UNSPECIFIED;
+  // Overlapped needs a backend that supports it (training); others run sync.
+  Schedule schedule = Schedule::kOverlapped;
   std::string env_config_json;  // sent to workers in every Assignment
   std::map<v1::Task, std::string> task_env_configs;  // multi-task runs: the other tasks' specs
   int horizon = 16;
@@ -145,9 +155,17 @@ class RolloutHub {
   void ApplyDropsLocked(std::unique_lock<std::mutex>& lock);
   bool ValidateInboxLocked(Worker& w, const v1::WorkerStep& step);
   absl::Status ProcessInboxesLocked(std::unique_lock<std::mutex>& lock);
-  absl::Status UpdateLocked(std::unique_lock<std::mutex>& lock,
-                            const std::function<bool(const nlohmann::json&)>& on_iteration,
-                            bool* go_on);
+  // The schedule (rollout_schedule.cc).
+  absl::Status SyncUpdateLocked(std::unique_lock<std::mutex>& lock,
+                                const std::function<bool(const nlohmann::json&)>& on_iteration, bool* go_on);
+  absl::Status StartUpdateLocked(std::unique_lock<std::mutex>& lock);
+  absl::Status FinishUpdateLocked(std::unique_lock<std::mutex>& lock,
+                                  const std::function<bool(const nlohmann::json&)>& on_iteration, bool* go_on);
+  absl::StatusOr<nlohmann::json> IterationRowLocked(nlohmann::json metrics);
+  void AfterIterationLocked(std::unique_lock<std::mutex>& lock, const nlohmann::json& row,
+                            const std::function<bool(const nlohmann::json&)>& on_iteration, bool* go_on);
+  void QueueReleasedLocked(std::vector<ReleasedAction>* released);
+  void StartIterationClockLocked();
   int AttachedWorkersLocked() const;
   bool AnyAssignedLocked() const;
   void AddTimingLocked(double iteration_s, nlohmann::json* row) const;
@@ -166,6 +184,10 @@ class RolloutHub {
   std::vector<int> pending_drops_;
   std::chrono::steady_clock::time_point iteration_started_;
   int64_t steps_at_iteration_start_ = 0;
+  double process_cpu_at_iteration_start_ = 0;
+  bool overlapped_ = false;
+  bool update_in_flight_ = false;
+  std::atomic<bool> update_done_signal_{false};
   // Where this iteration's time went, reset at every update: central
   // inference (backend Process calls: count, reports, wall seconds and each
   // call's latency) and the workers' own physics time as they report it.
@@ -174,7 +196,7 @@ class RolloutHub {
     int64_t inference_reports = 0;
     double inference_seconds = 0;
     std::vector<double> inference_latency_s;
-    double worker_physics_seconds = 0;
+    double worker_physics_seconds = 0, worker_cpu_seconds = 0;
     int64_t episodes = 0, episodes_final_success = 0, episodes_any_success = 0;
   };
   // Per slot: has the running episode met the success criterion yet? Reset

@@ -160,6 +160,7 @@ absl::StatusOr<RunConfig> RunConfigFromJson(const nlohmann::json& doc) {
   E2EAFF_RETURN_IF_ERROR(rs.Get("max_iterations", &c.max_iterations));
   E2EAFF_RETURN_IF_ERROR(rs.Get("time_budget_s", &c.time_budget_s));
   E2EAFF_RETURN_IF_ERROR(rs.Get("learner_threads", &c.learner_threads));
+  E2EAFF_RETURN_IF_ERROR(rs.Get("schedule", &c.schedule));
   E2EAFF_RETURN_IF_ERROR(rs.Get("max_query_points", &c.max_query_points));
   E2EAFF_RETURN_IF_ERROR(rs.Section("query", &c.query));
   E2EAFF_RETURN_IF_ERROR(rs.NoUnknownKeys());
@@ -185,6 +186,8 @@ absl::StatusOr<RunConfig> RunConfigFromJson(const nlohmann::json& doc) {
   E2EAFF_RETURN_IF_ERROR(Check(c.time_budget_s >= 0, "server.time_budget_s must be >= 0"));
   E2EAFF_RETURN_IF_ERROR(Check(c.learner_threads >= 1 && c.learner_threads <= 256,
                                "server.learner_threads must be in [1, 256]"));
+  E2EAFF_RETURN_IF_ERROR(Check(c.schedule == "sync" || c.schedule == "overlapped",
+                               "server.schedule must be \"sync\" or \"overlapped\", got \"" + c.schedule + "\""));
   E2EAFF_RETURN_IF_ERROR(Check(c.max_query_points >= 16, "server.max_query_points must be >= 16"));
   return c;
 }

@@ -51,6 +51,9 @@ struct RunConfig {
   int max_iterations = 0;        // 0 = no limit
   double time_budget_s = 0;      // 0 = no limit
   int learner_threads = 2;
+  // "overlapped" (collect the next rollout while the update runs; policy lag
+  // <= 1) or "sync" (the paper's schedule): server/rollout_schedule.cc.
+  std::string schedule = "overlapped";
   int max_query_points = 16384;
   // server.query: batching of Affordance.Query (server/query_batcher.h,
   // QueryBatchOptions; validated here, e.g. --set server.query.max_delay_ms=5).

@@ -418,6 +418,7 @@ int RunServer(const ServerFlags& flags) {
   }
   hub_opts.horizon = lcfg->ppo.horizon;
   hub_opts.max_batch_delay = std::chrono::milliseconds(cfg.max_batch_delay_ms);
+  hub_opts.schedule = *ParseSchedule(cfg.schedule);  // validated with the config
   hub_opts.worker_timeout = std::chrono::milliseconds(static_cast<int64_t>(cfg.worker_timeout_s * 1000));
   hub_opts.min_workers_to_start = std::max(cfg.min_workers_to_start, flags.spawn_workers);
   hub_opts.start_grace = std::chrono::milliseconds(static_cast<int64_t>(cfg.start_grace_s * 1000));

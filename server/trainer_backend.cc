@@ -31,7 +31,28 @@ nlohmann::json StatsToJson(const learner::UpdateStats& s) {
                         {"stage", s.stage},
                         {"ppo_seconds", s.ppo_seconds},
                         {"cp_seconds", s.cp_seconds},
-                        {"map_seconds", s.map_seconds}};
+                        {"map_seconds", s.map_seconds},
+                        {"update_seconds", s.update_seconds},
+                        {"assemble_seconds", s.assemble_seconds},
+                        {"act_seconds", s.act_seconds},
+                        {"act_cpu_seconds", s.act_cpu_seconds},
+                        {"ppo_cpu_seconds", s.ppo_cpu_seconds},
+                        {"cp_cpu_seconds", s.cp_cpu_seconds},
+                        {"policy_lag_mean", s.policy_lag_mean},
+                        {"policy_lag_max", s.policy_lag_max},
+                        {"first_ratio_dev_current", s.first_ratio_dev_current},
+                        {"first_ratio_dev_lagged", s.first_ratio_dev_lagged}};
+}
+
+void ToReleased(const learner::ActResult& r, std::vector<ReleasedAction>* released) {
+  released->clear();
+  for (size_t i = 0; i < r.slot.size(); ++i) {
+    if (!r.acted[i]) continue;
+    ReleasedAction a;
+    a.slot_id = r.slot[i];
+    a.action.assign(r.actions[i].begin(), r.actions[i].end());
+    released->push_back(std::move(a));
+  }
 }
 
 }  // namespace
@@ -92,15 +113,27 @@ absl::StatusOr<nlohmann::json> LockedTrainerBackend::Update(std::vector<Released
   std::lock_guard<std::mutex> lock(*mu_);
   auto result = trainer_->Update();
   if (!result.ok()) return result.status();
-  released->clear();
-  const learner::ActResult& r = result->released;
-  for (size_t i = 0; i < r.slot.size(); ++i) {
-    if (!r.acted[i]) continue;
-    ReleasedAction a;
-    a.slot_id = r.slot[i];
-    a.action.assign(r.actions[i].begin(), r.actions[i].end());
-    released->push_back(std::move(a));
-  }
+  ToReleased(result->released, released);
+  return StatsToJson(result->stats);
+}
+
+void LockedTrainerBackend::SetUpdateDoneCallback(std::function<void()> callback) {
+  std::lock_guard<std::mutex> lock(*mu_);
+  trainer_->SetUpdateDoneCallback(std::move(callback));
+}
+
+absl::Status LockedTrainerBackend::StartUpdate(std::vector<ReleasedAction>* released) {
+  std::lock_guard<std::mutex> lock(*mu_);
+  auto result = trainer_->StartUpdate();
+  if (!result.ok()) return result.status();
+  ToReleased(*result, released);
+  return absl::OkStatus();
+}
+
+absl::StatusOr<nlohmann::json> LockedTrainerBackend::FinishUpdate() {
+  std::lock_guard<std::mutex> lock(*mu_);
+  auto result = trainer_->FinishUpdate();
+  if (!result.ok()) return result.status();
   return StatsToJson(result->stats);
 }
 

@@ -24,6 +24,10 @@ class LockedTrainerBackend final : public PolicyBackend {
   }
   absl::StatusOr<nlohmann::json> Update(std::vector<ReleasedAction>* released) override;
   void DropSlots(const std::vector<int>& slot_ids) override;
+  bool SupportsOverlap() const override { return true; }
+  void SetUpdateDoneCallback(std::function<void()> callback) override;
+  absl::Status StartUpdate(std::vector<ReleasedAction>* released) override;
+  absl::StatusOr<nlohmann::json> FinishUpdate() override;
   int64_t policy_version() const override {
     std::lock_guard<std::mutex> lock(*mu_);
     return trainer_->policy_version();

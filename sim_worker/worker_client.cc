@@ -1,5 +1,6 @@
 #include "sim_worker/worker_client.h"
 
+#include <time.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -10,6 +11,17 @@
 #include "absl/strings/str_cat.h"
 
 namespace e2eaff::sim {
+namespace {
+
+// CPU time of the whole worker (physics threads included): what the
+// server's core-seconds split charges to physics.
+double ProcessCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+}  // namespace
 
 WorkerClient::WorkerClient(WorkerOptions options, EnvRunner* runner)
     : options_(std::move(options)), runner_(runner), cache_(options_.cache_dir) {}
@@ -100,6 +112,7 @@ absl::Status WorkerClient::Session(v1::Learner::Stub& stub) {
     out.set_worker_id(joined.worker_id());
     v1::WorkerStep* step = out.mutable_step();
     const auto t0 = std::chrono::steady_clock::now();
+    const double cpu0 = ProcessCpuSeconds();
     reports.clear();
     if (in.has_stop()) {
       stream->WritesDone();
@@ -139,6 +152,7 @@ absl::Status WorkerClient::Session(v1::Learner::Stub& stub) {
     for (auto& r : reports) *step->add_envs() = std::move(r);
     step->set_physics_seconds(
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    step->set_cpu_seconds(ProcessCpuSeconds() - cpu0);
     if (!stream->Write(out)) break;
     steps_sent_.fetch_add(1);
   }

@@ -72,6 +72,7 @@ int main(int argc, char** argv) {
   if (!cfg_or.ok()) { std::fprintf(stderr, "%s\n", std::string(cfg_or.status().message()).c_str()); return 2; }
   LearnerConfig cfg = *cfg_or;
   cfg.threads = threads;
+  RetainFreedHeapMemory();  // as the trainer does: the matmul rate is then not a page-fault rate
   torch::set_num_threads(threads);
   torch::manual_seed(1);
   const int N = cfg.observation.object_points;

@@ -5,7 +5,11 @@ throughput, inference batch latency, where the wall time went, and how the
 training-object success rate moved.
 
 Usage: summarize_metrics.py RUN_DIR [--skip N] [--markdown]
-  --skip N   ignore the first N iterations (start-up, first assignment); 3
+       summarize_metrics.py --compare RUN_DIR [RUN_DIR ...] [--skip N]
+  --skip N    ignore the first N iterations (start-up, first assignment); 3
+  --compare   one row per run: schedule, median env steps/s, the ratio to the
+              mean of the sync runs, core-seconds per 1,000 env steps (physics,
+              inference, PPO, CP, rest of the server, idle) and busy share
 """
 import argparse
 import json
@@ -40,12 +44,54 @@ def total(rows, key):
     return sum(r.get(key, 0.0) or 0.0 for r in rows)
 
 
+CORE_PARTS = ("physics", "inference", "ppo", "cp", "server_other", "idle")
+
+
+def core_seconds(rows):
+    """Median over iterations of each part's core-seconds per 1,000 env steps."""
+    parts = {}
+    for k in CORE_PARTS:
+        vals = [r["core_seconds_per_1k_steps"][k] for r in rows
+                if isinstance(r.get("core_seconds_per_1k_steps"), dict) and k in r["core_seconds_per_1k_steps"]]
+        parts[k] = statistics.median(vals) if vals else float("nan")
+    return parts
+
+
+def compare(run_dirs, skip):
+    runs = []
+    for d in run_dirs:
+        rows = load(d)
+        rows = rows[skip:] or rows
+        runs.append((d, rows))
+    sync_rates = [median(rows, "env_steps_per_s") for _, rows in runs if rows[0].get("schedule") == "sync"]
+    base = statistics.mean(sync_rates) if sync_rates else float("nan")
+    head = ["run", "schedule", "env steps/s", "x sync"] + [f"cs {k}" for k in CORE_PARTS] + ["busy", "lag"]
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for d, rows in runs:
+        rate = median(rows, "env_steps_per_s")
+        cs = core_seconds(rows)
+        cells = [os.path.basename(d.rstrip("/")), str(rows[0].get("schedule", "?")), f"{rate:.0f}",
+                 f"{rate / base:.2f}" if base == base and base > 0 else "-"]
+        cells += [f"{cs[k]:.3f}" for k in CORE_PARTS]
+        cells += [f"{100 * median(rows, 'busy_share'):.0f} %", f"{median(rows, 'policy_lag_mean'):.2f}"]
+        print("| " + " | ".join(cells) + " |")
+    print("cs = core-seconds per 1,000 env steps (median over iterations); busy = CPU time of the server and "
+          "workers over cores x wall time; lag = mean policy lag of the samples trained")
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("run_dir")
+    ap.add_argument("run_dir", nargs="?")
     ap.add_argument("--skip", type=int, default=3)
     ap.add_argument("--markdown", action="store_true")
+    ap.add_argument("--compare", nargs="+", metavar="RUN_DIR")
     a = ap.parse_args()
+    if a.compare:
+        compare(a.compare, a.skip)
+        return
+    if not a.run_dir:
+        ap.error("give RUN_DIR or --compare RUN_DIR ...")
     all_rows = load(a.run_dir)
     rows = all_rows[a.skip:] or all_rows
     wall = total(rows, "iteration_seconds")

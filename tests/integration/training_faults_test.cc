@@ -132,29 +132,52 @@ TEST_F(TrainingFaults, HungWorkerIsTimedOutAndTrainingContinues) {
   ExpectWholeSegments(h.Metrics(), 4);
 }
 
+// Both schedules train to the limit; each row says which ran, and the
+// overlapped one trains on samples at most one policy version old.
 TEST_F(TrainingFaults, SpawnedWorkersTrainToTheIterationLimitAndStop) {
-  ServerHarness h("spawn_workers");
+  for (const std::string schedule : {"overlapped", "sync"}) {
+    SCOPED_TRACE(schedule);
+    ServerHarness h("spawn_workers_" + schedule);
+    auto cfg = TinyRunConfig(catalogue_);
+    cfg["server"]["max_iterations"] = 3;
+    cfg["server"]["checkpoint_every"] = 2;
+    cfg["server"]["schedule"] = schedule;
+    ASSERT_TRUE(h.StartServer(cfg, {"--spawn-workers", "2"}));
+    const int status = h.server().Wait(seconds(240));
+    ASSERT_NE(status, -1) << "server did not stop by itself\n" << h.server_log();
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << h.server_log();
+    const auto rows = h.Metrics();
+    ASSERT_EQ(rows.size(), 3u) << h.server_log();
+    EXPECT_EQ(rows.back().value("workers", 0), 2);
+    EXPECT_NE(h.server_log().find("training-object success rate"), std::string::npos);
+    // Workers were stopped with the server: nothing is left in its process group.
+    EXPECT_TRUE(std::filesystem::exists(h.run_dir() + "/checkpoints"));
+    ExpectWholeSegments(rows, 4);
+    for (const auto& r : rows) {
+      EXPECT_EQ(r.value("schedule", ""), schedule);
+      EXPECT_LE(r.value("policy_lag_max", 99), schedule == "sync" ? 0 : 1);
+      ASSERT_TRUE(r.contains("core_seconds_per_1k_steps")) << r.dump();
+      EXPECT_GT(r["core_seconds_per_1k_steps"].value("physics", 0.0), 0.0) << r.dump();
+      EXPECT_GT(r["core_seconds_per_1k_steps"].value("ppo", 0.0), 0.0) << r.dump();
+    }
+    // The first update trains only on the first policy's samples.
+    EXPECT_EQ(rows.front().value("policy_lag_max", 99), 0);
+    // The resolved environment spec the workers ran is kept with the run.
+    std::ifstream env_in(h.run_dir() + "/env_config.json");
+    ASSERT_TRUE(env_in) << "no env_config.json in " << h.run_dir();
+    const nlohmann::json env = nlohmann::json::parse(env_in, nullptr, false);
+    ASSERT_TRUE(env.is_object());
+    EXPECT_EQ(env["task"].value("task", ""), cfg.value("task", ""));
+    EXPECT_GE(env["physics"].value("substeps", 0), 1);
+  }
+  ServerHarness bad("bad_schedule");
   auto cfg = TinyRunConfig(catalogue_);
-  cfg["server"]["max_iterations"] = 3;
-  cfg["server"]["checkpoint_every"] = 2;
-  ASSERT_TRUE(h.StartServer(cfg, {"--spawn-workers", "2"}));
-  const int status = h.server().Wait(seconds(240));
-  ASSERT_NE(status, -1) << "server did not stop by itself\n" << h.server_log();
-  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << h.server_log();
-  const auto rows = h.Metrics();
-  ASSERT_EQ(rows.size(), 3u) << h.server_log();
-  EXPECT_EQ(rows.back().value("workers", 0), 2);
-  EXPECT_NE(h.server_log().find("training-object success rate"), std::string::npos);
-  // Workers were stopped with the server: nothing is left in its process group.
-  EXPECT_TRUE(std::filesystem::exists(h.run_dir() + "/checkpoints"));
-  ExpectWholeSegments(rows, 4);
-  // The resolved environment spec the workers ran is kept with the run.
-  std::ifstream env_in(h.run_dir() + "/env_config.json");
-  ASSERT_TRUE(env_in) << "no env_config.json in " << h.run_dir();
-  const nlohmann::json env = nlohmann::json::parse(env_in, nullptr, false);
-  ASSERT_TRUE(env.is_object());
-  EXPECT_EQ(env["task"].value("task", ""), cfg.value("task", ""));
-  EXPECT_GE(env["physics"].value("substeps", 0), 1);
+  cfg["server"]["schedule"] = "async";
+  ASSERT_TRUE(bad.StartServer(cfg, {"--spawn-workers", "1"}));
+  const int status = bad.server().Wait(seconds(60));
+  ASSERT_NE(status, -1) << bad.server_log();
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << bad.server_log();
+  EXPECT_NE(bad.server_log().find("server.schedule must be"), std::string::npos) << bad.server_log();
 }
 
 TEST_F(TrainingFaults, BadSimSectionFailsAtStartNamingTheField) {

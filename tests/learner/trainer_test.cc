@@ -214,19 +214,45 @@ struct Driver {
       if (r->acted[i]) Apply(r->slot[i], r->actions[i]);
       else waiting[r->slot[i]] = true;
     }
+    if (overlapped) return OverlappedSchedule(tr);
     if (tr.ReadyForUpdate()) {
       auto u = tr.Update();
       if (!u.ok()) return u.status();
-      updates.push_back(u->stats);
-      const auto& st = u->stats;
-      for (double v : {st.policy_loss, st.value_loss, st.kl, st.lr, st.cp_loss, st.mean_success})
-        log.push_back(static_cast<float>(v));
-      for (size_t i = 0; i < u->released.slot.size(); ++i) {
-        waiting[u->released.slot[i]] = false;
-        Apply(u->released.slot[i], u->released.actions[i]);
-      }
+      Record(u->stats);
+      Release(u->released);
     }
     return absl::OkStatus();
+  }
+  // The overlapped schedule with a fixed timing (so that a run is
+  // reproducible): an update started at one tick is finished `finish_after`
+  // ticks later; meanwhile the envs act with the previous policy.
+  bool overlapped = false;
+  int finish_after = 2;
+  int ticks_in_flight = 0;
+  absl::Status OverlappedSchedule(Trainer& tr) {
+    if (tr.UpdateInFlight()) {
+      if (++ticks_in_flight < finish_after) return absl::OkStatus();
+      auto u = tr.FinishUpdate();
+      if (!u.ok()) return u.status();
+      Record(u->stats);
+      ticks_in_flight = 0;
+    } else if (tr.ReadyForUpdate()) {
+      auto r = tr.StartUpdate();
+      if (!r.ok()) return r.status();
+      Release(*r);
+    }
+    return absl::OkStatus();
+  }
+  void Record(const UpdateStats& st) {
+    updates.push_back(st);
+    for (double v : {st.policy_loss, st.value_loss, st.kl, st.lr, st.cp_loss, st.mean_success})
+      log.push_back(static_cast<float>(v));
+  }
+  void Release(const ActResult& r) {
+    for (size_t i = 0; i < r.slot.size(); ++i) {
+      waiting[r.slot[i]] = false;
+      Apply(r.slot[i], r.actions[i]);
+    }
   }
   absl::Status RunIterations(Trainer& tr, int n) {
     const int64_t target = tr.iteration() + n;
@@ -499,4 +525,113 @@ TEST(Trainer, CorruptedAndTruncatedCheckpointsAreSkipped) {
 }
 
 }  // namespace
+// The overlapped schedule: the first update equals the synchronous one (same
+// snapshot); the samples acted while it runs carry the old version, and the
+// next update takes each sample's ratio against the policy that acted: 1 at
+// the first minibatch for samples of the policy being trained, not 1 for the
+// lagged ones (a wrong bookkeeping would make both 1, or both differ).
+TEST(Trainer, OverlappedUpdateTrainsEachSampleAgainstItsBehaviourPolicy) {
+  LearnerConfig c = testing::TinyConfig();
+  c.ppo.horizon = 8;
+  c.ppo.minibatches = 1;
+  c.ppo.adaptive_kl = false;
+  c.ppo.lr = 3e-3;
+  auto sync = MakeTrainer(c);
+  auto over = MakeTrainer(c);
+  Driver ds, dov;
+  for (Driver* d : {&ds, &dov})
+    for (int s = 0; s < 3; ++s) d->AddEnv(s, s % 2);
+  dov.overlapped = true;
+  dov.finish_after = 3;
+  ASSERT_TRUE(ds.RunIterations(*sync, 1).ok());
+  // Overlapped: collect one horizon, start the update, act while it runs.
+  for (int k = 0; k < 100 && !over->UpdateInFlight(); ++k) ASSERT_TRUE(dov.Tick(*over).ok());
+  ASSERT_TRUE(over->UpdateInFlight());
+  EXPECT_FALSE(over->ReadyForUpdate());
+  EXPECT_EQ(over->Update().status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(over->StartUpdate().status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(over->iteration(), 0);
+  EXPECT_EQ(over->Load("/nonexistent").code(), absl::StatusCode::kNotFound);  // file checked first
+  ASSERT_TRUE(dov.RunIterations(*over, 1).ok());
+  ASSERT_EQ(dov.updates.size(), 1u);
+  const UpdateStats& a = ds.updates[0];
+  const UpdateStats& b = dov.updates[0];
+  EXPECT_EQ(a.policy_loss, b.policy_loss);
+  EXPECT_EQ(a.value_loss, b.value_loss);
+  EXPECT_EQ(a.kl, b.kl);
+  EXPECT_EQ(b.policy_lag_max, 0);
+  EXPECT_EQ(b.first_ratio_dev_lagged, -1);
+  EXPECT_LT(b.first_ratio_dev_current, 1e-5);
+  // Second update: the first 4 transitions of each slot (the released one and
+  // the three ticks before the finish) were acted by policy 0.
+  ASSERT_TRUE(dov.RunIterations(*over, 1).ok());
+  const UpdateStats& u2 = dov.updates[1];
+  EXPECT_EQ(u2.policy_lag_max, 1);
+  EXPECT_NEAR(u2.policy_lag_mean, 4.0 / 8.0, 1e-9);
+  EXPECT_GE(u2.first_ratio_dev_current, 0);
+  EXPECT_LT(u2.first_ratio_dev_current, 1e-5);
+  EXPECT_GT(u2.first_ratio_dev_lagged, 1e-4);
+  EXPECT_EQ(over->iteration(), 2);
+  EXPECT_EQ(over->env_steps(), 2 * 3 * 8 + 3 * 3);  // + the three ticks acted while update 2 ran
+}
+
+// Save with an update in flight waits for it and commits it; FinishUpdate
+// then returns its statistics, and the checkpoint holds the new policy.
+TEST(Trainer, OverlappedSaveCommitsTheUpdateInFlight) {
+  LearnerConfig c = testing::TinyConfig();
+  const std::string dir = Tmp("overlap_save");
+  auto tr = MakeTrainer(c);
+  Driver d;
+  d.overlapped = true;
+  d.finish_after = 1000;  // only Save finishes it
+  d.AddEnv(0, 0);
+  d.AddEnv(1, 1);
+  for (int k = 0; k < 100 && !tr->UpdateInFlight(); ++k) ASSERT_TRUE(d.Tick(*tr).ok());
+  ASSERT_TRUE(tr->UpdateInFlight());
+  ASSERT_TRUE(d.Tick(*tr).ok());  // acts with policy 0 meanwhile
+  ASSERT_TRUE(tr->Save(dir + "/a.e2ck").ok());
+  EXPECT_EQ(tr->iteration(), 1);
+  EXPECT_TRUE(tr->UpdateFinished());
+  auto u = tr->FinishUpdate();
+  ASSERT_TRUE(u.ok()) << u.status();
+  EXPECT_EQ(u->stats.iteration, 1);
+  EXPECT_FALSE(tr->UpdateInFlight());
+  EXPECT_EQ(tr->FinishUpdate().status().code(), absl::StatusCode::kFailedPrecondition);
+  auto b = MakeTrainer(c);
+  ASSERT_TRUE(b->Load(dir + "/a.e2ck").ok());
+  EXPECT_EQ(b->iteration(), 1);
+  EXPECT_EQ(*tr->ObjectMap(0), *b->ObjectMap(0));
+}
+
+// A run of the overlapped schedule saved between updates, with segments that
+// mix two policy versions, continues bit for bit after a load.
+TEST(Trainer, OverlappedCheckpointResumesExactly) {
+  LearnerConfig c = testing::TinyConfig();
+  c.ppo.horizon = 6;
+  const std::string dir = Tmp("overlap_resume");
+  auto a = MakeTrainer(c);
+  Driver da;
+  da.overlapped = true;
+  da.finish_after = 2;
+  da.AddEnv(3, 0);
+  da.AddEnv(4, 1);
+  ASSERT_TRUE(da.RunIterations(*a, 2).ok());
+  ASSERT_FALSE(a->UpdateInFlight());
+  ASSERT_TRUE(da.Tick(*a).ok());
+  ASSERT_FALSE(a->UpdateInFlight());
+  const std::string path = dir + "/mid.e2ck";
+  ASSERT_TRUE(a->Save(path).ok());
+  Driver db = da;
+  ASSERT_TRUE(da.RunIterations(*a, 3).ok());
+  EXPECT_EQ(da.updates.back().policy_lag_max, 1);
+  auto b = MakeTrainer(c);
+  ASSERT_TRUE(b->Load(path).ok());
+  Driver dc = db;
+  dc.log.clear();
+  ASSERT_TRUE(dc.RunIterations(*b, 3).ok());
+  ASSERT_EQ(da.log.size(), db.log.size() + dc.log.size());
+  EXPECT_EQ(0, std::memcmp(da.log.data() + db.log.size(), dc.log.data(), dc.log.size() * sizeof(float)));
+  EXPECT_EQ(a->env_steps(), b->env_steps());
+}
+
 }  // namespace e2eaff::learner

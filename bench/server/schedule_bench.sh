@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Side-by-side end-to-end throughput of the two PPO schedules on the main
+# job's preset (configs/train_push_drawer.json: push drawer, 32 environments,
+# two spawned workers): runs N iterations under server.schedule=sync, then
+# under the default (overlapped), then sync again, and prints each run's
+# median env steps/s, the overlapped / sync ratio (against the mean of the two
+# sync runs, which bracket it in time), the core-seconds split per 1,000 env
+# steps and the machine's busy share, with the date, CPU and load average.
+#
+# Usage: bench/server/schedule_bench.sh [BUILD_DIR] [ITERATIONS] [-- extra server args]
+#   BUILD_DIR   default ./build;  ITERATIONS default 40 (the first 5 are skipped)
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
+build=${1:-$root/build}
+iterations=${2:-40}
+shift $(( $# >= 2 ? 2 : $# ))
+[ "${1:-}" = "--" ] && shift
+catalogue=${E2EAFF_CATALOGUE:-$root/runs/catalogue}
+out=${E2EAFF_BENCH_DIR:-$(mktemp -d /tmp/e2eaff-schedule-bench.XXXXXX)}
+if [ ! -f "$catalogue/catalogue.json" ]; then
+  "$build/cli/e2eaffctl" dataset generate --out "$catalogue" >/dev/null
+fi
+if [ -z "${OPENBLAS_CORETYPE:-}" ]; then
+  if grep -qw avx512f /proc/cpuinfo; then export OPENBLAS_CORETYPE=SkylakeX
+  elif grep -qw avx2 /proc/cpuinfo; then export OPENBLAS_CORETYPE=Haswell
+  fi
+fi
+export OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
+
+echo "date: $(date -u '+%Y-%m-%d %H:%M UTC'); cpu: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; load average: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "preset: configs/train_push_drawer.json, $iterations iterations per run, runs in $out"
+run() {  # name schedule [extra server args]
+  local dir="$out/$1" schedule=$2
+  shift 2
+  rm -rf "$dir"
+  "$build/server/e2eaff-server" --config "$root/configs/train_push_drawer.json" \
+    --set "catalogue.dir=$catalogue" --run-dir "$dir" --spawn-workers 2 --listen 127.0.0.1:0 \
+    --set "server.max_iterations=$iterations" --set "server.time_budget_s=0" \
+    --set "server.schedule=$schedule" "$@" >"$dir.log" 2>&1 || { echo "run $1 failed:"; tail -5 "$dir.log"; exit 1; }
+}
+run sync_a sync "$@"
+run overlapped overlapped "$@"
+run sync_b sync "$@"
+python3 "$root/bench/server/summarize_metrics.py" --compare "$out/sync_a" "$out/overlapped" "$out/sync_b" --skip 5
+echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"

@@ -1,0 +1,57 @@
+// Rollout storage: one environment slot's record of the iteration being
+// collected, and the gather that turns the recording slots into one PPO batch
+// (torch-free).
+//
+// A slot's segment holds `count` closed transitions t = 0..count-1 and, while
+// it collects, one opened transition whose outcome has not arrived yet:
+//   observation rows  cloud/state   count (+1: the pending or s_H row)
+//   opened rows       action/mean/log_std/logp/value/version   count (+1 pending)
+//   closed rows       reward/done   count
+// `version` is the policy version (Trainer::policy_version()) that sampled
+// each opened action: with the overlapped schedule a segment may mix two
+// versions, and PPO's ratio (and its KL) is taken against the policy that
+// acted (its `logp`, `mean` and `log_std`, stored), never recomputed.
+// A slot is `waiting` once it holds `horizon` closed transitions plus s_H.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <vector>
+
+namespace e2eaff::learner {
+
+struct SlotRecord {
+  int32_t object = -1;
+  bool recording = false;  // contributes to the iteration being collected
+  bool waiting = false;    // holds `horizon` transitions + s_H
+  float success_ema = 0.f;
+  int count = 0;           // closed transitions
+  std::vector<float> cloud, state;
+  std::vector<float> action, mean, log_std, logp, value;
+  std::vector<int64_t> version;
+  std::vector<float> reward, done;
+
+  int OpenRows(int action_dim) const { return static_cast<int>(action.size() / action_dim); }
+  bool PendingOpen(int action_dim) const { return OpenRows(action_dim) > count; }
+  void ClearSegment();
+  // Keeps only the last observation row (s_H of a finished segment) as the
+  // next segment's row 0.
+  void KeepLastObservation(int64_t cloud_row, int state_dim);
+};
+
+// The recording slots' segments in slot-id order, flattened env-major
+// ([E][H] rows), with s_H of each slot apart.
+struct GatheredRollout {
+  std::vector<int32_t> slot_ids;  // E
+  int64_t envs = 0, horizon = 0;
+  std::vector<float> cloud, state, action, mean, log_std, logp, value, reward, done;
+  std::vector<int64_t> version;   // [E*H]
+  std::vector<float> next_cloud, next_state;  // [E] rows of s_H
+  double reward_sum = 0;
+};
+
+// Requires every recording slot to be waiting (horizon transitions + s_H).
+GatheredRollout GatherRollout(const std::map<int32_t, SlotRecord>& slots, int horizon, int64_t cloud_row,
+                              int state_dim, int action_dim);
+
+}  // namespace e2eaff::learner

@@ -1,0 +1,337 @@
+// Checkpoints: Save / Load / LoadPolicy and the sections they read and write.
+#include <filesystem>
+#include <sstream>
+
+#include "absl/strings/str_cat.h"
+#include "learner/trainer_impl.h"
+
+namespace e2eaff::learner {
+
+absl::StatusOr<Sections> Trainer::Impl::Serialize() const {
+  Sections sec;
+  sec["config"] = cfg.ToJson().dump();
+  std::ostringstream rs;
+  rs << rng;
+  std::ostringstream lrs;
+  lrs << learn_rng;
+  nlohmann::json meta = {{"iteration", iteration},   {"env_steps", env_steps},
+                         {"model_version", model_version}, {"stage", static_cast<int>(stage)},
+                         {"ppo_lr", ppo_lr},         {"hashes", hashes},
+                         {"rng", rs.str()},          {"num_objects", objects.size()},
+                         {"learn_rng", lrs.str()}};
+  std::vector<std::string> ids;
+  for (const auto& o : objects) ids.push_back(o.id);
+  meta["object_ids"] = ids;
+  sec["meta"] = meta.dump();
+  torch::serialize::OutputArchive ar;
+  torch::serialize::OutputArchive a1, a2, a3, a4;
+  cp_learn->save(a1);
+  ac->save(a2);
+  cp_opt->save(a3);
+  ac_opt->save(a4);
+  ar.write("cp", a1);
+  ar.write("ac", a2);
+  ar.write("cp_opt", a3);
+  ar.write("ac_opt", a4);
+  {
+    auto gen = at::detail::getDefaultCPUGenerator();
+    std::lock_guard<std::mutex> lock(gen.mutex());
+    ar.write("torch_rng", gen.get_state());
+  }
+  std::ostringstream ts;
+  ar.save_to(ts);
+  sec["torch"] = ts.str();
+  BinaryWriter bw;
+  bw.Pod<uint64_t>(buffers.size());
+  for (const auto& b : buffers) {
+    std::vector<float> flat;
+    for (const auto& r : b.records())
+      flat.insert(flat.end(), {r.position_in_part.x(), r.position_in_part.y(), r.position_in_part.z(), r.reward});
+    bw.Vec(flat);
+  }
+  sec["buffers"] = bw.data();
+  BinaryWriter mw;
+  mw.Pod<uint64_t>(maps.size());
+  for (const auto& m : maps) mw.Vec(m);
+  sec["maps"] = mw.data();
+  BinaryWriter sw;
+  sw.Pod<uint64_t>(slots.size());
+  for (const auto& [id, s] : slots) {
+    sw.Pod(id); sw.Pod(s.object); sw.Pod<uint8_t>(s.recording); sw.Pod<uint8_t>(s.waiting);
+    sw.Pod(s.success_ema); sw.Pod(s.count);
+    sw.Vec(s.cloud); sw.Vec(s.state); sw.Vec(s.action); sw.Vec(s.mean); sw.Vec(s.logp); sw.Vec(s.value);
+    sw.Vec(s.reward); sw.Vec(s.done);
+  }
+  sec["slots"] = sw.data();
+  // Added with the overlapped schedule; a checkpoint without it loads with
+  // every stored sample taken as acted by the checkpoint's policy.
+  BinaryWriter vw;
+  vw.Pod<uint64_t>(slots.size());
+  for (const auto& [id, s] : slots) {
+    vw.Pod(id);
+    vw.Vec(s.log_std);
+    std::vector<float> version(s.version.begin(), s.version.end());
+    vw.Vec(version);
+  }
+  sec["slot_policies"] = vw.data();
+  return sec;
+}
+
+// Checks that `sec` has `sections` and that its configuration equals this
+// trainer's, except for settings that may differ on load: placement,
+// threads, chunking (float summation order only), checkpoint retention and
+// `more_ppo_exclusions`. Returns the parsed "meta" section.
+absl::StatusOr<nlohmann::json> Trainer::Impl::CheckCheckpoint(const Sections& sec, const std::string& path,
+                                               std::initializer_list<const char*> sections,
+                                               std::initializer_list<const char*> more_ppo_exclusions) const {
+  for (const char* k : sections)
+    if (!sec.count(k)) return absl::DataLossError(absl::StrCat(path, ": missing section \"", k, "\""));
+  nlohmann::json fc = nlohmann::json::parse(sec.at("config"), nullptr, false);
+  nlohmann::json meta = nlohmann::json::parse(sec.at("meta"), nullptr, false);
+  if (fc.is_discarded() || meta.is_discarded()) return absl::DataLossError(absl::StrCat(path, ": bad JSON section"));
+  nlohmann::json mine = cfg.ToJson();
+  for (nlohmann::json* j : {&fc, &mine}) {
+    for (const char* k : {"threads", "device", "checkpoint"}) j->erase(k);
+    if (j->contains("ppo") && (*j)["ppo"].is_object()) {
+      for (const char* k : {"act_chunk", "micro_batch"}) (*j)["ppo"].erase(k);
+      for (const char* k : more_ppo_exclusions) (*j)["ppo"].erase(k);
+    }
+  }
+  if (fc != mine) {
+    std::string key = "?";
+    for (auto it = mine.begin(); it != mine.end(); ++it)
+      if (!fc.contains(it.key()) || fc[it.key()] != it.value()) { key = it.key(); break; }
+    return absl::FailedPreconditionError(
+        absl::StrCat(path, ": configuration differs from this trainer's (first at \"", key, "\")"));
+  }
+  return meta;
+}
+
+absl::Status Trainer::Impl::Deserialize(const Sections& sec, const std::string& path) {
+  if (pending) return absl::FailedPreconditionError(absl::StrCat(path, ": cannot load while an update is in flight"));
+  auto checked = CheckCheckpoint(sec, path, {"config", "meta", "torch", "buffers", "maps", "slots"}, {});
+  if (!checked.ok()) return checked.status();
+  nlohmann::json& meta = *checked;
+  if (!meta.contains("hashes") || meta["hashes"].get<std::vector<std::string>>() != hashes)
+    return absl::FailedPreconditionError(absl::StrCat(path, ": catalogue hashes differ from this trainer's"));
+  if (meta.value("num_objects", size_t{0}) != objects.size())
+    return absl::FailedPreconditionError(absl::StrCat(path, ": object count differs"));
+  // Binary sections.
+  std::vector<ContactBuffer> nb;
+  {
+    BinaryReader r(sec.at("buffers"), path + " buffers");
+    uint64_t n = 0;
+    absl::Status st = r.Pod(&n);
+    if (!st.ok()) return st;
+    if (n != objects.size()) return absl::DataLossError(absl::StrCat(path, ": buffer count mismatch"));
+    for (uint64_t i = 0; i < n; ++i) {
+      ContactBuffer b(cfg.contact_buffer.capacity);
+      std::vector<float> flat;
+      if (!(st = r.Vec(&flat)).ok()) return st;
+      if (flat.size() % 4 != 0 || static_cast<int>(flat.size() / 4) > b.capacity())
+        return absl::DataLossError(absl::StrCat(path, ": buffer ", i, " has a bad size"));
+      for (size_t k = 0; k < flat.size(); k += 4)
+        b.mutable_records().push_back({Eigen::Vector3f(flat[k], flat[k + 1], flat[k + 2]), flat[k + 3]});
+      nb.push_back(std::move(b));
+    }
+  }
+  std::vector<std::vector<float>> nm;
+  {
+    BinaryReader r(sec.at("maps"), path + " maps");
+    uint64_t n = 0;
+    absl::Status st = r.Pod(&n);
+    if (!st.ok()) return st;
+    if (n != objects.size()) return absl::DataLossError(absl::StrCat(path, ": map count mismatch"));
+    nm.resize(n);
+    for (uint64_t i = 0; i < n; ++i)
+      if (!(st = r.Vec(&nm[i])).ok()) return st;
+  }
+  std::map<int32_t, SlotRecord> ns;
+  {
+    BinaryReader r(sec.at("slots"), path + " slots");
+    uint64_t n = 0;
+    absl::Status st = r.Pod(&n);
+    if (!st.ok()) return st;
+    for (uint64_t i = 0; i < n; ++i) {
+      int32_t id;
+      SlotRecord s;
+      uint8_t rec = 0, wait = 0;
+      for (absl::Status x : {r.Pod(&id), r.Pod(&s.object), r.Pod(&rec), r.Pod(&wait), r.Pod(&s.success_ema),
+                             r.Pod(&s.count), r.Vec(&s.cloud), r.Vec(&s.state), r.Vec(&s.action), r.Vec(&s.mean),
+                             r.Vec(&s.logp), r.Vec(&s.value), r.Vec(&s.reward), r.Vec(&s.done)})
+        if (!x.ok()) return x;
+      if (s.object < 0 || s.object >= static_cast<int>(objects.size()))
+        return absl::DataLossError(absl::StrCat(path, ": slot ", id, " has a bad object index"));
+      s.recording = rec;
+      s.waiting = wait;
+      ns[id] = std::move(s);
+    }
+  }
+  if (sec.count("slot_policies")) {
+    BinaryReader r(sec.at("slot_policies"), path + " slot_policies");
+    uint64_t n = 0;
+    absl::Status st = r.Pod(&n);
+    if (!st.ok()) return st;
+    for (uint64_t i = 0; i < n; ++i) {
+      int32_t id;
+      std::vector<float> ls, version;
+      for (absl::Status x : {r.Pod(&id), r.Vec(&ls), r.Vec(&version)})
+        if (!x.ok()) return x;
+      auto it = ns.find(id);
+      if (it == ns.end() || ls.size() != it->second.action.size() || version.size() * A != ls.size())
+        return absl::DataLossError(absl::StrCat(path, ": slot_policies of slot ", id, " do not match its slot"));
+      it->second.log_std = std::move(ls);
+      it->second.version.assign(version.begin(), version.end());
+    }
+  }
+  const bool old_format = !sec.count("slot_policies");
+  // Torch state into fresh modules; commit only when everything loaded.
+  ContactPredictor ncp(cfg.contact_predictor);
+  ActorCritic nac(cfg.actor_critic, P, S);
+  torch::serialize::InputArchive ar;
+  const std::string& tb = sec.at("torch");
+  ar.load_from(tb.data(), tb.size(), device);
+  torch::serialize::InputArchive a1, a2, a3, a4;
+  ar.read("cp", a1);
+  ar.read("ac", a2);
+  ar.read("cp_opt", a3);
+  ar.read("ac_opt", a4);
+  ncp->load(a1);
+  nac->load(a2);
+  ncp->to(device);
+  nac->to(device);
+  auto ncp_opt = std::make_unique<torch::optim::Adam>(
+      ncp->parameters(), torch::optim::AdamOptions(cfg.cp_training.lr).weight_decay(cfg.cp_training.weight_decay));
+  auto nac_opt = std::make_unique<torch::optim::Adam>(nac->parameters(), torch::optim::AdamOptions(cfg.ppo.lr));
+  ncp_opt->load(a3);
+  nac_opt->load(a4);
+  torch::Tensor gen_state;
+  ar.read("torch_rng", gen_state);
+  std::mt19937_64 nrng;
+  std::istringstream rs(meta["rng"].get<std::string>());
+  rs >> nrng;
+  if (rs.fail()) return absl::DataLossError(absl::StrCat(path, ": bad RNG state"));
+  std::mt19937_64 nlrng(cfg.seed ^ 0xD1B54A32D192ED03ull);
+  if (meta.contains("learn_rng")) {
+    std::istringstream lrs(meta["learn_rng"].get<std::string>());
+    lrs >> nlrng;
+    if (lrs.fail()) return absl::DataLossError(absl::StrCat(path, ": bad learner RNG state"));
+  }
+  // Commit.
+  cp_learn = ncp; ac = nac; cp_opt = std::move(ncp_opt); ac_opt = std::move(nac_opt);
+  SyncActingSide();
+  learn_rng = nlrng;
+  if (old_format) {
+    const torch::Tensor ls = actor->named_parameters()["log_std"].detach().to(torch::kCPU).contiguous();
+    for (auto& [id, s] : ns) {
+      const size_t opened = s.action.size() / A;
+      s.version.assign(opened, meta["iteration"].get<int64_t>());
+      s.log_std.clear();
+      for (size_t k = 0; k < opened; ++k) s.log_std.insert(s.log_std.end(), ls.data_ptr<float>(), ls.data_ptr<float>() + A);
+    }
+  }
+  ppo_lr = meta["ppo_lr"].get<double>();
+  for (auto& g : ac_opt->param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(ppo_lr);
+  buffers = std::move(nb); maps = std::move(nm); slots = std::move(ns); rng = nrng;
+  iteration = meta["iteration"].get<int64_t>();
+  env_steps = meta["env_steps"].get<int64_t>();
+  model_version = meta["model_version"].get<int64_t>();
+  stage = static_cast<Stage>(meta["stage"].get<int>());
+  {
+    auto gen = at::detail::getDefaultCPUGenerator();
+    std::lock_guard<std::mutex> lock(gen.mutex());
+    gen.set_state(gen_state);
+  }
+  return absl::OkStatus();
+}
+
+// Networks only (for evaluation on other objects): the checkpoint's
+// configuration must equal this trainer's (same exclusions as Deserialize);
+// its objects and catalogue hashes may differ. Loads the CP and the
+// actor-critic, the stage and the counters, recomputes this trainer's maps;
+// buffers, slots, optimisers and RNG states keep their fresh values.
+absl::Status Trainer::Impl::DeserializePolicy(const Sections& sec, const std::string& path) {
+  if (pending) return absl::FailedPreconditionError(absl::StrCat(path, ": cannot load while an update is in flight"));
+  auto checked = CheckCheckpoint(sec, path, {"config", "meta", "torch"}, {"num_envs"});
+  if (!checked.ok()) return checked.status();
+  nlohmann::json& meta = *checked;
+  ContactPredictor ncp(cfg.contact_predictor);
+  ActorCritic nac(cfg.actor_critic, P, S);
+  torch::serialize::InputArchive ar;
+  const std::string& tb = sec.at("torch");
+  ar.load_from(tb.data(), tb.size(), device);
+  torch::serialize::InputArchive a1, a2;
+  ar.read("cp", a1);
+  ar.read("ac", a2);
+  ncp->load(a1);
+  nac->load(a2);
+  ncp->to(device);
+  nac->to(device);
+  cp_learn = ncp; ac = nac;
+  SyncActingSide();
+  cp_opt = std::make_unique<torch::optim::Adam>(
+      cp_learn->parameters(), torch::optim::AdamOptions(cfg.cp_training.lr).weight_decay(cfg.cp_training.weight_decay));
+  ac_opt = std::make_unique<torch::optim::Adam>(ac->parameters(), torch::optim::AdamOptions(cfg.ppo.lr));
+  slots.clear();
+  iteration = meta.value("iteration", int64_t{0});
+  env_steps = meta.value("env_steps", int64_t{0});
+  stage = static_cast<Stage>(meta.value("stage", 0));
+  RefreshMaps();
+  model_version = meta.value("model_version", int64_t{0});
+  return absl::OkStatus();
+}
+
+absl::Status Trainer::Save(const std::string& path) {
+  E2_TORCH_GUARD_BEGIN
+  impl_->Quiesce();
+  auto sec = impl_->Serialize();
+  if (!sec.ok()) return sec.status();
+  return WriteCheckpointFile(path, *sec);
+  E2_TORCH_GUARD_END("Trainer::Save")
+}
+
+absl::Status Trainer::Load(const std::string& path) {
+  auto sec = ReadCheckpointFile(path);
+  if (!sec.ok()) return sec.status();
+  E2_TORCH_GUARD_BEGIN
+  return impl_->Deserialize(*sec, path);
+  E2_TORCH_GUARD_END(absl::StrCat("Trainer::Load ", path))
+}
+
+absl::Status Trainer::LoadPolicy(const std::string& path) {
+  auto sec = ReadCheckpointFile(path);
+  if (!sec.ok()) return sec.status();
+  E2_TORCH_GUARD_BEGIN
+  return impl_->DeserializePolicy(*sec, path);
+  E2_TORCH_GUARD_END(absl::StrCat("Trainer::LoadPolicy ", path))
+}
+
+absl::StatusOr<std::string> Trainer::SaveToDirectory(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return absl::InternalError(absl::StrCat("cannot create ", dir, ": ", ec.message()));
+  const std::string path = (std::filesystem::path(dir) / CheckpointFileName(impl_->iteration)).string();
+  absl::Status st = Save(path);
+  if (!st.ok()) return st;
+  st = PruneCheckpoints(dir, impl_->cfg.checkpoint.keep_last);
+  if (!st.ok()) return st;
+  return path;
+}
+
+absl::StatusOr<LoadReport> Trainer::LoadLatest(const std::string& dir) {
+  LoadReport rep;
+  for (const std::string& f : ListCheckpoints(dir)) {
+    absl::Status st = Load(f);
+    if (st.ok()) {
+      rep.path = f;
+      return rep;
+    }
+    rep.skipped.push_back(absl::StrCat(f, ": ", st.message()));
+    std::fprintf(stderr, "e2eaff learner: skipping checkpoint %s: %s\n", f.c_str(), std::string(st.message()).c_str());
+  }
+  std::string msg = absl::StrCat("no valid checkpoint in ", dir);
+  for (const auto& s : rep.skipped) absl::StrAppend(&msg, "; ", s);
+  return absl::NotFoundError(msg);
+}
+
+}  // namespace e2eaff::learner
