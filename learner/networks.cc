@@ -149,11 +149,7 @@ PolicyOut ActorCriticImpl::Evaluate(const torch::Tensor& cloud, const torch::Ten
   torch::Tensor mean = xyz.mean(1, true);
   torch::Tensor in = torch::cat({mean.expand({B, P, 3}), xyz - mean, cloud.narrow(2, 3, 3)}, -1);
   torch::Tensor h = point_mlp_->forward(in.view({B * P, 9})).view({B, P, -1});
-  const int64_t C = h.size(2), cm = config_.pool_max_channels;
-  std::vector<torch::Tensor> pooled;
-  if (cm > 0) pooled.push_back(std::get<0>(h.narrow(2, 0, cm).max(1)));
-  if (cm < C) pooled.push_back(h.narrow(2, cm, C - cm).mean(1));
-  torch::Tensor g = global_mlp_->forward(pooled.size() == 1 ? pooled[0] : torch::cat(pooled, -1));
+  torch::Tensor g = global_mlp_->forward(MaxMeanPool(h, std::min<int64_t>(config_.pool_max_channels, h.size(2))));
   torch::Tensor z = torch::cat({g, state}, -1);
   return {actor_->forward(z), log_std_, critic_->forward(z).view({B})};
 }

@@ -186,4 +186,86 @@ torch::Tensor Interpolate(const torch::Tensor& sparse_feats, const torch::Tensor
   return (g * weight.unsqueeze(-1)).sum(2);
 }
 
+torch::Tensor MaxMeanPoolTensor(const torch::Tensor& h, int64_t cm) {
+  const int64_t C = h.size(2);
+  std::vector<torch::Tensor> pooled;
+  if (cm > 0) pooled.push_back(std::get<0>(h.narrow(2, 0, cm).max(1)));
+  if (cm < C) pooled.push_back(h.narrow(2, cm, C - cm).mean(1));
+  return pooled.size() == 1 ? pooled[0] : torch::cat(pooled, -1);
+}
+
+namespace {
+
+// The pooling as one autograd node over contiguous [B,P,C] rows: forward
+// keeps the argmax of each max channel; backward writes each point's row of
+// the input gradient once (the mean share everywhere, the max gradient at
+// its argmax).
+class MaxMeanPoolFunction : public torch::autograd::Function<MaxMeanPoolFunction> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& h_in, int64_t cm) {
+    const torch::Tensor h = h_in.contiguous();
+    const int64_t B = h.size(0), P = h.size(1), C = h.size(2);
+    torch::Tensor out = torch::empty({B, C}, h.options());
+    torch::Tensor arg = torch::empty({B, std::max<int64_t>(cm, 1)}, h.options().dtype(torch::kLong));
+    const float* hp = h.data_ptr<float>();
+    float* op = out.data_ptr<float>();
+    int64_t* ap = arg.data_ptr<int64_t>();
+    at::parallel_for(0, B, 1, [&](int64_t b0, int64_t b1) {
+      std::vector<double> sum(static_cast<size_t>(C - cm));
+      for (int64_t b = b0; b < b1; ++b) {
+        const float* row = hp + b * P * C;
+        float* o = op + b * C;
+        int64_t* a = ap + b * std::max<int64_t>(cm, 1);
+        for (int64_t c = 0; c < cm; ++c) { o[c] = row[c]; a[c] = 0; }
+        std::fill(sum.begin(), sum.end(), 0.0);
+        for (int64_t p = 0; p < P; ++p) {
+          const float* r = row + p * C;
+          for (int64_t c = 0; c < cm; ++c)
+            if (r[c] > o[c]) { o[c] = r[c]; a[c] = p; }
+          for (int64_t c = cm; c < C; ++c) sum[c - cm] += r[c];
+        }
+        for (int64_t c = cm; c < C; ++c) o[c] = static_cast<float>(sum[c - cm] / static_cast<double>(P));
+      }
+    });
+    ctx->save_for_backward({arg});
+    ctx->saved_data["P"] = P;
+    ctx->saved_data["cm"] = cm;
+    return out;
+  }
+
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
+    const torch::Tensor arg = ctx->get_saved_variables()[0];
+    const int64_t P = ctx->saved_data["P"].toInt(), cm = ctx->saved_data["cm"].toInt();
+    const torch::Tensor g = grads[0].contiguous();
+    const int64_t B = g.size(0), C = g.size(1);
+    torch::Tensor dh = torch::empty({B, P, C}, g.options());
+    const float* gp = g.data_ptr<float>();
+    const int64_t* ap = arg.data_ptr<int64_t>();
+    float* dp = dh.data_ptr<float>();
+    const float inv_p = 1.f / static_cast<float>(P);
+    at::parallel_for(0, B, 1, [&](int64_t b0, int64_t b1) {
+      for (int64_t b = b0; b < b1; ++b) {
+        const float* gb = gp + b * C;
+        const int64_t* a = ap + b * std::max<int64_t>(cm, 1);
+        float* db = dp + b * P * C;
+        for (int64_t p = 0; p < P; ++p) {
+          float* r = db + p * C;
+          for (int64_t c = 0; c < cm; ++c) r[c] = a[c] == p ? gb[c] : 0.f;
+          for (int64_t c = cm; c < C; ++c) r[c] = gb[c] * inv_p;
+        }
+      }
+    });
+    return {dh, torch::Tensor()};
+  }
+};
+
+}  // namespace
+
+torch::Tensor MaxMeanPool(const torch::Tensor& h, int64_t cm) {
+  TORCH_CHECK(h.dim() == 3 && cm >= 0 && cm <= h.size(2), "MaxMeanPool: h must be [B,P,C] with 0 <= cm <= C");
+  if (!h.device().is_cpu() || h.scalar_type() != torch::kFloat || h.size(1) == 0) return MaxMeanPoolTensor(h, cm);
+  return MaxMeanPoolFunction::apply(h, cm);
+}
+
 }  // namespace e2eaff::learner

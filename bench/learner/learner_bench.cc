@@ -127,6 +127,24 @@ int main(int argc, char** argv) {
     std::printf("  breakdown: layer 9->%d %.4f s (%.1f GFLOP/s), layer %d->%d %.4f s (%.1f GFLOP/s), one relu pass %.4f s\n",
                 w0, t0, 2.0 * M * 9 * w0 / t0 / 1e9, w0, w1, t1, 2.0 * M * w0 * w1 / t1 / 1e9, tr);
   }
+  // --- pooling over the points, forward + backward, at a PPO micro-batch's shape ---
+  {
+    const int64_t mb = std::max<int64_t>(1, cfg.ppo.micro_batch), C = cfg.actor_critic.point_mlp.back();
+    const int64_t cm = std::min<int64_t>(cfg.actor_critic.pool_max_channels, C);
+    torch::Tensor h = torch::randn({mb, P, C}).requires_grad_(true);
+    torch::Tensor w = torch::randn({mb, C});
+    auto pass = [&](bool fused) {
+      torch::Tensor y = fused ? MaxMeanPool(h, cm) : MaxMeanPoolTensor(h, cm);
+      (y * w).sum().backward();
+      h.mutable_grad().reset();
+    };
+    pass(true);
+    pass(false);
+    const double tf = BestOf(reps * 5, [&] { pass(true); });
+    const double tt = BestOf(reps * 5, [&] { pass(false); });
+    std::printf("pool: max+mean over %d points x %lld channels, %lld samples, fwd+bwd: fused %.5f s, tensor ops %.5f s (%.2fx)\n",
+                P, static_cast<long long>(C), static_cast<long long>(mb), tf, tt, tt / tf);
+  }
   // --- PPO update: one minibatch forward + backward + Adam step ---
   {
     torch::optim::Adam opt(ac->parameters(), torch::optim::AdamOptions(3e-4));

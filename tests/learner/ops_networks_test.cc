@@ -95,6 +95,26 @@ ContactPredictorConfig SmallCp(int k) {
   return c;
 }
 
+TEST(PointOps, MaxMeanPoolEqualsTheTensorOpsForwardAndBackward) {
+  torch::manual_seed(3);
+  for (int64_t cm : {0, 5, 12, 16}) {
+    torch::Tensor x = torch::randn({3, 37, 16});
+    torch::Tensor a = x.clone().requires_grad_(true), b = x.clone().requires_grad_(true);
+    torch::Tensor ya = MaxMeanPool(a, cm), yb = MaxMeanPoolTensor(b, cm);
+    ASSERT_EQ(ya.sizes(), yb.sizes());
+    EXPECT_TRUE(torch::allclose(ya, yb, 1e-6, 1e-6)) << "cm " << cm;
+    torch::Tensor w = torch::randn(ya.sizes());
+    (ya * w).sum().backward();
+    (yb * w).sum().backward();
+    EXPECT_TRUE(torch::allclose(a.grad(), b.grad(), 1e-6, 1e-7)) << "cm " << cm;
+    // The max channels' gradient lands on exactly one point per channel.
+    if (cm > 0) EXPECT_EQ((a.grad().narrow(2, 0, cm) != 0).sum().item<int64_t>(), 3 * cm);
+  }
+  // A non-contiguous input (a narrow of the channels) gives the same result.
+  torch::Tensor wide = torch::randn({2, 9, 20});
+  EXPECT_TRUE(torch::allclose(MaxMeanPool(wide.narrow(2, 2, 16), 8), MaxMeanPoolTensor(wide.narrow(2, 2, 16), 8)));
+}
+
 TEST(ContactPredictor, OutputsPermuteWithInputs) {
   // PointNet++ is equivariant only up to FPS's start point and ball query's
   // index-order cut-off: fix index 0 and make k >= N so neither matters.
