@@ -66,7 +66,8 @@ grpc::Status AffordanceService::Query(grpc::ServerContext* ctx, const v1::QueryR
     deadline = QueryBatcher::Clock::now() +
                std::chrono::duration_cast<QueryBatcher::Clock::duration>(client_deadline - sys_now);
   }
-  auto answer = batcher_->Submit(std::move(points), std::move(mask), req->model_version(), deadline);
+  auto answer = batcher_->Submit(std::move(points), std::move(mask), req->model_version(), deadline,
+                                 [ctx] { return ctx->IsCancelled(); });
   if (!answer.ok()) return rpc::ToGrpc(answer.status());
   resp->set_task(task_);
   resp->set_model_version(answer->model_version);

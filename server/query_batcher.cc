@@ -72,7 +72,8 @@ QueryBatcher::~QueryBatcher() {
 }
 
 absl::StatusOr<QueryAnswer> QueryBatcher::Submit(geometry::Points points, std::vector<uint8_t> mask,
-                                                 int64_t model_version, Clock::time_point deadline) {
+                                                 int64_t model_version, Clock::time_point deadline,
+                                                 std::function<bool()> cancelled) {
   const Clock::time_point now = Clock::now();
   const auto cap = now + std::chrono::microseconds(static_cast<int64_t>(opts_.default_deadline_ms * 1000));
   deadline = std::min(deadline, cap);
@@ -81,12 +82,20 @@ absl::StatusOr<QueryAnswer> QueryBatcher::Submit(geometry::Points points, std::v
   p->mask = std::move(mask);
   p->model_version = model_version;
   p->enqueued = now;
+  p->deadline = deadline;
+  p->cancelled = std::move(cancelled);
   std::unique_lock<std::mutex> lock(mu_);
   if (stopping_) return absl::UnavailableError("the server is stopping");
   if (deadline <= now) {
     ++stats_.expired;
     return absl::DeadlineExceededError("query deadline passed before it was queued");
   }
+  if (IsCancelled(*p)) {
+    ++stats_.cancelled;
+    return absl::CancelledError("the call was cancelled before its query was queued");
+  }
+  // Abandoned calls must not hold places a live client could use.
+  if (static_cast<int>(queue_.size()) >= opts_.max_queue) PurgeCancelledLocked();
   if (static_cast<int>(queue_.size()) >= opts_.max_queue) {
     ++stats_.rejected;
     return absl::ResourceExhaustedError(absl::StrCat("query queue is full (", queue_.size(),
@@ -96,22 +105,64 @@ absl::StatusOr<QueryAnswer> QueryBatcher::Submit(geometry::Points points, std::v
   queued_points_ += static_cast<int64_t>(p->points.size());
   queue_.push_back(p);
   queue_cv_.notify_one();
-  if (!done_cv_.wait_until(lock, deadline, [&] { return p->done; })) {
-    // Still queued: take it out so the executor never runs it. Already
-    // running: its result is dropped.
+  // Removes p from the queue if it is still there (true) so the executor
+  // never runs it; false when its batch already took it.
+  auto leave_queue = [&] {
     auto it = std::find(queue_.begin(), queue_.end(), p);
-    if (it != queue_.end()) {
-      queued_points_ -= static_cast<int64_t>(p->points.size());
-      queue_.erase(it);
-      queue_cv_.notify_one();  // the executor may be waiting on it for company
+    if (it == queue_.end()) return false;
+    queued_points_ -= static_cast<int64_t>(p->points.size());
+    queue_.erase(it);
+    queue_cv_.notify_one();  // the executor may be waiting on it for company
+    return true;
+  };
+  while (true) {
+    // Wake every kCancelPoll to notice a cancelled call: gRPC's synchronous
+    // API has no cancellation callback.
+    const Clock::time_point wake = p->cancelled ? std::min(deadline, Clock::now() + kCancelPoll) : deadline;
+    if (done_cv_.wait_until(lock, wake, [&] { return p->done; })) return std::move(p->result);
+    // gRPC also marks a call cancelled when its deadline passes (the same
+    // deadline as ours): that is an expiry, counted and answered as such.
+    if (IsCancelled(*p) && Clock::now() + std::chrono::milliseconds(1) < deadline) {
+      // Still queued: it leaves and is never computed. Already running: its
+      // result is dropped (nobody is listening).
+      const bool was_queued = leave_queue();
+      if (was_queued) ++stats_.cancelled;
+      return absl::CancelledError(was_queued ? "the call was cancelled while its query waited"
+                                             : "the call was cancelled while its query ran");
     }
-    ++stats_.expired;
-    return absl::DeadlineExceededError(
-        absl::StrCat("query deadline passed after ",
-                     std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - now).count(),
-                     " ms (waiting or running)"));
+    if (Clock::now() >= deadline) break;
   }
-  return std::move(p->result);
+  leave_queue();
+  ++stats_.expired;
+  return absl::DeadlineExceededError(
+      absl::StrCat("query deadline passed after ",
+                   std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - now).count(),
+                   " ms (waiting or running)"));
+}
+
+int QueryBatcher::PurgeCancelledLocked() {
+  int n = 0;
+  for (auto it = queue_.begin(); it != queue_.end();) {
+    Pending& q = **it;
+    if (!IsCancelled(q)) {
+      ++it;
+      continue;
+    }
+    queued_points_ -= static_cast<int64_t>(q.points.size());
+    q.done = true;
+    // gRPC cancels a call whose deadline passed, too: count that as expired.
+    if (Clock::now() + std::chrono::milliseconds(1) >= q.deadline) {
+      q.result = absl::DeadlineExceededError("query deadline passed while it waited");
+      ++stats_.expired;
+    } else {
+      q.result = absl::CancelledError("the call was cancelled while its query waited");
+      ++stats_.cancelled;
+    }
+    it = queue_.erase(it);
+    ++n;
+  }
+  if (n > 0) done_cv_.notify_all();
+  return n;
 }
 
 QueryBatcherStats QueryBatcher::Stats() const {
@@ -129,14 +180,20 @@ void QueryBatcher::Loop() {
     if (stopping_) return;
     // Wait for company until the batch is full or the oldest has waited enough.
     // (Re-evaluated on every wake-up: the oldest may have expired meanwhile.)
-    while (!stopping_ && !queue_.empty() && static_cast<int>(queue_.size()) < max_requests &&
+    // Cancelled queries are no company (and must not be the oldest).
+    while (!stopping_ && (PurgeCancelledLocked(), !queue_.empty()) &&
+           static_cast<int>(queue_.size()) < max_requests &&
            !(opts_.batching && queued_points_ >= opts_.max_batch_points)) {
       const Clock::time_point until = queue_.front()->enqueued + max_delay;
       if (Clock::now() >= until) break;
       queue_cv_.wait_until(lock, until);
     }
     if (stopping_) return;
-    if (queue_.empty()) continue;  // every waiting query expired
+    // Last look before computing: a call cancelled during the delay is not
+    // run. (Checked only while the query is queued, under mu_: once taken
+    // into a batch its handler may return, and its ServerContext with it.)
+    PurgeCancelledLocked();
+    if (queue_.empty()) continue;  // every waiting query expired or was cancelled
     std::vector<std::shared_ptr<Pending>> batch;
     int64_t points = 0;
     while (!queue_.empty() && static_cast<int>(batch.size()) < max_requests) {

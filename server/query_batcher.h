@@ -16,8 +16,18 @@
 //    passes while waiting is removed and answered DEADLINE_EXCEEDED; one
 //    whose batch is already running is answered DEADLINE_EXCEEDED and its
 //    result dropped.
-//  - Overload: when max_queue queries are already waiting, Submit answers
-//    RESOURCE_EXHAUSTED at once (the queue never grows beyond the bound).
+//  - Cancellation: Submit takes a `cancelled` predicate (the gRPC call's
+//    ServerContext::IsCancelled). A query whose client cancels (or whose
+//    connection dies) while it waits leaves the queue: its own handler checks
+//    every kCancelPoll and answers CANCELLED; the executor drops cancelled
+//    queries when it forms a batch (they are never computed); and a full
+//    queue is first purged of cancelled queries, so they never count against
+//    max_queue. (Without this a burst of abandoned calls kept their places
+//    until their deadlines, up to default_deadline_ms, and turned live
+//    clients away.)
+//  - Overload: when max_queue live queries are already waiting, Submit
+//    answers RESOURCE_EXHAUSTED at once (the queue never grows beyond the
+//    bound).
 //  - model_version != 0 must equal the trainer's model_version() at the time
 //    the batch runs (FAILED_PRECONDITION otherwise); every answer carries the
 //    version that produced it. All queries of one batch see one version.
@@ -32,6 +42,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -68,6 +79,7 @@ struct QueryBatcherStats {
   int64_t answered = 0;    // queries answered with scores
   int64_t rejected = 0;    // RESOURCE_EXHAUSTED
   int64_t expired = 0;     // DEADLINE_EXCEEDED
+  int64_t cancelled = 0;   // left the queue because the client cancelled (never computed)
   int max_batch_seen = 0;  // largest batch so far
   double run_seconds = 0;  // time spent running batches (under the trainer lock)
 };
@@ -81,9 +93,13 @@ class QueryBatcher {
   QueryBatcher(const QueryBatcher&) = delete;
   QueryBatcher& operator=(const QueryBatcher&) = delete;
 
+  // How often a waiting handler looks at its call's cancellation.
+  static constexpr std::chrono::milliseconds kCancelPoll{20};
+
   // deadline: Clock::time_point::max() for none (default_deadline_ms applies).
+  // cancelled: true once the call is abandoned (thread-safe; may be empty).
   absl::StatusOr<QueryAnswer> Submit(geometry::Points points, std::vector<uint8_t> mask, int64_t model_version,
-                                     Clock::time_point deadline);
+                                     Clock::time_point deadline, std::function<bool()> cancelled = {});
 
   QueryBatcherStats Stats() const;
   const QueryBatchOptions& options() const { return opts_; }
@@ -94,11 +110,17 @@ class QueryBatcher {
     std::vector<uint8_t> mask;
     int64_t model_version = 0;
     Clock::time_point enqueued;
+    Clock::time_point deadline;
+    std::function<bool()> cancelled;
     bool done = false;
     absl::StatusOr<QueryAnswer> result = absl::UnknownError("not answered");
   };
 
   void Loop();
+  bool IsCancelled(const Pending& p) const { return p.cancelled && p.cancelled(); }
+  // Answers and removes every cancelled query of the queue; under mu_.
+  // Returns how many.
+  int PurgeCancelledLocked();
   void RunBatch(const std::vector<std::shared_ptr<Pending>>& batch);
 
   const QueryBatchOptions opts_;

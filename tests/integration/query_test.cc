@@ -663,6 +663,34 @@ TEST_F(QueryTest, StatusRenderAndPlot) {
   EXPECT_NE(r.out.find("metrics.jsonl"), std::string::npos) << r.out;
 }
 
+// ---------------------------------------------------------------- issue 17
+
+TEST_F(QueryTest, CancelledQueriesLeaveTheQueueAndDoNotCountAgainstItsBound) {
+  ServerHarness* s = ServeServer();  // max_queue 1, 400 ms batching delay
+  ASSERT_NE(s, nullptr);
+  auto stub = AffordanceStub(s->address());
+  const v1::QueryRequest req = RequestOf(BoxCloud(200, 0.5f, 0.4f, 0.8f, 21));
+  for (int round = 0; round < 3; ++round) {
+    // A client gives up 100 ms into the 400 ms delay, holding the only place.
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + seconds(20));
+    v1::QueryResponse abandoned;
+    grpc::Status abandoned_st;
+    std::thread t([&] { abandoned_st = stub->Query(&ctx, req, &abandoned); });
+    std::this_thread::sleep_for(milliseconds(100));
+    ctx.TryCancel();
+    t.join();
+    EXPECT_EQ(abandoned_st.error_code(), grpc::StatusCode::CANCELLED);
+    std::this_thread::sleep_for(milliseconds(60));  // the RST_STREAM reaches the server
+    // The place is free again at once: a live query is queued (not
+    // RESOURCE_EXHAUSTED behind the abandoned one) and answered.
+    v1::QueryResponse r;
+    const grpc::Status st = Query(*stub, req, &r);
+    ASSERT_TRUE(st.ok()) << "round " << round << ": " << st.error_code() << " " << st.error_message();
+    EXPECT_EQ(r.scores_size(), 200);
+  }
+}
+
 TEST_F(QueryTest, BatchingShowsInTheServerLog) {
   // Runs last (gtest keeps declaration order): stop the servers and read the
   // batch counters they print on the way out.
