@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "rpc/credentials.h"
+#include "rpc/echo.h"
 #include "server/run_config.h"
 
 namespace e2eaff::server {
@@ -83,7 +84,8 @@ grpc::Status AffordanceService::ObjectMap(grpc::ServerContext*, const v1::Object
   }
   if (index < 0) {
     return grpc::Status(grpc::StatusCode::NOT_FOUND,
-                        absl::StrCat("object_id '", req->object_id(), "' is not an object of this run"));
+                        absl::StrCat("object_id '", rpc::EchoForError(req->object_id()),
+                                     "' is not an object of this run"));
   }
   std::lock_guard<std::mutex> lock(*mu_);
   auto map = trainer_->ObjectMap(index);

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "rpc/echo.h"
 
 namespace e2eaff::server {
 
@@ -18,7 +19,7 @@ absl::Status AssetStore::Stream(const std::string& hash,
                                 int chunk_bytes) const {
   auto it = dirs_.find(hash);
   if (it == dirs_.end()) {
-    return absl::NotFoundError(absl::StrCat("asset_hash '", hash, "' is not in the catalogue"));
+    return absl::NotFoundError(absl::StrCat("asset_hash '", rpc::EchoForError(hash), "' is not in the catalogue"));
   }
   const fs::path root(it->second);
   std::vector<fs::path> files;

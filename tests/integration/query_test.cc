@@ -29,6 +29,7 @@
 #include "e2eaff/v1/affordance.grpc.pb.h"
 #include "e2eaff/v1/learner.grpc.pb.h"
 #include "geometry/ply_io.h"
+#include "rpc/credentials.h"
 #include "tests/integration/server_harness.h"
 
 namespace e2eaff::testing {
@@ -689,6 +690,71 @@ TEST_F(QueryTest, CancelledQueriesLeaveTheQueueAndDoNotCountAgainstItsBound) {
     ASSERT_TRUE(st.ok()) << "round " << round << ": " << st.error_code() << " " << st.error_message();
     EXPECT_EQ(r.scores_size(), 200);
   }
+}
+
+TEST_F(QueryTest, LongIdsAreCutInErrorMessages) {
+  auto stub = AffordanceStub(train_->address());
+  grpc::ClientContext ctx;
+  v1::ObjectMapRequest mreq;
+  mreq.set_object_id(std::string(100 * 1024, 'x'));
+  v1::ObjectMapResponse map;
+  const grpc::Status st = stub->ObjectMap(&ctx, mreq, &map);
+  // Uncut, the 100 KB message exceeds the client's metadata limit and the
+  // client reports RESOURCE_EXHAUSTED "received initial metadata size exceeds limit".
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND) << st.error_message().substr(0, 200);
+  EXPECT_LT(st.error_message().size(), 200u) << st.error_message().substr(0, 200);
+  EXPECT_NE(st.error_message().find("xxxx... (102400 bytes)"), std::string::npos) << st.error_message().substr(0, 200);
+}
+
+TEST_F(QueryTest, WrongAndHugeBearerTokensAreRefusedReadably) {
+  ServerHarness h("huge-token");
+  h.token_file = h.run_dir() + "/token";
+  std::ofstream(h.token_file) << "s3cret-token\n";
+  ASSERT_TRUE(h.StartServer(TinyRunConfig(*catalogue_)) && Serving(h)) << h.server_log();
+  auto stub = v1::Admin::NewStub(grpc::CreateChannel(h.address(), grpc::InsecureChannelCredentials()));
+  auto status_with = [&](const std::string& token) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + seconds(10));
+    rpc::AttachToken(ctx, token);
+    v1::StatusResponse resp;
+    return stub->Status(&ctx, v1::StatusRequest(), &resp);
+  };
+  // The token check never echoes the token.
+  for (size_t size : {size_t{100}, size_t{4096}}) {
+    const grpc::Status st = status_with(std::string(size, 't'));
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::UNAUTHENTICATED) << size;
+    EXPECT_EQ(st.error_message(), "invalid bearer token") << size;
+  }
+  // Above gRPC's metadata limit (8 KiB by default) gRPC refuses the call
+  // before our code sees it: RESOURCE_EXHAUSTED with gRPC's own short message
+  // (documented in docs/ARCHITECTURE.md, "Security").
+  const grpc::Status st = status_with(std::string(64 * 1024, 't'));
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << st.error_message().substr(0, 300);
+  EXPECT_NE(st.error_message().find("metadata size exceeds limit"), std::string::npos);
+  EXPECT_LT(st.error_message().size(), 300u);
+  // (WaitFor: gRPC may close the connection that carried the refused call;
+  // the next call reconnects.)
+  v1::StatusResponse resp;
+  EXPECT_TRUE(WaitFor([&] { return h.Status(&resp); }, seconds(10))) << "the right token still works";
+}
+
+// Enable once server/rollout_hub.cc cuts the worker_id it echoes with
+// rpc::EchoForError (that file belongs to the training-schedule rewrite).
+TEST_F(QueryTest, DISABLED_LongWorkerIdsAreCutInRolloutErrors) {
+  auto learner = v1::Learner::NewStub(grpc::CreateChannel(train_->address(), grpc::InsecureChannelCredentials()));
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + seconds(10));
+  auto stream = learner->Rollout(&ctx);
+  v1::WorkerMessage m;
+  m.set_worker_id(std::string(100 * 1024, 'w'));
+  stream->Write(m);
+  stream->WritesDone();
+  v1::ServerMessage reply;
+  while (stream->Read(&reply)) {
+  }
+  const grpc::Status st = stream->Finish();
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND) << st.error_message().substr(0, 200);
+  EXPECT_LT(st.error_message().size(), 200u);
 }
 
 TEST_F(QueryTest, BatchingShowsInTheServerLog) {
