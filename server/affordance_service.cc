@@ -12,6 +12,10 @@
 namespace e2eaff::server {
 
 namespace {
+// Far beyond any object (the CP normalises position and scale anyway); keeps
+// float arithmetic on the cloud well away from overflow and precision loss.
+constexpr float kMaxCoordinateM = 1e4f;
+
 grpc::Status Invalid(const std::string& what) {
   return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, what);
 }
@@ -19,6 +23,13 @@ grpc::Status Invalid(const std::string& what) {
 
 grpc::Status AffordanceService::Query(grpc::ServerContext* ctx, const v1::QueryRequest* req,
                                       v1::QueryResponse* resp) {
+  if (!v1::Task_IsValid(req->task())) {
+    // proto3 enums are open: any int32 arrives. Name the number, not the
+    // "unspecified" a switch over the known values would give.
+    return Invalid(absl::StrCat("task = ", static_cast<int>(req->task()),
+                                " is not a value of e2eaff.v1.Task (0 = any, i.e. the server's; 1 close_door, "
+                                "2 open_door, 3 push_drawer, 4 pull_drawer)"));
+  }
   if (req->task() != v1::TASK_UNSPECIFIED && req->task() != task_) {
     return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
                         absl::StrCat("task ", TaskName(req->task()), " is not served here; this server serves ",
@@ -39,8 +50,12 @@ grpc::Status AffordanceService::Query(grpc::ServerContext* ctx, const v1::QueryR
   for (int64_t i = 0; i < n; ++i) {
     for (int k = 0; k < 3; ++k) {
       const float v = pts.values(i * 3 + k);
-      if (!std::isfinite(v) || std::fabs(v) > 1e4f) {
+      if (!std::isfinite(v)) {
         return Invalid(absl::StrCat("points.values[", i * 3 + k, "] = ", v, " is not a finite coordinate"));
+      }
+      if (std::fabs(v) > kMaxCoordinateM) {
+        return Invalid(absl::StrCat("points.values[", i * 3 + k, "] = ", v, " m is out of range: coordinates must be in [-",
+                                    kMaxCoordinateM, ", ", kMaxCoordinateM, "] m"));
       }
       points[i][k] = v;
     }

@@ -4,10 +4,12 @@
 // training token).
 //
 // Contract: every request field is validated (shape [n, 3] with
-// 16 <= n <= max_points, finite coordinates, a mask of n zeros/ones or none,
-// the server's task, model_version 0 or the current one) before the model is
-// touched; errors are INVALID_ARGUMENT / FAILED_PRECONDITION / NOT_FOUND
-// naming the field. Valid queries go through the QueryBatcher (batched forward
+// 16 <= n <= max_points, finite coordinates with |x| <= 1e4 m, a mask of n
+// zeros/ones or none, a known task value that is 0 or the server's task,
+// model_version 0 or the current one) before the model is touched; errors
+// are INVALID_ARGUMENT / FAILED_PRECONDITION / NOT_FOUND naming the field
+// and the bad value (echoed strings cut to 64 bytes, rpc/echo.h). A
+// cancelled call leaves the batcher's queue (server/query_batcher.h). Valid queries go through the QueryBatcher (batched forward
 // passes, deadlines, RESOURCE_EXHAUSTED when its queue is full); the call's
 // gRPC deadline is the query's deadline. Thread-safe: the Trainer is used
 // under `mu` (ObjectMap) or by the batcher under the same mutex.

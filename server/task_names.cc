@@ -56,7 +56,9 @@ std::string TaskName(v1::Task task) {
     case v1::TASK_OPEN_DOOR: return "open_door";
     case v1::TASK_PUSH_DRAWER: return "push_drawer";
     case v1::TASK_PULL_DRAWER: return "pull_drawer";
-    default: return "unspecified";
+    case v1::TASK_UNSPECIFIED: return "unspecified";
+    // A wire value outside the enum (proto3 enums are open): say which.
+    default: return absl::StrCat("unknown task value ", static_cast<int>(task));
   }
 }
 

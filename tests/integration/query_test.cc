@@ -16,12 +16,14 @@
 
 #include <atomic>
 #include <chrono>
+#include <future>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <thread>
 
+#include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -206,6 +208,27 @@ std::string CabinetObjMm(bool metres_z_up = false) {
   box("door", -290, 10, 250, 290, 790, 270);
   box("handle", 200, 350, 270, 230, 450, 300);
   return s;
+}
+
+// A unary call with hand-encoded request bytes (grpc::GenericStub): for the
+// health service (no generated C++ client here) and for malformed requests.
+grpc::Status RawUnary(const std::string& address, const std::string& method, const std::string& request,
+                      std::string* response = nullptr) {
+  grpc::GenericStub stub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + seconds(10));
+  grpc::Slice slice(request);
+  grpc::ByteBuffer req(&slice, 1), resp;
+  std::promise<grpc::Status> done;
+  stub.UnaryCall(&ctx, method, grpc::StubOptions(), &req, &resp, [&](grpc::Status st) { done.set_value(st); });
+  const grpc::Status st = done.get_future().get();
+  if (response != nullptr) {
+    std::vector<grpc::Slice> slices;
+    if (resp.Dump(&slices).ok()) {
+      for (const auto& sl : slices) response->append(reinterpret_cast<const char*>(sl.begin()), sl.size());
+    }
+  }
+  return st;
 }
 
 // ---------------------------------------------------------------- fixture
@@ -755,6 +778,41 @@ TEST_F(QueryTest, DISABLED_LongWorkerIdsAreCutInRolloutErrors) {
   const grpc::Status st = stream->Finish();
   EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND) << st.error_message().substr(0, 200);
   EXPECT_LT(st.error_message().size(), 200u);
+}
+
+TEST_F(QueryTest, BadEnumValuesAndCoordinatesAreNamed) {
+  auto stub = AffordanceStub(train_->address());
+  v1::QueryResponse resp;
+  for (int task : {99, -1}) {
+    v1::QueryRequest req = RequestOf(BoxCloud(64, 0.5f, 0.4f, 0.8f, 22));
+    req.set_task(static_cast<v1::Task>(task));
+    const grpc::Status st = Query(*stub, req, &resp);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << task;
+    EXPECT_NE(st.error_message().find("task = " + std::to_string(task) + " is not a value of e2eaff.v1.Task"),
+              std::string::npos)
+        << st.error_message();
+    EXPECT_EQ(st.error_message().find("unspecified"), std::string::npos) << st.error_message();
+  }
+  std::vector<float> far = BoxCloud(64, 0.5f, 0.4f, 0.8f, 23);
+  far[10] = 1e6f;
+  grpc::Status st = Query(*stub, RequestOf(far), &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("points.values[10] = 1e+06 m is out of range"), std::string::npos)
+      << st.error_message();
+  EXPECT_NE(st.error_message().find("[-10000, 10000] m"), std::string::npos) << st.error_message();
+  EXPECT_EQ(st.error_message().find("finite"), std::string::npos) << st.error_message();
+  std::vector<float> nan = BoxCloud(64, 0.5f, 0.4f, 0.8f, 24);
+  nan[5] = std::nanf("");
+  st = Query(*stub, RequestOf(nan), &resp);
+  EXPECT_NE(st.error_message().find("points.values[5] = nan is not a finite coordinate"), std::string::npos)
+      << st.error_message();
+  // Bytes that are not a QueryRequest are refused by gRPC's generated
+  // handler before any of our code runs (grpc 1.51 GenericDeserialize:
+  // INTERNAL with the message's InitializationErrorString, empty in proto3);
+  // documented in docs/QUERIES.md. The server keeps serving.
+  st = RawUnary(train_->address(), "/e2eaff.v1.Affordance/Query", std::string("\x0f\xff\xff", 3));
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INTERNAL) << st.error_message();
+  ASSERT_TRUE(Query(*stub, RequestOf(BoxCloud(64, 0.5f, 0.4f, 0.8f, 25)), &resp).ok());
 }
 
 TEST_F(QueryTest, BatchingShowsInTheServerLog) {
