@@ -19,10 +19,13 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "assets/canonical_cloud.h"
 #include "assets/catalogue.h"
 #include "assets/robot_model.h"
 #include "assets/subcategory.h"
+#include "learner/checkpoint_file.h"
+#include "learner/config.h"
 #include "learner/trainer.h"
 #include "rpc/credentials.h"
 #include "rpc/stop_signals.h"
@@ -260,6 +263,74 @@ int RunEvaluation(const ServerFlags& flags, const RunConfig& cfg, const RunObjec
   return 0;
 }
 
+// ---- serve-only mode (--serve CHECKPOINT)
+
+// What a checkpoint says about the run that wrote it: its learner
+// configuration (section "config", LearnerConfig::ToJson: every field).
+// The catalogue and clouds settings are not in it (they live in the run's
+// config.json).
+absl::StatusOr<nlohmann::json> CheckpointLearnerConfig(const std::string& path) {
+  auto sec = learner::ReadCheckpointFile(path);
+  if (!sec.ok()) return absl::Status(sec.status().code(), absl::StrCat("--serve: ", sec.status().message()));
+  auto it = sec->find("config");
+  if (it == sec->end()) {
+    return absl::DataLossError(absl::StrCat("--serve: ", path, ": no \"config\" section (not a training checkpoint)"));
+  }
+  nlohmann::json j = nlohmann::json::parse(it->second, nullptr, false);
+  if (j.is_discarded() || !j.is_object() || !j.contains("task") || !j["task"].is_string()) {
+    return absl::DataLossError(absl::StrCat("--serve: ", path, ": its \"config\" section is not a learner configuration"));
+  }
+  return j;
+}
+
+// The settings a checkpoint may be loaded with that differ from the ones it
+// was written with (the exclusions of Trainer::CheckCheckpoint): placement,
+// threads, retention, PPO chunking.
+bool MayDifferOnLoad(const std::string& section, const std::string& key) {
+  if (section.empty()) return key == "threads" || key == "device" || key == "checkpoint";
+  return section == "ppo" && (key == "act_chunk" || key == "micro_batch");
+}
+
+// The learner configuration a served checkpoint runs with: the checkpoint's
+// own, with only the settings that may differ on load taken from the run
+// configuration's learner section. *ignored lists the learner sections the
+// run configuration sets differently (they do not apply to a served model).
+absl::StatusOr<nlohmann::json> ServeLearnerJson(const nlohmann::json& ckpt, const nlohmann::json& run_learner,
+                                                uint64_t run_seed, int default_threads,
+                                                std::vector<std::string>* ignored) {
+  nlohmann::json out = ckpt;
+  out["threads"] = run_learner.value("threads", nlohmann::json(default_threads));
+  for (const char* k : {"device", "checkpoint"}) {
+    if (run_learner.contains(k)) out[k] = run_learner[k];
+  }
+  if (run_learner.contains("ppo") && run_learner["ppo"].is_object() && out["ppo"].is_object()) {
+    for (const char* k : {"act_chunk", "micro_batch"}) {
+      if (run_learner["ppo"].contains(k)) out["ppo"][k] = run_learner["ppo"][k];
+    }
+  }
+  // What the run configuration alone would have built, to name what it sets
+  // differently (a bad value there is still an error).
+  nlohmann::json given = run_learner;
+  given["task"] = ckpt["task"];
+  if (!given.contains("seed")) given["seed"] = run_seed;
+  auto resolved = learner::LearnerConfig::FromJson(given);
+  if (!resolved.ok()) return absl::InvalidArgumentError(absl::StrCat("learner: ", resolved.status().message()));
+  const nlohmann::json mine = resolved->ToJson();
+  for (auto it = ckpt.begin(); it != ckpt.end(); ++it) {
+    if (MayDifferOnLoad("", it.key()) || it.key() == "seed") continue;
+    nlohmann::json a = it.value(), b = mine.value(it.key(), nlohmann::json());
+    if (a.is_object() && b.is_object()) {
+      for (auto* j : {&a, &b}) {
+        for (auto kt = j->begin(); kt != j->end();) {
+          kt = MayDifferOnLoad(it.key(), kt.key()) ? j->erase(kt) : std::next(kt);
+        }
+      }
+    }
+    if (a != b) ignored->push_back(absl::StrCat("learner.", it.key()));
+  }
+  return out;
+}
+
 // The run's sim section on the method's defaults for its task, as the JSON
 // every worker receives (sim::EnvConfig::ToJson, all fields).
 absl::StatusOr<nlohmann::json> ResolveEnvConfig(const RunConfig& cfg, v1::Task task) {
@@ -278,8 +349,33 @@ absl::StatusOr<nlohmann::json> ResolveEnvConfig(const RunConfig& cfg, v1::Task t
 int RunServer(const ServerFlags& flags) {
   // ---- configuration
   nlohmann::json doc = nlohmann::json::object();
-  if (!flags.config_path.empty()) {
-    auto read = ReadJsonFile(flags.config_path);
+  const bool serve_mode = !flags.serve_checkpoint.empty();
+  std::string config_path = flags.config_path;
+  nlohmann::json serve_ckpt_learner;
+  if (serve_mode) {
+    auto ck = CheckpointLearnerConfig(flags.serve_checkpoint);
+    if (!ck.ok()) return Fail(kExitBadInput, ck.status());
+    serve_ckpt_learner = std::move(*ck);
+    if (config_path.empty()) {
+      // The checkpoint holds the learner configuration but not the catalogue
+      // and clouds its objects' maps were computed on: those come from the
+      // run's config.json, which a training server writes beside
+      // checkpoints/ (RUN/checkpoints/ckpt-N.e2ck -> RUN/config.json).
+      const fs::path beside = fs::path(flags.serve_checkpoint).parent_path().parent_path() / "config.json";
+      if (!fs::exists(beside)) {
+        return Fail(kExitBadInput,
+                    absl::InvalidArgumentError(absl::StrCat(
+                        "--serve ", flags.serve_checkpoint, ": no run configuration: ", beside.string(),
+                        " does not exist and no --config was given. The checkpoint holds its learner "
+                        "configuration but not the run's catalogue and clouds settings; give the training "
+                        "run's configuration with --config RUN/config.json")));
+      }
+      config_path = beside.string();
+      std::cerr << "[server] --serve: run configuration from " << config_path << "\n";
+    }
+  }
+  if (!config_path.empty()) {
+    auto read = ReadJsonFile(config_path);
     if (!read.ok()) return Fail(kExitBadInput, read.status());
     doc = *read;
   }
@@ -328,6 +424,22 @@ int RunServer(const ServerFlags& flags) {
   learner_json["task"] = learner_task;
   if (!learner_json.contains("seed")) learner_json["seed"] = cfg.seed;
   if (!learner_json.contains("threads")) learner_json["threads"] = cfg.learner_threads;
+  if (serve_mode) {
+    const std::string ckpt_task = serve_ckpt_learner["task"].get<std::string>();
+    if (ckpt_task != learner_task) {
+      return Fail(kExitBadInput, absl::InvalidArgumentError(absl::StrCat(
+                                     "--serve ", flags.serve_checkpoint, ": the checkpoint was trained for task ",
+                                     ckpt_task, ", the run configuration's task is ", learner_task)));
+    }
+    std::vector<std::string> ignored;
+    auto served = ServeLearnerJson(serve_ckpt_learner, cfg.learner, cfg.seed, cfg.learner_threads, &ignored);
+    if (!served.ok()) return Fail(kExitBadInput, served.status());
+    learner_json = std::move(*served);
+    if (!ignored.empty()) {
+      std::cerr << "[server] --serve: the learner configuration is the checkpoint's; the run configuration's "
+                << absl::StrJoin(ignored, ", ") << " differ and do not apply\n";
+    }
+  }
   auto lcfg = learner::LearnerConfig::FromJson(learner_json);
   if (!lcfg.ok()) {
     return Fail(kExitBadInput, absl::InvalidArgumentError(absl::StrCat("learner: ", lcfg.status().message())));
@@ -544,7 +656,11 @@ int RunServer(const ServerFlags& flags) {
       return resp;
     };
   }
-  hooks.shutdown = [&](bool) {
+  // Admin.Shutdown(checkpoint: false) stops without writing one; signals and
+  // Shutdown(checkpoint: true) write the final checkpoint.
+  std::atomic<bool> final_checkpoint{true};
+  hooks.shutdown = [&](bool write_checkpoint) {
+    final_checkpoint = write_checkpoint;
     stop_requested = true;
     hub.RequestStop("shutdown requested");
     std::lock_guard<std::mutex> lock(eval_mu);
@@ -675,7 +791,9 @@ int RunServer(const ServerFlags& flags) {
       if (auto st = metrics.Append(row); !st.ok()) std::cerr << "[server] " << st.message() << "\n";
       std::cerr << FormatProgressLine(row) << "\n";
       const int64_t it = row.value("iteration", int64_t{0});
-      if (it % cfg.checkpoint_every == 0) {
+      // (Not after a Shutdown that asked for no checkpoint: the iteration
+      // that was running when it came finishes first.)
+      if (it % cfg.checkpoint_every == 0 && !(stop_requested && !final_checkpoint)) {
         auto path = checkpoint();
         if (!path.ok()) std::cerr << "[server] checkpoint failed: " << path.status().message() << "\n";
       }
@@ -689,8 +807,9 @@ int RunServer(const ServerFlags& flags) {
       exit_code = kExitFailure;
     }
     hub.RequestStop("training finished");
-    auto path = checkpoint();
-    if (path.ok()) {
+    if (!final_checkpoint) {
+      std::cerr << "[server] no final checkpoint (Admin.Shutdown with checkpoint: false)\n";
+    } else if (auto path = checkpoint(); path.ok()) {
       std::cerr << "[server] checkpoint " << *path << "\n";
     } else {
       std::cerr << "[server] final checkpoint failed: " << path.status().message() << "\n";

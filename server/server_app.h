@@ -4,8 +4,10 @@
 // Contract: RunServer returns the process exit code (0 after a clean stop,
 // 2 for bad configuration or input, 1 for other failures) and prints every
 // error with what was wrong. SIGTERM / SIGINT / Admin.Shutdown stop training
-// at the next safe point, write a checkpoint and exit 0. In evaluation mode
-// nothing is trained or checkpointed.
+// at the next safe point, write a checkpoint and exit 0;
+// Admin.Shutdown(checkpoint: false) stops without writing any (neither the
+// final one nor a periodic one of the iteration it interrupts). In
+// evaluation and serve-only mode nothing is trained or checkpointed.
 #pragma once
 
 #include <string>

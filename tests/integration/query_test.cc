@@ -9,7 +9,11 @@
 //    RESOURCE_EXHAUSTED / DEADLINE_EXCEEDED, then keeps serving;
 //  - query-affordance on meshes written here (mm, y up, groups) writes a PLY,
 //    JSON and PNG that are read back and checked; every bad input exits
-//    non-zero with a clear message and the server keeps serving.
+//    non-zero with a clear message and the server keeps serving;
+//  - issue 17: cancelled queries leave the queue at once; long ids are cut
+//    in error messages; bad enum values and out-of-range coordinates are
+//    named; per-service health; Admin.Shutdown(checkpoint: false) writes no
+//    checkpoint; `--serve CHECKPOINT` needs no --config in its run directory.
 #include <signal.h>
 #include <sys/wait.h>
 #include <zlib.h>
@@ -813,6 +817,84 @@ TEST_F(QueryTest, BadEnumValuesAndCoordinatesAreNamed) {
   st = RawUnary(train_->address(), "/e2eaff.v1.Affordance/Query", std::string("\x0f\xff\xff", 3));
   EXPECT_EQ(st.error_code(), grpc::StatusCode::INTERNAL) << st.error_message();
   ASSERT_TRUE(Query(*stub, RequestOf(BoxCloud(64, 0.5f, 0.4f, 0.8f, 25)), &resp).ok());
+}
+
+// Admin.Shutdown on a training server (no workers: it waits for them).
+bool ShutdownServer(ServerHarness& h, bool checkpoint, int* exit_status) {
+  auto stub = v1::Admin::NewStub(grpc::CreateChannel(h.address(), grpc::InsecureChannelCredentials()));
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + seconds(10));
+  v1::ShutdownRequest req;
+  req.set_checkpoint(checkpoint);
+  v1::ShutdownResponse resp;
+  if (!stub->Shutdown(&ctx, req, &resp).ok()) return false;
+  *exit_status = h.server().Wait(seconds(60));
+  return true;
+}
+
+TEST_F(QueryTest, ShutdownWithoutCheckpointWritesNoneAndServeNeedsOnlyTheCheckpoint) {
+  const nlohmann::json cfg = TinyRunConfig(*catalogue_);
+  int status = -1;
+  {
+    ServerHarness h("shutdown-no-checkpoint");
+    ASSERT_TRUE(h.StartServer(cfg) && Serving(h)) << h.server_log();
+    ASSERT_TRUE(ShutdownServer(h, false, &status));
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << h.server_log();
+    EXPECT_FALSE(fs::exists(h.run_dir() + "/checkpoints") && !fs::is_empty(h.run_dir() + "/checkpoints"))
+        << h.server_log();
+    EXPECT_NE(h.server_log().find("no final checkpoint"), std::string::npos) << h.server_log();
+  }
+  ServerHarness h("shutdown-checkpoint");
+  ASSERT_TRUE(h.StartServer(cfg) && Serving(h)) << h.server_log();
+  ASSERT_TRUE(ShutdownServer(h, true, &status));
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << h.server_log();
+  const std::string ckpt = h.run_dir() + "/checkpoints/ckpt-0000000000.e2ck";
+  ASSERT_TRUE(fs::exists(ckpt)) << h.server_log();
+  // `e2eaff-server --serve CHECKPOINT`, as the README gives it: the learner
+  // configuration comes from the checkpoint, the catalogue and clouds from
+  // the run's config.json beside checkpoints/.
+  {
+    Process serve;
+    const int port = FreePort();
+    const std::string log = h.run_dir() + "/serve.log";
+    ASSERT_TRUE(serve.Start({BinaryPath("server/e2eaff-server"), "--serve", ckpt, "--listen",
+                             "127.0.0.1:" + std::to_string(port), "--run-dir", h.run_dir() + "/serve"},
+                            log));
+    const std::string address = "127.0.0.1:" + std::to_string(port);
+    v1::QueryResponse r;
+    // A fresh channel per try: one channel would back off (1 s, 1.6 s, ...)
+    // between connection attempts while the server starts.
+    grpc::Status qs;
+    WaitFor(
+        [&] {
+          qs = Query(*AffordanceStub(address), RequestOf(BoxCloud(100, 0.5f, 0.4f, 0.8f, 26)), &r);
+          return qs.ok() || !serve.Running();
+        },
+        seconds(90));
+    ASSERT_TRUE(qs.ok()) << qs.error_message() << "\n" << ReadFile(log);
+    EXPECT_EQ(r.scores_size(), 100);
+    EXPECT_NE(ReadFile(log).find("run configuration from " + h.run_dir() + "/config.json"), std::string::npos)
+        << ReadFile(log);
+    serve.Signal(SIGTERM);
+    status = serve.Wait(seconds(30));
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << ReadFile(log);
+    EXPECT_EQ(fs::exists(h.run_dir() + "/checkpoints/ckpt-0000000000.e2ck") ? 1 : 0, 1);
+  }
+  // Moved away from its run directory and without --config: a clear error.
+  // (Two levels below a folder without config.json.)
+  const std::string moved = Tmp("moved/elsewhere") + "/ckpt.e2ck";
+  fs::copy_file(ckpt, moved, fs::copy_options::overwrite_existing);
+  Process serve;
+  const std::string log = Tmp("moved") + "/serve.log";
+  ASSERT_TRUE(serve.Start({BinaryPath("server/e2eaff-server"), "--serve", moved, "--listen",
+                           "127.0.0.1:" + std::to_string(FreePort()), "--run-dir", Tmp("moved") + "/run"},
+                          log));
+  status = serve.Wait(seconds(30));
+  ASSERT_TRUE(WIFEXITED(status)) << ReadFile(log);
+  EXPECT_EQ(WEXITSTATUS(status), 2) << ReadFile(log);
+  EXPECT_NE(ReadFile(log).find("give the training run's configuration with --config RUN/config.json"),
+            std::string::npos)
+      << ReadFile(log);
 }
 
 TEST_F(QueryTest, BatchingShowsInTheServerLog) {
