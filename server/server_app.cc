@@ -693,6 +693,22 @@ int RunServer(const ServerFlags& flags) {
   if (!server || bound_port == 0) {
     return Fail(kExitBadInput, absl::UnavailableError(absl::StrCat("cannot listen on '", cfg.listen, "'")));
   }
+  // Per-service health (grpc.health.v1): "" and each service by its full
+  // name. Serve-only mode has no Learner service: NOT_SERVING, so a probe for
+  // a training server fails instead of getting NOT_FOUND's "unknown service".
+  grpc::HealthCheckServiceInterface* health = server->GetHealthCheckService();
+  const bool serves_learner = flags.serve_checkpoint.empty();
+  if (health != nullptr) {
+    health->SetServingStatus("", true);
+    health->SetServingStatus(v1::Affordance::service_full_name(), true);
+    health->SetServingStatus(v1::Admin::service_full_name(), true);
+    health->SetServingStatus(v1::Learner::service_full_name(), serves_learner);
+  }
+  // Once stopping (final checkpoint, worker shutdown) every service reports
+  // NOT_SERVING, so load balancers stop sending work before the port closes.
+  auto health_stopping = [&] {
+    if (health != nullptr) health->Shutdown();
+  };
   std::cerr << "[server] listening on " << cfg.listen << (flags.tls_cert.empty() ? "" : " (TLS)")
             << (token.empty() ? "" : " (token required)") << "; task " << cfg.task_name << ", "
             << run->objects.size() << " objects x " << cfg.replicas << " replicas\n";
@@ -712,6 +728,7 @@ int RunServer(const ServerFlags& flags) {
   int exit_code = 0;
   if (!flags.serve_checkpoint.empty()) {
     while (!stop_requested) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    health_stopping();
   } else {
     std::unique_ptr<WorkerSupervisor> supervisor;
     if (flags.spawn_workers > 0) {
@@ -766,6 +783,7 @@ int RunServer(const ServerFlags& flags) {
       if (!flags.eval_exit) {
         while (!stop_requested) std::this_thread::sleep_for(std::chrono::milliseconds(100));
       }
+      health_stopping();
       std::this_thread::sleep_for(std::chrono::milliseconds(200));  // let Evaluate answers go out
       server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
       exiting = true;
@@ -807,6 +825,7 @@ int RunServer(const ServerFlags& flags) {
       exit_code = kExitFailure;
     }
     hub.RequestStop("training finished");
+    health_stopping();
     if (!final_checkpoint) {
       std::cerr << "[server] no final checkpoint (Admin.Shutdown with checkpoint: false)\n";
     } else if (auto path = checkpoint(); path.ok()) {

@@ -8,6 +8,9 @@
 // Admin.Shutdown(checkpoint: false) stops without writing any (neither the
 // final one nor a periodic one of the iteration it interrupts). In
 // evaluation and serve-only mode nothing is trained or checkpointed.
+// grpc.health.v1 answers "" and each service by full name: all SERVING while
+// running, e2eaff.v1.Learner NOT_SERVING in serve-only mode (not
+// registered), everything NOT_SERVING once the server is stopping.
 #pragma once
 
 #include <string>

@@ -235,6 +235,17 @@ grpc::Status RawUnary(const std::string& address, const std::string& method, con
   return st;
 }
 
+// grpc.health.v1.Health/Check for `service`: 1 SERVING, 2 NOT_SERVING, or
+// minus the gRPC error code (-5: NOT_FOUND, an unknown service).
+int HealthOf(const std::string& address, const std::string& service) {
+  std::string req;  // HealthCheckRequest { string service = 1; }
+  if (!service.empty()) req = std::string(1, '\x0a') + static_cast<char>(service.size()) + service;
+  std::string resp;  // HealthCheckResponse { ServingStatus status = 1; }
+  const grpc::Status st = RawUnary(address, "/grpc.health.v1.Health/Check", req, &resp);
+  if (!st.ok()) return -static_cast<int>(st.error_code());
+  return resp.size() == 2 && resp[0] == '\x08' ? resp[1] : 0;
+}
+
 // ---------------------------------------------------------------- fixture
 
 class QueryTest : public ::testing::Test {
@@ -817,6 +828,19 @@ TEST_F(QueryTest, BadEnumValuesAndCoordinatesAreNamed) {
   st = RawUnary(train_->address(), "/e2eaff.v1.Affordance/Query", std::string("\x0f\xff\xff", 3));
   EXPECT_EQ(st.error_code(), grpc::StatusCode::INTERNAL) << st.error_message();
   ASSERT_TRUE(Query(*stub, RequestOf(BoxCloud(64, 0.5f, 0.4f, 0.8f, 25)), &resp).ok());
+}
+
+TEST_F(QueryTest, HealthIsServedPerService) {
+  for (const char* svc : {"", "e2eaff.v1.Affordance", "e2eaff.v1.Learner", "e2eaff.v1.Admin"}) {
+    EXPECT_EQ(HealthOf(train_->address(), svc), 1) << "training server, service '" << svc << "'";
+  }
+  EXPECT_EQ(HealthOf(train_->address(), "e2eaff.v1.NoSuchService"), -static_cast<int>(grpc::StatusCode::NOT_FOUND));
+  ServerHarness* s = ServeServer();
+  ASSERT_NE(s, nullptr);
+  EXPECT_EQ(HealthOf(s->address(), ""), 1);
+  EXPECT_EQ(HealthOf(s->address(), "e2eaff.v1.Affordance"), 1);
+  EXPECT_EQ(HealthOf(s->address(), "e2eaff.v1.Admin"), 1);
+  EXPECT_EQ(HealthOf(s->address(), "e2eaff.v1.Learner"), 2) << "serve-only mode trains nothing";
 }
 
 // Admin.Shutdown on a training server (no workers: it waits for them).
