@@ -41,6 +41,7 @@ include_directories(${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/gene
 #   geometry <- assets <- sim_worker;  geometry <- learner;
 #   learner, assets, proto <- server;  geometry, assets, proto <- cli.
 add_subdirectory(proto)
+add_subdirectory(platform)
 add_subdirectory(rpc)
 add_subdirectory(geometry)
 add_subdirectory(viz)

@@ -19,6 +19,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "e2eaff/v1/admin.grpc.pb.h"
+#include "platform/exit_status.h"
 #include "rpc/credentials.h"
 
 namespace e2eaff::cli {
@@ -105,6 +106,7 @@ class Child {
     int status = 0;
     if (waitpid(pid_, &status, WNOHANG) == pid_) {
       code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      how_ = platform::DescribeWaitStatus(status);
       if (g_child_pid == pid_) g_child_pid = 0;
       pid_ = 0;
       *code = code_;
@@ -128,6 +130,8 @@ class Child {
     kill(pid_, SIGKILL);
     WaitExit(5, &code);
   }
+  // "exited with code 2", "was killed by SIGILL (illegal instruction: ...)".
+  const std::string& How() const { return how_; }
   std::string LogTail() const {
     std::ifstream in(log_);
     std::stringstream ss;
@@ -140,6 +144,7 @@ class Child {
  private:
   pid_t pid_ = 0;
   int code_ = -1;
+  std::string how_ = "has not exited";
   std::string log_;
 };
 
@@ -247,7 +252,7 @@ absl::StatusOr<server::EvalResult> RunLocalEvaluation(const LocalEvalOptions& o)
   while (Clock::now() < deadline) {
     int code = 0;
     if (child.Exited(&code)) {
-      return absl::InternalError(absl::StrCat("e2eaff-server exited with code ", code,
+      return absl::InternalError(absl::StrCat("e2eaff-server ", child.How(),
                                               " before answering; log ", log, ":\n", child.LogTail()));
     }
     remote.timeout_s = std::chrono::duration<double>(deadline - Clock::now()).count();
@@ -322,7 +327,7 @@ absl::StatusOr<std::string> RunLocalTraining(const LocalTrainOptions& o) {
     return absl::DeadlineExceededError(absl::StrCat("training did not finish within ", o.timeout_s, " s; log ", log));
   }
   if (code != 0) {
-    return absl::InternalError(absl::StrCat("training server exited with code ", code, "; log ", log, ":\n",
+    return absl::InternalError(absl::StrCat("training server ", child.How(), "; log ", log, ":\n",
                                             child.LogTail()));
   }
   return NewestCheckpoint((fs::path(o.run_dir) / "checkpoints").string());

@@ -7,10 +7,16 @@
 
 #include "cli/command.h"
 #include "e2eaff/version.h"
+#include "platform/openblas_core.h"
 
 int main(int argc, char** argv) {
+  // First: it may re-execute the program so OpenBLAS loads with a kernel
+  // family this CPU runs; the servers and workers it starts inherit the
+  // choice (platform/openblas_core.h).
+  e2eaff::platform::EnsureOpenblasCoretype(argv);
   CLI::App app{"e2eaffctl: command-line client of the e2eaff affordance service"};
-  app.set_version_flag("--version", std::string("e2eaffctl ") + E2EAFF_VERSION);
+  app.set_version_flag("--version", std::string("e2eaffctl ") + E2EAFF_VERSION + "\n" +
+                                        e2eaff::platform::OpenblasCoreReport());
   app.require_subcommand(1);
   e2eaff::cli::Action action;
   e2eaff::cli::RegisterDatasetCommand(app, &action);

@@ -28,4 +28,4 @@ e2eaff_library(e2eaff_server
        gRPC::grpc++_reflection nlohmann_json::nlohmann_json
        absl::status absl::statusor absl::strings absl::str_format Threads::Threads)
 
-e2eaff_executable(e2eaff-server SOURCES server_main.cc DEPS e2eaff_server CLI11::CLI11)
+e2eaff_executable(e2eaff-server SOURCES server_main.cc DEPS e2eaff_server e2eaff_platform CLI11::CLI11)

@@ -2,10 +2,14 @@
 #include <CLI/CLI.hpp>
 
 #include "e2eaff/version.h"
+#include "platform/openblas_core.h"
 #include "rpc/stop_signals.h"
 #include "server/server_app.h"
 
 int main(int argc, char** argv) {
+  // First: it may re-execute the program so OpenBLAS loads with a kernel
+  // family this CPU runs (platform/openblas_core.h).
+  e2eaff::platform::EnsureOpenblasCoretype(argv);
   e2eaff::rpc::InstallStopSignalHandlers();  // before anything starts threads
   CLI::App app{"e2eaff learner server: trains the contact predictor and the policy, serves affordance maps"};
   e2eaff::server::ServerFlags f;
@@ -29,7 +33,8 @@ int main(int argc, char** argv) {
   app.add_option("--eval-seed", f.eval_seed, "evaluation seed (0: from the config's seed)");
   app.add_flag("--exit-after-eval", f.eval_exit, "exit when the evaluation finished instead of waiting for Shutdown");
   app.add_option("--set", f.overrides, "override a config value: path=value (repeatable)");
-  app.set_version_flag("--version", std::string("e2eaff-server ") + E2EAFF_VERSION);
+  app.set_version_flag("--version", std::string("e2eaff-server ") + E2EAFF_VERSION + "\n" +
+                                        e2eaff::platform::OpenblasCoreReport());
   CLI11_PARSE(app, argc, argv);
   return e2eaff::server::RunServer(f);
 }

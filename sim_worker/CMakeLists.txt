@@ -29,4 +29,4 @@ set_source_files_properties(env.cc PROPERTIES COMPILE_OPTIONS "-UNDEBUG")
 e2eaff_library(e2eaff_worker
   SOURCES asset_cache.cc worker_client.cc sim_env_runner.cc
   DEPS e2eaff_sim e2eaff_assets e2eaff_rpc e2eaff_proto)
-e2eaff_executable(sim_worker SOURCES worker_main.cc DEPS e2eaff_worker CLI11::CLI11)
+e2eaff_executable(sim_worker SOURCES worker_main.cc DEPS e2eaff_worker e2eaff_platform CLI11::CLI11)

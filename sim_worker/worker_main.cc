@@ -14,6 +14,7 @@
 #include <CLI/CLI.hpp>
 
 #include "e2eaff/version.h"
+#include "platform/openblas_core.h"
 #include "rpc/credentials.h"
 #include "rpc/stop_signals.h"
 #include "sim_worker/sim_env_runner.h"
@@ -34,6 +35,9 @@ std::string DefaultCacheDir() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // First: it may re-execute the program so OpenBLAS (Simbody's LAPACK) loads
+  // with a kernel family this CPU runs (platform/openblas_core.h).
+  e2eaff::platform::EnsureOpenblasCoretype(argv);
   CLI::App app{"e2eaff simulation worker: physics only, no learning state"};
   e2eaff::sim::WorkerOptions opts;
   std::string token_file;
@@ -56,7 +60,8 @@ int main(int argc, char** argv) {
   int parent_pid = 0;
   app.add_option("--parent-pid", parent_pid,
                  "exit when this process (the supervising server) goes away");
-  app.set_version_flag("--version", std::string("sim_worker ") + E2EAFF_VERSION);
+  app.set_version_flag("--version", std::string("sim_worker ") + E2EAFF_VERSION + "\n" +
+                                        e2eaff::platform::OpenblasCoreReport());
   CLI11_PARSE(app, argc, argv);
   if (parent_pid > 0) {
     // A server killed with SIGKILL cannot stop its spawned workers: let the

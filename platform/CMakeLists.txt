@@ -1,0 +1,6 @@
+# Process start-up concerns shared by the three programs (no gRPC, no LibTorch,
+# no Simbody): the OpenBLAS kernel choice before the library initialises, and
+# naming how a child process ended.
+e2eaff_library(e2eaff_platform
+  SOURCES openblas_core.cc exit_status.cc
+  DEPS absl::strings)
