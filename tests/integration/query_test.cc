@@ -9,19 +9,25 @@
 //    RESOURCE_EXHAUSTED / DEADLINE_EXCEEDED, then keeps serving;
 //  - query-affordance on meshes written here (mm, y up, groups) writes a PLY,
 //    JSON and PNG that are read back and checked; every bad input exits
-//    non-zero with a clear message and the server keeps serving.
+//    non-zero with a clear message and the server keeps serving;
+//  - issue 17: cancelled queries leave the queue at once; long ids are cut
+//    in error messages; bad enum values and out-of-range coordinates are
+//    named; per-service health; Admin.Shutdown(checkpoint: false) writes no
+//    checkpoint; `--serve CHECKPOINT` needs no --config in its run directory.
 #include <signal.h>
 #include <sys/wait.h>
 #include <zlib.h>
 
 #include <atomic>
 #include <chrono>
+#include <future>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <thread>
 
+#include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -29,6 +35,7 @@
 #include "e2eaff/v1/affordance.grpc.pb.h"
 #include "e2eaff/v1/learner.grpc.pb.h"
 #include "geometry/ply_io.h"
+#include "rpc/credentials.h"
 #include "tests/integration/server_harness.h"
 
 namespace e2eaff::testing {
@@ -205,6 +212,38 @@ std::string CabinetObjMm(bool metres_z_up = false) {
   box("door", -290, 10, 250, 290, 790, 270);
   box("handle", 200, 350, 270, 230, 450, 300);
   return s;
+}
+
+// A unary call with hand-encoded request bytes (grpc::GenericStub): for the
+// health service (no generated C++ client here) and for malformed requests.
+grpc::Status RawUnary(const std::string& address, const std::string& method, const std::string& request,
+                      std::string* response = nullptr) {
+  grpc::GenericStub stub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + seconds(10));
+  grpc::Slice slice(request);
+  grpc::ByteBuffer req(&slice, 1), resp;
+  std::promise<grpc::Status> done;
+  stub.UnaryCall(&ctx, method, grpc::StubOptions(), &req, &resp, [&](grpc::Status st) { done.set_value(st); });
+  const grpc::Status st = done.get_future().get();
+  if (response != nullptr) {
+    std::vector<grpc::Slice> slices;
+    if (resp.Dump(&slices).ok()) {
+      for (const auto& sl : slices) response->append(reinterpret_cast<const char*>(sl.begin()), sl.size());
+    }
+  }
+  return st;
+}
+
+// grpc.health.v1.Health/Check for `service`: 1 SERVING, 2 NOT_SERVING, or
+// minus the gRPC error code (-5: NOT_FOUND, an unknown service).
+int HealthOf(const std::string& address, const std::string& service) {
+  std::string req;  // HealthCheckRequest { string service = 1; }
+  if (!service.empty()) req = std::string(1, '\x0a') + static_cast<char>(service.size()) + service;
+  std::string resp;  // HealthCheckResponse { ServingStatus status = 1; }
+  const grpc::Status st = RawUnary(address, "/grpc.health.v1.Health/Check", req, &resp);
+  if (!st.ok()) return -static_cast<int>(st.error_code());
+  return resp.size() == 2 && resp[0] == '\x08' ? resp[1] : 0;
 }
 
 // ---------------------------------------------------------------- fixture
@@ -661,6 +700,225 @@ TEST_F(QueryTest, StatusRenderAndPlot) {
   r = Ctl("plot " + dir + " --png " + dir + "/none.png");
   EXPECT_EQ(r.rc, 1) << r.out;
   EXPECT_NE(r.out.find("metrics.jsonl"), std::string::npos) << r.out;
+}
+
+// ---------------------------------------------------------------- issue 17
+
+TEST_F(QueryTest, CancelledQueriesLeaveTheQueueAndDoNotCountAgainstItsBound) {
+  ServerHarness* s = ServeServer();  // max_queue 1, 400 ms batching delay
+  ASSERT_NE(s, nullptr);
+  auto stub = AffordanceStub(s->address());
+  const v1::QueryRequest req = RequestOf(BoxCloud(200, 0.5f, 0.4f, 0.8f, 21));
+  for (int round = 0; round < 3; ++round) {
+    // A client gives up 100 ms into the 400 ms delay, holding the only place.
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + seconds(20));
+    v1::QueryResponse abandoned;
+    grpc::Status abandoned_st;
+    std::thread t([&] { abandoned_st = stub->Query(&ctx, req, &abandoned); });
+    std::this_thread::sleep_for(milliseconds(100));
+    ctx.TryCancel();
+    t.join();
+    EXPECT_EQ(abandoned_st.error_code(), grpc::StatusCode::CANCELLED);
+    std::this_thread::sleep_for(milliseconds(60));  // the RST_STREAM reaches the server
+    // The place is free again at once: a live query is queued (not
+    // RESOURCE_EXHAUSTED behind the abandoned one) and answered.
+    v1::QueryResponse r;
+    const grpc::Status st = Query(*stub, req, &r);
+    ASSERT_TRUE(st.ok()) << "round " << round << ": " << st.error_code() << " " << st.error_message();
+    EXPECT_EQ(r.scores_size(), 200);
+  }
+}
+
+TEST_F(QueryTest, LongIdsAreCutInErrorMessages) {
+  auto stub = AffordanceStub(train_->address());
+  grpc::ClientContext ctx;
+  v1::ObjectMapRequest mreq;
+  mreq.set_object_id(std::string(100 * 1024, 'x'));
+  v1::ObjectMapResponse map;
+  const grpc::Status st = stub->ObjectMap(&ctx, mreq, &map);
+  // Uncut, the 100 KB message exceeds the client's metadata limit and the
+  // client reports RESOURCE_EXHAUSTED "received initial metadata size exceeds limit".
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND) << st.error_message().substr(0, 200);
+  EXPECT_LT(st.error_message().size(), 200u) << st.error_message().substr(0, 200);
+  EXPECT_NE(st.error_message().find("xxxx... (102400 bytes)"), std::string::npos) << st.error_message().substr(0, 200);
+}
+
+TEST_F(QueryTest, WrongAndHugeBearerTokensAreRefusedReadably) {
+  ServerHarness h("huge-token");
+  h.token_file = h.run_dir() + "/token";
+  std::ofstream(h.token_file) << "s3cret-token\n";
+  ASSERT_TRUE(h.StartServer(TinyRunConfig(*catalogue_)) && Serving(h)) << h.server_log();
+  auto stub = v1::Admin::NewStub(grpc::CreateChannel(h.address(), grpc::InsecureChannelCredentials()));
+  auto status_with = [&](const std::string& token) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + seconds(10));
+    rpc::AttachToken(ctx, token);
+    v1::StatusResponse resp;
+    return stub->Status(&ctx, v1::StatusRequest(), &resp);
+  };
+  // The token check never echoes the token.
+  for (size_t size : {size_t{100}, size_t{4096}}) {
+    const grpc::Status st = status_with(std::string(size, 't'));
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::UNAUTHENTICATED) << size;
+    EXPECT_EQ(st.error_message(), "invalid bearer token") << size;
+  }
+  // Above gRPC's metadata limit (8 KiB by default) gRPC refuses the call
+  // before our code sees it: RESOURCE_EXHAUSTED with gRPC's own short message
+  // (documented in docs/ARCHITECTURE.md, "Security").
+  const grpc::Status st = status_with(std::string(64 * 1024, 't'));
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << st.error_message().substr(0, 300);
+  EXPECT_NE(st.error_message().find("metadata size exceeds limit"), std::string::npos);
+  EXPECT_LT(st.error_message().size(), 300u);
+  // (WaitFor: gRPC may close the connection that carried the refused call;
+  // the next call reconnects.)
+  v1::StatusResponse resp;
+  EXPECT_TRUE(WaitFor([&] { return h.Status(&resp); }, seconds(10))) << "the right token still works";
+}
+
+// Enable once server/rollout_hub.cc cuts the worker_id it echoes with
+// rpc::EchoForError (that file belongs to the training-schedule rewrite).
+TEST_F(QueryTest, DISABLED_LongWorkerIdsAreCutInRolloutErrors) {
+  auto learner = v1::Learner::NewStub(grpc::CreateChannel(train_->address(), grpc::InsecureChannelCredentials()));
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + seconds(10));
+  auto stream = learner->Rollout(&ctx);
+  v1::WorkerMessage m;
+  m.set_worker_id(std::string(100 * 1024, 'w'));
+  stream->Write(m);
+  stream->WritesDone();
+  v1::ServerMessage reply;
+  while (stream->Read(&reply)) {
+  }
+  const grpc::Status st = stream->Finish();
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND) << st.error_message().substr(0, 200);
+  EXPECT_LT(st.error_message().size(), 200u);
+}
+
+TEST_F(QueryTest, BadEnumValuesAndCoordinatesAreNamed) {
+  auto stub = AffordanceStub(train_->address());
+  v1::QueryResponse resp;
+  for (int task : {99, -1}) {
+    v1::QueryRequest req = RequestOf(BoxCloud(64, 0.5f, 0.4f, 0.8f, 22));
+    req.set_task(static_cast<v1::Task>(task));
+    const grpc::Status st = Query(*stub, req, &resp);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << task;
+    EXPECT_NE(st.error_message().find("task = " + std::to_string(task) + " is not a value of e2eaff.v1.Task"),
+              std::string::npos)
+        << st.error_message();
+    EXPECT_EQ(st.error_message().find("unspecified"), std::string::npos) << st.error_message();
+  }
+  std::vector<float> far = BoxCloud(64, 0.5f, 0.4f, 0.8f, 23);
+  far[10] = 1e6f;
+  grpc::Status st = Query(*stub, RequestOf(far), &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("points.values[10] = 1e+06 m is out of range"), std::string::npos)
+      << st.error_message();
+  EXPECT_NE(st.error_message().find("[-10000, 10000] m"), std::string::npos) << st.error_message();
+  EXPECT_EQ(st.error_message().find("finite"), std::string::npos) << st.error_message();
+  std::vector<float> nan = BoxCloud(64, 0.5f, 0.4f, 0.8f, 24);
+  nan[5] = std::nanf("");
+  st = Query(*stub, RequestOf(nan), &resp);
+  EXPECT_NE(st.error_message().find("points.values[5] = nan is not a finite coordinate"), std::string::npos)
+      << st.error_message();
+  // Bytes that are not a QueryRequest are refused by gRPC's generated
+  // handler before any of our code runs (grpc 1.51 GenericDeserialize:
+  // INTERNAL with the message's InitializationErrorString, empty in proto3);
+  // documented in docs/QUERIES.md. The server keeps serving.
+  st = RawUnary(train_->address(), "/e2eaff.v1.Affordance/Query", std::string("\x0f\xff\xff", 3));
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INTERNAL) << st.error_message();
+  ASSERT_TRUE(Query(*stub, RequestOf(BoxCloud(64, 0.5f, 0.4f, 0.8f, 25)), &resp).ok());
+}
+
+TEST_F(QueryTest, HealthIsServedPerService) {
+  for (const char* svc : {"", "e2eaff.v1.Affordance", "e2eaff.v1.Learner", "e2eaff.v1.Admin"}) {
+    EXPECT_EQ(HealthOf(train_->address(), svc), 1) << "training server, service '" << svc << "'";
+  }
+  EXPECT_EQ(HealthOf(train_->address(), "e2eaff.v1.NoSuchService"), -static_cast<int>(grpc::StatusCode::NOT_FOUND));
+  ServerHarness* s = ServeServer();
+  ASSERT_NE(s, nullptr);
+  EXPECT_EQ(HealthOf(s->address(), ""), 1);
+  EXPECT_EQ(HealthOf(s->address(), "e2eaff.v1.Affordance"), 1);
+  EXPECT_EQ(HealthOf(s->address(), "e2eaff.v1.Admin"), 1);
+  EXPECT_EQ(HealthOf(s->address(), "e2eaff.v1.Learner"), 2) << "serve-only mode trains nothing";
+}
+
+// Admin.Shutdown on a training server (no workers: it waits for them).
+bool ShutdownServer(ServerHarness& h, bool checkpoint, int* exit_status) {
+  auto stub = v1::Admin::NewStub(grpc::CreateChannel(h.address(), grpc::InsecureChannelCredentials()));
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + seconds(10));
+  v1::ShutdownRequest req;
+  req.set_checkpoint(checkpoint);
+  v1::ShutdownResponse resp;
+  if (!stub->Shutdown(&ctx, req, &resp).ok()) return false;
+  *exit_status = h.server().Wait(seconds(60));
+  return true;
+}
+
+TEST_F(QueryTest, ShutdownWithoutCheckpointWritesNoneAndServeNeedsOnlyTheCheckpoint) {
+  const nlohmann::json cfg = TinyRunConfig(*catalogue_);
+  int status = -1;
+  {
+    ServerHarness h("shutdown-no-checkpoint");
+    ASSERT_TRUE(h.StartServer(cfg) && Serving(h)) << h.server_log();
+    ASSERT_TRUE(ShutdownServer(h, false, &status));
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << h.server_log();
+    EXPECT_FALSE(fs::exists(h.run_dir() + "/checkpoints") && !fs::is_empty(h.run_dir() + "/checkpoints"))
+        << h.server_log();
+    EXPECT_NE(h.server_log().find("no final checkpoint"), std::string::npos) << h.server_log();
+  }
+  ServerHarness h("shutdown-checkpoint");
+  ASSERT_TRUE(h.StartServer(cfg) && Serving(h)) << h.server_log();
+  ASSERT_TRUE(ShutdownServer(h, true, &status));
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << h.server_log();
+  const std::string ckpt = h.run_dir() + "/checkpoints/ckpt-0000000000.e2ck";
+  ASSERT_TRUE(fs::exists(ckpt)) << h.server_log();
+  // `e2eaff-server --serve CHECKPOINT`, as the README gives it: the learner
+  // configuration comes from the checkpoint, the catalogue and clouds from
+  // the run's config.json beside checkpoints/.
+  {
+    Process serve;
+    const int port = FreePort();
+    const std::string log = h.run_dir() + "/serve.log";
+    ASSERT_TRUE(serve.Start({BinaryPath("server/e2eaff-server"), "--serve", ckpt, "--listen",
+                             "127.0.0.1:" + std::to_string(port), "--run-dir", h.run_dir() + "/serve"},
+                            log));
+    const std::string address = "127.0.0.1:" + std::to_string(port);
+    v1::QueryResponse r;
+    // A fresh channel per try: one channel would back off (1 s, 1.6 s, ...)
+    // between connection attempts while the server starts.
+    grpc::Status qs;
+    WaitFor(
+        [&] {
+          qs = Query(*AffordanceStub(address), RequestOf(BoxCloud(100, 0.5f, 0.4f, 0.8f, 26)), &r);
+          return qs.ok() || !serve.Running();
+        },
+        seconds(90));
+    ASSERT_TRUE(qs.ok()) << qs.error_message() << "\n" << ReadFile(log);
+    EXPECT_EQ(r.scores_size(), 100);
+    EXPECT_NE(ReadFile(log).find("run configuration from " + h.run_dir() + "/config.json"), std::string::npos)
+        << ReadFile(log);
+    serve.Signal(SIGTERM);
+    status = serve.Wait(seconds(30));
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << ReadFile(log);
+    EXPECT_EQ(fs::exists(h.run_dir() + "/checkpoints/ckpt-0000000000.e2ck") ? 1 : 0, 1);
+  }
+  // Moved away from its run directory and without --config: a clear error.
+  // (Two levels below a folder without config.json.)
+  const std::string moved = Tmp("moved/elsewhere") + "/ckpt.e2ck";
+  fs::copy_file(ckpt, moved, fs::copy_options::overwrite_existing);
+  Process serve;
+  const std::string log = Tmp("moved") + "/serve.log";
+  ASSERT_TRUE(serve.Start({BinaryPath("server/e2eaff-server"), "--serve", moved, "--listen",
+                           "127.0.0.1:" + std::to_string(FreePort()), "--run-dir", Tmp("moved") + "/run"},
+                          log));
+  status = serve.Wait(seconds(30));
+  ASSERT_TRUE(WIFEXITED(status)) << ReadFile(log);
+  EXPECT_EQ(WEXITSTATUS(status), 2) << ReadFile(log);
+  EXPECT_NE(ReadFile(log).find("give the training run's configuration with --config RUN/config.json"),
+            std::string::npos)
+      << ReadFile(log);
 }
 
 TEST_F(QueryTest, BatchingShowsInTheServerLog) {
