@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "rpc/credentials.h"
+#include "rpc/echo.h"
 
 namespace e2eaff::server {
 
@@ -104,12 +105,12 @@ grpc::Status RolloutHub::ServeStream(
     auto it = workers_.find(msg.worker_id());
     if (it == workers_.end()) {
       return grpc::Status(grpc::StatusCode::NOT_FOUND,
-                          absl::StrCat("worker_id '", msg.worker_id(), "' is unknown; call Join"));
+                          absl::StrCat("worker_id '", rpc::EchoForError(msg.worker_id()), "' is unknown; call Join"));
     }
     w = it->second.get();
     if (w->attached || w->dropped) {
       return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
-                          absl::StrCat("worker_id '", msg.worker_id(), "' already has a stream"));
+                          absl::StrCat("worker_id '", rpc::EchoForError(msg.worker_id()), "' already has a stream"));
     }
     w->attached = true;
     w->ctx = ctx;

@@ -8,7 +8,10 @@
 //
 // Usage: learner_bench [--config configs/learner_method.json] [--threads 2]
 //                      [--envs 88] [--minibatch 176] [--objects 44]
-//                      [--cp_batch 22] [--reps 3]
+//                      [--cp_batch 22] [--reps 3] [--retain_heap 1]
+// --retain_heap 0 leaves glibc's malloc as it starts (freed large blocks go
+// back to the kernel) until the last item, which creates a Trainer: it
+// measures what learner::RetainFreedHeapMemory is worth.
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -54,6 +57,7 @@ double MatmulRate(int n, int reps) {
 int main(int argc, char** argv) {
   std::string config_path = "configs/learner_method.json";
   int threads = 2, envs = 88, minibatch = 176, objects = 44, cp_batch = 22, reps = 3;
+  bool retain_heap = true;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i];
     const char* v = argv[i + 1];
@@ -64,6 +68,7 @@ int main(int argc, char** argv) {
     else if (k == "--objects") objects = std::atoi(v);
     else if (k == "--cp_batch") cp_batch = std::atoi(v);
     else if (k == "--reps") reps = std::atoi(v);
+    else if (k == "--retain_heap") retain_heap = std::atoi(v) != 0;
     else { std::fprintf(stderr, "unknown flag %s\n", k.c_str()); return 2; }
   }
   std::ifstream in(config_path);
@@ -72,7 +77,8 @@ int main(int argc, char** argv) {
   if (!cfg_or.ok()) { std::fprintf(stderr, "%s\n", std::string(cfg_or.status().message()).c_str()); return 2; }
   LearnerConfig cfg = *cfg_or;
   cfg.threads = threads;
-  RetainFreedHeapMemory();  // as the trainer does: the matmul rate is then not a page-fault rate
+  if (retain_heap) RetainFreedHeapMemory();  // as the trainer does: the matmul rate is then not a page-fault rate
+  std::printf("heap: freed memory %s\n", retain_heap ? "retained (as in the trainer)" : "returned to the kernel (glibc default)");
   torch::set_num_threads(threads);
   torch::manual_seed(1);
   const int N = cfg.observation.object_points;

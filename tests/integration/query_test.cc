@@ -778,7 +778,7 @@ TEST_F(QueryTest, WrongAndHugeBearerTokensAreRefusedReadably) {
 
 // Enable once server/rollout_hub.cc cuts the worker_id it echoes with
 // rpc::EchoForError (that file belongs to the training-schedule rewrite).
-TEST_F(QueryTest, DISABLED_LongWorkerIdsAreCutInRolloutErrors) {
+TEST_F(QueryTest, LongWorkerIdsAreCutInRolloutErrors) {
   auto learner = v1::Learner::NewStub(grpc::CreateChannel(train_->address(), grpc::InsecureChannelCredentials()));
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + seconds(10));
