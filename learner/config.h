@@ -85,6 +85,14 @@ struct PpoConfig {
   // fastest here (docs/PERFORMANCE_learner.md); results equal up to float
   // summation order.
   int act_chunk = 4;               // envs per forward chunk when acting (0 = all)
+  // Samples acted by an older policy than the one trained (the overlapped
+  // schedule's lag): "decoupled" clips the ratio around the policy at the
+  // update's start (the proximal policy) and weights each sample by
+  // proximal / behaviour probability (Hilton et al. 2022, "Batch
+  // size-invariance for policy optimization"); "behaviour" clips around the
+  // policy that acted (APPO). Equal for samples of lag 0, so the sync
+  // schedule is unaffected.
+  std::string lag_correction = "decoupled";
   int micro_batch = 8;             // samples per fwd/bwd chunk in an update (0 = whole minibatch)
 };
 

@@ -52,6 +52,35 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
   const int64_t mb = std::max<int64_t>(1, M / config.minibatches);
   std::vector<int64_t> perm(M);
   policy.train();
+  // Decoupled lag correction: lagged samples are clipped around this policy
+  // as it is now (the proximal policy) and weighted by proximal / behaviour
+  // probability; samples of lag 0 keep their stored values (weight 1).
+  torch::Tensor behaviour_w;  // [M], defined only when some sample is lagged
+  if (config.lag_correction == "decoupled" && has_lag && (b.policy_lag > 0).any().item<bool>()) {
+    torch::NoGradGuard ng;
+    const int64_t chunk = config.micro_batch > 0 ? config.micro_batch : M;
+    std::vector<torch::Tensor> lps, means;
+    torch::Tensor ls;
+    for (int64_t i = 0; i < M; i += chunk) {
+      const int64_t n = std::min(chunk, M - i);
+      PolicyOut o = policy.Evaluate(b.cloud.narrow(0, i, n).to(device), b.state.narrow(0, i, n).to(device));
+      lps.push_back(GaussianLogProb(b.actions.narrow(0, i, n).to(device), o.mean, o.log_std).to(torch::kCPU));
+      means.push_back(o.mean.to(torch::kCPU));
+      ls = o.log_std.detach().to(torch::kCPU);
+    }
+    const torch::Tensor prox_logp = torch::cat(lps), prox_mean = torch::cat(means);
+    const torch::Tensor lagged = (b.policy_lag > 0).to(torch::kCPU);
+    const torch::Tensor old_logp = b.old_logp.to(torch::kCPU);
+    behaviour_w = torch::where(lagged, torch::exp(prox_logp - old_logp), torch::ones_like(old_logp));
+    b.old_logp = torch::where(lagged, prox_logp, old_logp);
+    b.old_mean = torch::where(lagged.unsqueeze(1), prox_mean, b.old_mean.to(torch::kCPU));
+    const torch::Tensor old_ls = per_sample_std ? b.old_log_std.to(torch::kCPU)
+                                                : b.old_log_std.to(torch::kCPU).unsqueeze(0).expand({M, ls.size(0)});
+    b.old_log_std = torch::where(lagged.unsqueeze(1), ls.unsqueeze(0).expand({M, ls.size(0)}), old_ls).contiguous();
+    stats.behaviour_weight_max = behaviour_w.max().item<double>();
+    stats.behaviour_weight_min = behaviour_w.min().item<double>();
+  }
+  const bool per_sample_old_std = b.old_log_std.dim() == 2;
   for (int ep = 0; ep < config.epochs; ++ep) {
     std::iota(perm.begin(), perm.end(), 0);
     std::shuffle(perm.begin(), perm.end(), rng);
@@ -75,12 +104,13 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
         torch::Tensor cloud = sel(b.cloud), state = sel(b.state), act = sel(b.actions);
         torch::Tensor old_logp = sel(b.old_logp), old_mean = sel(b.old_mean);
         torch::Tensor ret = sel(b.returns), adv = sel(b.advantages);
-        torch::Tensor old_ls = per_sample_std ? sel(b.old_log_std) : b.old_log_std.to(device);
+        torch::Tensor old_ls = per_sample_old_std ? sel(b.old_log_std) : b.old_log_std.to(device);
         PolicyOut out = policy.Evaluate(cloud, state);
         torch::Tensor logp = GaussianLogProb(act, out.mean, out.log_std);
         torch::Tensor ratio = torch::exp(logp - old_logp);
-        torch::Tensor surr =
-            -torch::min(ratio * adv, torch::clamp(ratio, 1 - config.clip, 1 + config.clip) * adv).mean();
+        torch::Tensor clipped = torch::min(ratio * adv, torch::clamp(ratio, 1 - config.clip, 1 + config.clip) * adv);
+        const torch::Tensor w = behaviour_w.defined() ? sel(behaviour_w) : torch::Tensor();
+        torch::Tensor surr = -(w.defined() ? w * clipped : clipped).mean();
         torch::Tensor vloss = (ret - out.value).pow(2).mean();
         const double kHalfLog2PiE = 0.5 + 0.5 * std::log(2.0 * M_PI);
         torch::Tensor entropy = (out.log_std + kHalfLog2PiE).sum();
@@ -94,7 +124,8 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
                                   .mean();
           kl += k_t.item<double>() * share;
           if (ep == 0 && k == 0 && has_lag) {
-            torch::Tensor dev = (ratio.detach() - 1).abs().to(torch::kCPU);
+            // Against the policy that acted: ratio x (proximal / behaviour).
+            torch::Tensor dev = ((w.defined() ? ratio.detach() * w : ratio.detach()) - 1).abs().to(torch::kCPU);
             torch::Tensor lag = b.policy_lag.index_select(0, sub.to(b.policy_lag.device())).to(torch::kCPU);
             for (auto [mask, out] : {std::pair{lag == 0, &stats.first_ratio_dev_current},
                                      std::pair{lag > 0, &stats.first_ratio_dev_lagged}}) {

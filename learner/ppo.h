@@ -13,7 +13,10 @@
 // [lr_min, lr_max]); grad-norm clipping; one Adam step. Advantages are
 // normalised over the whole batch first. The ratio and the KL are taken
 // against the stored behaviour policy (old_logp, old_mean, old_log_std) of
-// each sample. The permutation comes from `rng`
+// each sample; with lag_correction = "decoupled", samples of policy_lag > 0
+// are instead clipped around the policy as it is at the call (one extra
+// forward pass) and their surrogate weighted by proximal / behaviour
+// probability. The permutation comes from `rng`
 // (so a run is reproducible). `lr` is read and updated in place.
 // Threading: one caller at a time; uses torch's intra-op threads.
 #pragma once
@@ -46,6 +49,9 @@ struct PpoStats {
   // lag 0 (acted by the policy being trained: 1 up to rounding) and of lag >= 1
   // (acted by an older one); -1 when the minibatch has none (or no policy_lag).
   double first_ratio_dev_current = -1, first_ratio_dev_lagged = -1;
+  // Decoupled lag correction: range of the proximal / behaviour weights
+  // (1 / 1 when no sample was lagged).
+  double behaviour_weight_min = 1, behaviour_weight_max = 1;
 };
 
 void ComputeGae(const torch::Tensor& rewards, const torch::Tensor& values, const torch::Tensor& dones,

@@ -66,7 +66,7 @@
 // Checkpoints: Save writes everything (networks, optimisers + lrs, buffers,
 // success EMAs, rollout storage, maps, counters, RNG states, config, the
 // catalogue hashes) atomically; Load restores it (the file's configuration
-// must equal this trainer's except threads, device, ppo.act_chunk,
+// must equal this trainer's except threads, device, ppo.act_chunk, ppo.lag_correction,
 // ppo.micro_batch and checkpoint.*; the catalogue hashes must be equal); a
 // resumed run continues bit for bit on the same thread count and chunking. SaveToDirectory / LoadLatest keep the
 // last checkpoint.keep_last files and skip corrupted or truncated ones with a
@@ -168,6 +168,7 @@ struct UpdateStats {
   int64_t policy_lag_max = 0;
   // max |ratio - 1| in the first minibatch before any step (PpoStats).
   double first_ratio_dev_current = -1, first_ratio_dev_lagged = -1;
+  double behaviour_weight_min = 1, behaviour_weight_max = 1;  // ppo.lag_correction = decoupled
 };
 
 // One cloud of a batched affordance query (Trainer::QueryMaps); the pointers

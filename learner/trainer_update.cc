@@ -106,6 +106,8 @@ void Trainer::Impl::Run(PendingUpdate& u) {
     us.policy_lag_max = lag_max;
     us.first_ratio_dev_current = ps.first_ratio_dev_current;
     us.first_ratio_dev_lagged = ps.first_ratio_dev_lagged;
+    us.behaviour_weight_min = ps.behaviour_weight_min;
+    us.behaviour_weight_max = ps.behaviour_weight_max;
     if (u.train_cp) {
       auto t1 = Clock::now();
       const double cpu1 = ThreadCpuSeconds();

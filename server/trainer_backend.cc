@@ -41,7 +41,9 @@ nlohmann::json StatsToJson(const learner::UpdateStats& s) {
                         {"policy_lag_mean", s.policy_lag_mean},
                         {"policy_lag_max", s.policy_lag_max},
                         {"first_ratio_dev_current", s.first_ratio_dev_current},
-                        {"first_ratio_dev_lagged", s.first_ratio_dev_lagged}};
+                        {"first_ratio_dev_lagged", s.first_ratio_dev_lagged},
+                        {"behaviour_weight_min", s.behaviour_weight_min},
+                        {"behaviour_weight_max", s.behaviour_weight_max}};
 }
 
 void ToReleased(const learner::ActResult& r, std::vector<ReleasedAction>* released) {

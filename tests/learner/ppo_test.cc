@@ -2,7 +2,10 @@
 // problem (a 2-D point mass reaching a goal, observed as goal - position).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
+#include <map>
+#include <string>
 #include <random>
 
 #include "learner/ppo.h"
@@ -149,6 +152,71 @@ TEST(Ppo, LearnsPointMassReaching) {
   // the last 5 of 70 updates (72k samples) is above -0.5.
   EXPECT_LT(first_return, -0.8);
   EXPECT_GT(last_return, -0.5) << "first " << first_return;
+}
+
+// Lag correction. A batch whose logged behaviour log-probabilities are lower
+// than this policy's by 0.5 nats, all of lag 1 (acted by an older policy):
+// "behaviour" clips around that older policy, so the first step already has
+// every ratio (e^0.5 = 1.65) outside [0.8, 1.2]; "decoupled" clips around the
+// policy as it is at the call (no sample clipped before any step) and weights
+// each sample by e^0.5. With lag 0 the two are the same update.
+TEST(Ppo, DecoupledLagCorrectionClipsAroundTheProximalPolicy) {
+  torch::manual_seed(2);
+  const int64_t M = 32, A = 2;
+  auto make_batch = [&](MlpPolicy& p, float lag) {
+    RolloutBatch b;
+    b.state = torch::randn({M, 3});
+    b.cloud = torch::zeros({M, 0, 6});
+    b.actions = torch::randn({M, A});
+    torch::NoGradGuard ng;
+    PolicyOut o = p.Evaluate(b.cloud, b.state);
+    b.old_logp = GaussianLogProb(b.actions, o.mean, o.log_std) - 0.5;
+    b.old_mean = o.mean.clone();
+    b.old_log_std = o.log_std.clone();
+    b.returns = torch::randn({M});
+    b.advantages = torch::randn({M});
+    b.policy_lag = torch::full({M}, lag);
+    return b;
+  };
+  PpoConfig cfg;
+  cfg.minibatches = 1;
+  cfg.epochs = 1;
+  cfg.micro_batch = 0;
+  cfg.adaptive_kl = false;
+  std::map<std::string, PpoStats> out;
+  for (const char* mode : {"behaviour", "decoupled"}) {
+    torch::manual_seed(5);
+    auto policy = std::make_shared<MlpPolicy>(3, A);
+    torch::manual_seed(6);
+    RolloutBatch b = make_batch(*policy, 1.f);
+    torch::optim::Adam opt(policy->parameters(), torch::optim::AdamOptions(1e-4));
+    double lr = 1e-4;
+    std::mt19937_64 rng(1);
+    cfg.lag_correction = mode;
+    out[mode] = PpoUpdate(cfg, *policy, opt, b, &lr, rng, torch::kCPU);
+  }
+  EXPECT_NEAR(out["behaviour"].clip_fraction, 1.0, 1e-9);
+  EXPECT_NEAR(out["decoupled"].clip_fraction, 0.0, 1e-9);
+  EXPECT_NEAR(out["decoupled"].behaviour_weight_min, std::exp(0.5), 1e-4);
+  EXPECT_NEAR(out["decoupled"].behaviour_weight_max, std::exp(0.5), 1e-4);
+  // Both report the ratio against the policy that acted.
+  EXPECT_NEAR(out["decoupled"].first_ratio_dev_lagged, std::exp(0.5) - 1, 1e-4);
+  EXPECT_NEAR(out["behaviour"].first_ratio_dev_lagged, std::exp(0.5) - 1, 1e-4);
+  // Lag 0: the same update either way.
+  std::map<std::string, PpoStats> same;
+  for (const char* mode : {"behaviour", "decoupled"}) {
+    torch::manual_seed(5);
+    auto policy = std::make_shared<MlpPolicy>(3, A);
+    torch::manual_seed(6);
+    RolloutBatch b = make_batch(*policy, 0.f);
+    torch::optim::Adam opt(policy->parameters(), torch::optim::AdamOptions(1e-4));
+    double lr = 1e-4;
+    std::mt19937_64 rng(1);
+    cfg.lag_correction = mode;
+    same[mode] = PpoUpdate(cfg, *policy, opt, b, &lr, rng, torch::kCPU);
+  }
+  EXPECT_EQ(same["behaviour"].policy_loss, same["decoupled"].policy_loss);
+  EXPECT_EQ(same["behaviour"].clip_fraction, same["decoupled"].clip_fraction);
 }
 
 }  // namespace
