@@ -278,6 +278,7 @@ absl::StatusOr<LearnerConfig> LearnerConfig::FromJson(const json& j) {
   E2_RETURN_IF_ERROR(ApplyTaskDefaults(task, &c));
   E2_RETURN_IF_ERROR(r.Num("seed", &c.seed, 0, 9.0e18));
   E2_RETURN_IF_ERROR(r.Num("threads", &c.threads, 1, 1024));
+  E2_RETURN_IF_ERROR(r.Num("update_threads", &c.update_threads, 0, 1024));
   E2_RETURN_IF_ERROR(r.Str("device", &c.device));
   if (!(c.device == "cpu" || c.device == "cuda" || c.device.rfind("cuda:", 0) == 0))
     return absl::InvalidArgumentError(absl::StrCat("device: must be cpu, cuda or cuda:N, got \"", c.device, "\""));
@@ -332,6 +333,7 @@ json LearnerConfig::ToJson() const {
       {"task", task},
       {"seed", seed},
       {"threads", threads},
+      {"update_threads", update_threads},
       {"device", device},
       {"observation", {{"object_points", o.object_points}, {"finger_points", o.finger_points},
                        {"state_dim", o.state_dim}, {"sim_state_dims", o.sim_state_dims}, {"clip", o.clip},

@@ -141,6 +141,9 @@ struct LearnerConfig {
   std::string task = "close_door";
   uint64_t seed = 1;
   int threads = 2;            // torch::set_num_threads at Trainer construction
+  // Intra-op threads of the overlapped schedule's update thread (0 = threads):
+  // the update may use a core the collection leaves idle.
+  int update_threads = 0;
   std::string device = "cpu";  // "cpu" | "cuda" | "cuda:N"
   ObservationConfig observation;
   ContactPredictorConfig contact_predictor;

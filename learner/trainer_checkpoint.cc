@@ -91,7 +91,7 @@ absl::StatusOr<nlohmann::json> Trainer::Impl::CheckCheckpoint(const Sections& se
   if (fc.is_discarded() || meta.is_discarded()) return absl::DataLossError(absl::StrCat(path, ": bad JSON section"));
   nlohmann::json mine = cfg.ToJson();
   for (nlohmann::json* j : {&fc, &mine}) {
-    for (const char* k : {"threads", "device", "checkpoint"}) j->erase(k);
+    for (const char* k : {"threads", "update_threads", "device", "checkpoint"}) j->erase(k);
     if (j->contains("ppo") && (*j)["ppo"].is_object()) {
       for (const char* k : {"act_chunk", "micro_batch", "lag_correction"}) (*j)["ppo"].erase(k);
       for (const char* k : more_ppo_exclusions) (*j)["ppo"].erase(k);

@@ -192,7 +192,7 @@ absl::StatusOr<ActResult> Trainer::Impl::StartOverlapped() {
 void Trainer::Impl::UpdateThreadMain() {
   // A new thread starts with OpenMP's default team size (all cores), not the
   // trainer's: set it, so acting and updating together use cfg.threads each.
-  torch::set_num_threads(cfg.threads);
+  torch::set_num_threads(cfg.update_threads > 0 ? cfg.update_threads : cfg.threads);
   while (true) {
     PendingUpdate* job = nullptr;
     {

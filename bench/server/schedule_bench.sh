@@ -9,6 +9,8 @@
 #
 # Usage: bench/server/schedule_bench.sh [BUILD_DIR] [ITERATIONS] [-- extra server args]
 #   BUILD_DIR   default ./build;  ITERATIONS default 40 (the first 5 are skipped)
+#   E2EAFF_BASELINE_BUILD=DIR also runs DIR's e2eaff-server (e.g. a build of
+#   an older commit, which has no server.schedule) first, as "baseline".
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 build=${1:-$root/build}
@@ -17,6 +19,7 @@ shift $(( $# >= 2 ? 2 : $# ))
 [ "${1:-}" = "--" ] && shift
 catalogue=${E2EAFF_CATALOGUE:-$root/runs/catalogue}
 out=${E2EAFF_BENCH_DIR:-$(mktemp -d /tmp/e2eaff-schedule-bench.XXXXXX)}
+mkdir -p "$out"
 if [ ! -f "$catalogue/catalogue.json" ]; then
   "$build/cli/e2eaffctl" dataset generate --out "$catalogue" >/dev/null
 fi
@@ -29,17 +32,24 @@ export OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
 
 echo "date: $(date -u '+%Y-%m-%d %H:%M UTC'); cpu: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; load average: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "preset: configs/train_push_drawer.json, $iterations iterations per run, runs in $out"
-run() {  # name schedule [extra server args]
-  local dir="$out/$1" schedule=$2
-  shift 2
+run() {  # name build schedule|- [extra server args]
+  local dir="$out/$1" bin=$2/server/e2eaff-server schedule=()
+  [ "$3" != "-" ] && schedule=(--set "server.schedule=$3")
+  shift 3
   rm -rf "$dir"
-  "$build/server/e2eaff-server" --config "$root/configs/train_push_drawer.json" \
+  "$bin" --config "$root/configs/train_push_drawer.json" \
     --set "catalogue.dir=$catalogue" --run-dir "$dir" --spawn-workers 2 --listen 127.0.0.1:0 \
     --set "server.max_iterations=$iterations" --set "server.time_budget_s=0" \
-    --set "server.schedule=$schedule" "$@" >"$dir.log" 2>&1 || { echo "run $1 failed:"; tail -5 "$dir.log"; exit 1; }
+    "${schedule[@]}" "$@" >"$dir.log" 2>&1 || { echo "run $dir failed:"; tail -5 "$dir.log"; exit 1; }
 }
-run sync_a sync "$@"
-run overlapped overlapped "$@"
-run sync_b sync "$@"
-python3 "$root/bench/server/summarize_metrics.py" --compare "$out/sync_a" "$out/overlapped" "$out/sync_b" --skip 5
+runs=()
+if [ -n "${E2EAFF_BASELINE_BUILD:-}" ]; then
+  run baseline "$E2EAFF_BASELINE_BUILD" - "$@"
+  runs+=("$out/baseline")
+fi
+run sync_a "$build" sync "$@"
+run overlapped "$build" overlapped "$@"
+run sync_b "$build" sync "$@"
+runs+=("$out/sync_a" "$out/overlapped" "$out/sync_b")
+python3 "$root/bench/server/summarize_metrics.py" --compare "${runs[@]}" --skip 5
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
