@@ -554,7 +554,8 @@ int RunServer(const ServerFlags& flags) {
                                                        trainer->policy_version());
   }
   RolloutHub hub(hub_opts, slots, eval_mode ? static_cast<PolicyBackend*>(eval_backend.get()) : &backend);
-  if (!eval_mode) hub.set_start_iteration(trainer->iteration(), trainer->env_steps());  // evaluation counts its own steps
+  if (!eval_mode) hub.set_start_iteration(trainer->iteration(), trainer->env_steps());
+  const int64_t env_steps_at_start = trainer->env_steps();  // evaluation counts its own steps
 
   std::string last_checkpoint;
   int64_t last_checkpoint_iteration = 0;
@@ -848,12 +849,13 @@ int RunServer(const ServerFlags& flags) {
           100 * last.final_step, last.episodes, first.episodes, 100 * first.final_step, 100 * last.any_step,
           100 * first.any_step);
     }
+    const double session_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     std::cout << absl::StrFormat(
                      "training-object success rate: %.3f (final-step EMA; first iteration %.3f)%s; "
-                     "after %d iterations, %lld env steps, %.0f s\n",
+                     "after %d iterations, %lld env steps, %.0f s (%.0f env steps/s in this process)\n",
                      last_success, std::max(first_success, 0.0), episodes, static_cast<int>(trainer->iteration()),
-                     static_cast<long long>(trainer->env_steps()),
-                     std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count())
+                     static_cast<long long>(trainer->env_steps()), session_s,
+                     session_s > 0 ? static_cast<double>(trainer->env_steps() - env_steps_at_start) / session_s : 0.0)
               << std::flush;
   }
   server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));

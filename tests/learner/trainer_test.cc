@@ -381,11 +381,18 @@ TEST(Trainer, ProtocolWaitingJoiningDropping) {
   EXPECT_GE(fill[0].records, 0);
 }
 
-TEST(Trainer, VariantsNoCpAndTwoStage) {
+class TrainerSchedules : public ::testing::TestWithParam<bool> {};
+
+// The variants under both schedules (parameter: overlapped): under the
+// overlapped one the two-stage switch and the CP rounds happen on the update
+// thread and take effect at the commit.
+TEST_P(TrainerSchedules, VariantsNoCpAndTwoStage) {
+  const bool overlapped = GetParam();
   LearnerConfig c = testing::TinyConfig();
   c.variant.mode = "no_cp";
   auto tr = MakeTrainer(c);
   Driver d;
+  d.overlapped = overlapped;
   d.AddEnv(0, 0);
   d.AddEnv(1, 1);
   ASSERT_TRUE(d.RunIterations(*tr, 2).ok());
@@ -397,6 +404,7 @@ TEST(Trainer, VariantsNoCpAndTwoStage) {
   c.variant.multi_task = true;
   auto t2 = MakeTrainer(c);
   Driver d2;
+  d2.overlapped = overlapped;
   d2.AddEnv(0, 0);
   d2.AddEnv(1, 1);
   EXPECT_EQ(t2->PolicyStateDim(), 53);
@@ -409,7 +417,12 @@ TEST(Trainer, VariantsNoCpAndTwoStage) {
   EXPECT_EQ(d2.updates.back().cp_steps, 2);
   ASSERT_TRUE(d2.RunIterations(*t2, 1).ok());
   EXPECT_FALSE(d2.updates.back().cp_trained);  // frozen CP in stage 3
+  EXPECT_EQ(t2->stage(), Stage::kTwoStageFinetune);
+  EXPECT_LE(d2.updates.back().policy_lag_max, overlapped ? 1 : 0);
 }
+
+INSTANTIATE_TEST_SUITE_P(Trainer, TrainerSchedules, ::testing::Values(false, true),
+                         [](const ::testing::TestParamInfo<bool>& i) { return i.param ? "overlapped" : "sync"; });
 
 // A resumed server restarts its environments and may assign only some of the
 // checkpoint's slots: RestartAllSlots() must keep the success EMAs and must
