@@ -196,6 +196,34 @@ torch::Tensor MaxMeanPoolTensor(const torch::Tensor& h, int64_t cm) {
 
 namespace {
 
+// out[b] = (max over points of channels [0, cm), mean of [cm, C)); arg (when
+// given) = the first point holding each maximum. Written as plain loops over
+// contiguous rows so the compiler vectorises the max and the sum; the argmax
+// is a second pass that stops at the first match.
+void PoolRows(const float* hp, int64_t B, int64_t P, int64_t C, int64_t cm, float* op, int64_t* ap) {
+  at::parallel_for(0, B, 1, [&](int64_t b0, int64_t b1) {
+    for (int64_t b = b0; b < b1; ++b) {
+      const float* row = hp + b * P * C;
+      float* o = op + b * C;
+      std::copy(row, row + C, o);
+      for (int64_t p = 1; p < P; ++p) {
+        const float* r = row + p * C;
+        for (int64_t c = 0; c < cm; ++c) o[c] = std::max(o[c], r[c]);
+        for (int64_t c = cm; c < C; ++c) o[c] += r[c];
+      }
+      const float inv_p = 1.f / static_cast<float>(P);
+      for (int64_t c = cm; c < C; ++c) o[c] *= inv_p;
+      if (ap == nullptr) continue;
+      int64_t* a = ap + b * std::max<int64_t>(cm, 1);
+      for (int64_t c = 0; c < cm; ++c) {
+        int64_t p = 0;
+        while (p + 1 < P && row[p * C + c] != o[c]) ++p;
+        a[c] = p;
+      }
+    }
+  });
+}
+
 // The pooling as one autograd node over contiguous [B,P,C] rows: forward
 // keeps the argmax of each max channel; backward writes each point's row of
 // the input gradient once (the mean share everywhere, the max gradient at
@@ -207,26 +235,7 @@ class MaxMeanPoolFunction : public torch::autograd::Function<MaxMeanPoolFunction
     const int64_t B = h.size(0), P = h.size(1), C = h.size(2);
     torch::Tensor out = torch::empty({B, C}, h.options());
     torch::Tensor arg = torch::empty({B, std::max<int64_t>(cm, 1)}, h.options().dtype(torch::kLong));
-    const float* hp = h.data_ptr<float>();
-    float* op = out.data_ptr<float>();
-    int64_t* ap = arg.data_ptr<int64_t>();
-    at::parallel_for(0, B, 1, [&](int64_t b0, int64_t b1) {
-      std::vector<double> sum(static_cast<size_t>(C - cm));
-      for (int64_t b = b0; b < b1; ++b) {
-        const float* row = hp + b * P * C;
-        float* o = op + b * C;
-        int64_t* a = ap + b * std::max<int64_t>(cm, 1);
-        for (int64_t c = 0; c < cm; ++c) { o[c] = row[c]; a[c] = 0; }
-        std::fill(sum.begin(), sum.end(), 0.0);
-        for (int64_t p = 0; p < P; ++p) {
-          const float* r = row + p * C;
-          for (int64_t c = 0; c < cm; ++c)
-            if (r[c] > o[c]) { o[c] = r[c]; a[c] = p; }
-          for (int64_t c = cm; c < C; ++c) sum[c - cm] += r[c];
-        }
-        for (int64_t c = cm; c < C; ++c) o[c] = static_cast<float>(sum[c - cm] / static_cast<double>(P));
-      }
-    });
+    PoolRows(h.data_ptr<float>(), B, P, C, cm, out.data_ptr<float>(), arg.data_ptr<int64_t>());
     ctx->save_for_backward({arg});
     ctx->saved_data["P"] = P;
     ctx->saved_data["cm"] = cm;
@@ -251,9 +260,10 @@ class MaxMeanPoolFunction : public torch::autograd::Function<MaxMeanPoolFunction
         float* db = dp + b * P * C;
         for (int64_t p = 0; p < P; ++p) {
           float* r = db + p * C;
-          for (int64_t c = 0; c < cm; ++c) r[c] = a[c] == p ? gb[c] : 0.f;
+          for (int64_t c = 0; c < cm; ++c) r[c] = 0.f;
           for (int64_t c = cm; c < C; ++c) r[c] = gb[c] * inv_p;
         }
+        for (int64_t c = 0; c < cm; ++c) db[a[c] * C + c] = gb[c];
       }
     });
     return {dh, torch::Tensor()};
@@ -265,6 +275,12 @@ class MaxMeanPoolFunction : public torch::autograd::Function<MaxMeanPoolFunction
 torch::Tensor MaxMeanPool(const torch::Tensor& h, int64_t cm) {
   TORCH_CHECK(h.dim() == 3 && cm >= 0 && cm <= h.size(2), "MaxMeanPool: h must be [B,P,C] with 0 <= cm <= C");
   if (!h.device().is_cpu() || h.scalar_type() != torch::kFloat || h.size(1) == 0) return MaxMeanPoolTensor(h, cm);
+  if (!h.requires_grad() || !torch::GradMode::is_enabled()) {  // acting: no argmax, no graph
+    const torch::Tensor hc = h.contiguous();
+    torch::Tensor out = torch::empty({h.size(0), h.size(2)}, h.options());
+    PoolRows(hc.data_ptr<float>(), h.size(0), h.size(1), h.size(2), cm, out.data_ptr<float>(), nullptr);
+    return out;
+  }
   return MaxMeanPoolFunction::apply(h, cm);
 }
 

@@ -1,5 +1,7 @@
 // The update: snapshot of the rollout, PPO, the CP update and maps, commit;
 // and the background thread that runs it for the overlapped schedule.
+#include <pthread.h>
+
 #include <algorithm>
 #include <chrono>
 #include <numeric>
@@ -190,6 +192,7 @@ absl::StatusOr<ActResult> Trainer::Impl::StartOverlapped() {
 }
 
 void Trainer::Impl::UpdateThreadMain() {
+  pthread_setname_np(pthread_self(), "e2eaff-update");  // for top -H and perf --comm
   // A new thread starts with OpenMP's default team size (all cores), not the
   // trainer's: set it, so acting and updating together use cfg.threads each.
   torch::set_num_threads(cfg.update_threads > 0 ? cfg.update_threads : cfg.threads);
