@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <set>
 
 #include <malloc.h>
@@ -27,6 +28,26 @@ void Append(std::vector<T>* v, const T* p, size_t n) { v->insert(v->end(), p, p 
 // free; measured, that made a PPO minibatch 2-10x slower than the same work
 // on reused memory (docs/PERFORMANCE_learner.md "Allocator"). Keep freed
 // memory in the heap instead: the process's footprint stays at its peak.
+// Present when the BLAS behind LibTorch is OpenBLAS (Debian's default).
+extern "C" void openblas_set_num_threads(int) __attribute__((weak));
+
+namespace {
+// The learner's parallelism is LibTorch's intra-op threads (cfg.threads,
+// cfg.update_threads); OpenBLAS's own pool on top of them, called from the
+// acting and the update thread at once, oversubscribes the cores. Every
+// figure in docs/ was measured with OPENBLAS_NUM_THREADS=1: make that the
+// default when the user set neither it nor OMP_NUM_THREADS.
+void DefaultBlasToOneThread() {
+  static const bool done = [] {
+    if (std::getenv("OPENBLAS_NUM_THREADS") == nullptr && std::getenv("OMP_NUM_THREADS") == nullptr &&
+        openblas_set_num_threads != nullptr)
+      openblas_set_num_threads(1);
+    return true;
+  }();
+  (void)done;
+}
+}  // namespace
+
 void RetainFreedHeapMemory() {
   static const bool done = [] {
     mallopt(M_MMAP_THRESHOLD, 1 << 30);
@@ -369,6 +390,7 @@ absl::StatusOr<std::unique_ptr<Trainer>> Trainer::Create(const LearnerConfig& co
     return absl::InvalidArgumentError(absl::StrCat("fingers: need ", fp, " points per finger, got ",
                                                    fingers.finger1.size(), " and ", fingers.finger2.size()));
   RetainFreedHeapMemory();
+  DefaultBlasToOneThread();
   auto impl = std::make_unique<Impl>();
   Impl& m = *impl;
   m.cfg = config;

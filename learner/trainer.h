@@ -76,7 +76,9 @@
 // mutex); the only other thread is the trainer's own update thread, which
 // touches nothing the caller uses. Errors are absl::Status values; bad input
 // never aborts.
-// Process-wide effect: Create keeps glibc's freed memory in the heap
+// Process-wide effects: Create sets OpenBLAS to one thread unless
+// OPENBLAS_NUM_THREADS or OMP_NUM_THREADS is set (LibTorch's intra-op threads
+// are the learner's parallelism); and it keeps glibc's freed memory in the heap
 // (mallopt mmap/trim thresholds of 1 GiB): LibTorch's per-step activations
 // otherwise page-fault in afresh on every PPO step (docs/PERFORMANCE_learner.md).
 #pragma once
