@@ -219,6 +219,45 @@ std::vector<const CatalogueObject*> Catalogue::Select(std::optional<TaskFamily> 
   return out;
 }
 
+std::string SelectModeName(SelectMode m) { return m == SelectMode::kFirst ? "first" : "stratified"; }
+
+absl::StatusOr<SelectMode> ParseSelectMode(absl::string_view name) {
+  if (name == "first") return SelectMode::kFirst;
+  if (name == "stratified") return SelectMode::kStratified;
+  return absl::InvalidArgumentError(absl::StrCat("must be \"first\" or \"stratified\", got \"", name, "\""));
+}
+
+std::vector<const CatalogueObject*> SelectUpTo(const std::vector<const CatalogueObject*>& objects,
+                                               int max_objects, SelectMode mode) {
+  const size_t n = objects.size();
+  if (max_objects <= 0 || static_cast<size_t>(max_objects) >= n) return objects;
+  if (mode == SelectMode::kFirst) return {objects.begin(), objects.begin() + max_objects};
+  // Indices per subcategory, groups in order of first appearance.
+  std::vector<Subcategory> order;
+  std::map<Subcategory, std::vector<size_t>> groups;
+  for (size_t i = 0; i < n; ++i) {
+    const Subcategory s = objects[i]->object.subcategory;
+    if (groups.find(s) == groups.end()) order.push_back(s);
+    groups[s].push_back(i);
+  }
+  std::vector<bool> taken(n, false);
+  int left = max_objects;
+  for (size_t round = 0; left > 0; ++round) {
+    for (Subcategory s : order) {
+      const std::vector<size_t>& g = groups[s];
+      if (round < g.size() && left > 0) {
+        taken[g[round]] = true;
+        --left;
+      }
+    }
+  }
+  std::vector<const CatalogueObject*> out;
+  for (size_t i = 0; i < n; ++i) {
+    if (taken[i]) out.push_back(objects[i]);
+  }
+  return out;
+}
+
 const CatalogueObject* Catalogue::Find(const std::string& id) const {
   for (const CatalogueObject& o : objects) {
     if (o.object.id == id) return &o;

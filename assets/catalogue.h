@@ -103,6 +103,22 @@ struct Catalogue {
   const CatalogueObject* Find(const std::string& id) const;
 };
 
+// How a run picks at most `max_objects` of a split's objects
+// (`catalogue.select`): the first ones in catalogue order (a generated
+// catalogue lists subcategory by subcategory, so these are all of one), or
+// round-robin over the subcategories present (in order of first appearance),
+// each subcategory's objects in catalogue order, so that the counts per
+// subcategory differ by at most one unless a subcategory runs out.
+enum class SelectMode { kFirst, kStratified };
+std::string SelectModeName(SelectMode m);  // "first" / "stratified"
+absl::StatusOr<SelectMode> ParseSelectMode(absl::string_view name);
+
+// Up to `max_objects` (0 or more than there are = all) of `objects`, returned
+// in their given (catalogue) order. Pure; the pointers are not dereferenced
+// beyond reading object.subcategory.
+std::vector<const CatalogueObject*> SelectUpTo(const std::vector<const CatalogueObject*>& objects,
+                                               int max_objects, SelectMode mode);
+
 absl::StatusOr<Catalogue> LoadCatalogue(const std::string& dir, const LoaderOptions& options = {});
 
 // Reads catalogue.json only (no object loading).

@@ -87,4 +87,11 @@ struct TaskObject {
   Eigen::Isometry3d PartInObject(double q) const;
 };
 
+// The target part's handle as diagnostics group it: "none" without a handle
+// mesh (has_handle false), "knob" when a target mesh named like a handle also
+// names a knob (the generator's "handle_knob"), "bar" for the generator's
+// "handle_bar" (vertical or horizontal), "other" for a handle whose mesh names
+// say neither (real PartNet-Mobility objects name them just "handle").
+std::string HandleKindOf(const TaskObject& t);
+
 }  // namespace e2eaff::assets

@@ -75,7 +75,8 @@ int RunStatus(const ServerOptions& o, bool json) {
     }
     j["objects"] = nlohmann::json::array();
     for (const auto& ob : s.objects()) {
-      j["objects"].push_back({{"id", ob.object_id()}, {"split", ob.split()}, {"success_rate", ob.success_rate()},
+      j["objects"].push_back({{"id", ob.object_id()}, {"split", ob.split()}, {"subcategory", ob.subcategory()},
+                              {"handle_kind", ob.handle_kind()}, {"success_rate", ob.success_rate()},
                               {"buffer_fill", ob.buffer_fill()}, {"buffer_capacity", ob.buffer_capacity()}});
     }
     std::cout << j.dump(2) << "\n";
@@ -94,8 +95,9 @@ int RunStatus(const ServerOptions& o, bool json) {
   }
   std::cout << s.objects_size() << " objects\n";
   for (const auto& ob : s.objects()) {
-    std::cout << absl::StrFormat("  %-28s %-5s success %.3f  buffer %d/%d\n", ob.object_id(), ob.split(),
-                                 ob.success_rate(), ob.buffer_fill(), ob.buffer_capacity());
+    std::cout << absl::StrFormat("  %-28s %-5s %-16s %-5s success %.3f  buffer %d/%d\n", ob.object_id(), ob.split(),
+                                 ob.subcategory(), ob.handle_kind(), ob.success_rate(), ob.buffer_fill(),
+                                 ob.buffer_capacity());
   }
   return kExitOk;
 }

@@ -156,6 +156,7 @@ server::EvalResult FromResponse(const v1::EvaluateResponse& r) {
     x.object_id = o.object_id();
     x.episodes = o.episodes();
     x.successes = o.successes();
+    x.subcategory = o.subcategory();
     out.objects.push_back(x);
   }
   server::FinalizeEvalResult(&out);

@@ -1,6 +1,7 @@
 #include "server/eval_metrics.h"
 
 #include <algorithm>
+#include <map>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -30,15 +31,44 @@ void FinalizeEvalResult(EvalResult* r) {
   for (auto& o : r->objects) o.success_rate = SuccessRate(o.successes, o.episodes);
   r->average_success_rate = AverageSuccessRate(r->objects);
   r->master_percentage = MasterPercentage(r->objects, r->mp_threshold);
+  r->by_subcategory.clear();
+  std::vector<std::string> order;
+  std::map<std::string, std::vector<ObjectEvalResult>> groups;
+  for (const auto& o : r->objects) {
+    if (o.subcategory.empty()) continue;
+    if (groups.find(o.subcategory) == groups.end()) order.push_back(o.subcategory);
+    groups[o.subcategory].push_back(o);
+  }
+  for (const std::string& name : order) {
+    const std::vector<ObjectEvalResult>& g = groups[name];
+    SubcategoryEvalResult s;
+    s.subcategory = name;
+    s.objects = static_cast<int>(g.size());
+    for (const auto& o : g) s.episodes += o.episodes, s.successes += o.successes;
+    s.average_success_rate = AverageSuccessRate(g);
+    s.master_percentage = MasterPercentage(g, r->mp_threshold);
+    r->by_subcategory.push_back(s);
+  }
 }
 
 nlohmann::json EvalResultToJson(const EvalResult& r) {
   nlohmann::json objs = nlohmann::json::array();
   for (const auto& o : r.objects) {
-    objs.push_back({{"object_id", o.object_id},
-                    {"episodes", o.episodes},
-                    {"successes", o.successes},
-                    {"success_rate", o.success_rate}});
+    nlohmann::json jo = {{"object_id", o.object_id},
+                         {"episodes", o.episodes},
+                         {"successes", o.successes},
+                         {"success_rate", o.success_rate}};
+    if (!o.subcategory.empty()) jo["subcategory"] = o.subcategory;
+    objs.push_back(std::move(jo));
+  }
+  nlohmann::json subs = nlohmann::json::array();
+  for (const auto& s : r.by_subcategory) {
+    subs.push_back({{"subcategory", s.subcategory},
+                    {"objects", s.objects},
+                    {"episodes", s.episodes},
+                    {"successes", s.successes},
+                    {"AR", s.average_success_rate},
+                    {"MP", s.master_percentage}});
   }
   return {{"task", r.task},
           {"split", r.split},
@@ -50,6 +80,7 @@ nlohmann::json EvalResultToJson(const EvalResult& r) {
           {"AR", r.average_success_rate},
           {"MP", r.master_percentage},
           {"mp_threshold", r.mp_threshold},
+          {"by_subcategory", subs},
           {"wall_seconds", r.wall_seconds},
           {"env_steps", r.env_steps}};
 }
@@ -91,7 +122,8 @@ absl::StatusOr<EvalResult> EvalResultFromJson(const nlohmann::json& j) {
     ObjectEvalResult out;
     for (absl::Status st : {Field(o, where, "object_id", &out.object_id, true),
                             Field(o, where, "episodes", &out.episodes, true),
-                            Field(o, where, "successes", &out.successes, true)}) {
+                            Field(o, where, "successes", &out.successes, true),
+                            Field(o, where, "subcategory", &out.subcategory, false)}) {
       if (!st.ok()) return st;
     }
     if (out.episodes < 0 || out.successes < 0 || out.successes > out.episodes) {
@@ -105,19 +137,24 @@ absl::StatusOr<EvalResult> EvalResultFromJson(const nlohmann::json& j) {
 }
 
 std::string FormatEvalTable(const EvalResult& r) {
-  size_t w = 6;
-  for (const auto& o : r.objects) w = std::max(w, o.object_id.size());
+  size_t w = 6, ws = 11;
+  for (const auto& o : r.objects) w = std::max(w, o.object_id.size()), ws = std::max(ws, o.subcategory.size());
   std::string s = absl::StrFormat("%s, %s split, %d rounds x %d replicas, %s\n", r.task, r.split, r.rounds,
                                   r.replicas, r.checkpoint);
-  absl::StrAppendFormat(&s, "%-*s  %8s  %9s  %7s\n", static_cast<int>(w), "object", "episodes", "successes",
-                        "rate %");
+  absl::StrAppendFormat(&s, "%-*s  %-*s  %8s  %9s  %7s\n", static_cast<int>(w), "object", static_cast<int>(ws),
+                        "subcategory", "episodes", "successes", "rate %");
   for (const auto& o : r.objects) {
-    absl::StrAppendFormat(&s, "%-*s  %8d  %9d  %7.1f\n", static_cast<int>(w), o.object_id, o.episodes,
+    absl::StrAppendFormat(&s, "%-*s  %-*s  %8d  %9d  %7.1f\n", static_cast<int>(w), o.object_id,
+                          static_cast<int>(ws), o.subcategory.empty() ? "-" : o.subcategory, o.episodes,
                           o.successes, 100.0 * o.success_rate);
   }
   absl::StrAppendFormat(&s, "AR %.1f %%  MP %.1f %%  (%zu objects, MP threshold %.2f)\n",
                         100.0 * r.average_success_rate, 100.0 * r.master_percentage, r.objects.size(),
                         r.mp_threshold);
+  for (const auto& b : r.by_subcategory) {
+    absl::StrAppendFormat(&s, "  %-*s  AR %5.1f %%  MP %5.1f %%  (%d objects)\n", static_cast<int>(ws),
+                          b.subcategory, 100.0 * b.average_success_rate, 100.0 * b.master_percentage, b.objects);
+  }
   return s;
 }
 

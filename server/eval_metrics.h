@@ -9,6 +9,8 @@
 //  - AR (average success rate) = mean of the per-object rates;
 //    MP (master percentage) = share of objects with rate >= mp_threshold
 //    (0.5 by default). Both are fractions in [0, 1]; 0 for no objects.
+//  - Per subcategory (objects with a non-empty subcategory, in order of
+//    first appearance): the same AR and MP over that subcategory's objects.
 //  - Results serialise to / from JSON (EvalResultToJson / EvalResultFromJson;
 //    the reader rejects missing or ill-typed fields naming them) and format
 //    as a plain-text table.
@@ -30,6 +32,14 @@ struct ObjectEvalResult {
   int episodes = 0;
   int successes = 0;
   double success_rate = 0;  // successes / episodes (0 without episodes)
+  std::string subcategory;  // "one_door_left", ...; empty when unknown to the source
+};
+
+struct SubcategoryEvalResult {
+  std::string subcategory;
+  int objects = 0, episodes = 0, successes = 0;
+  double average_success_rate = 0;  // AR over this subcategory's objects
+  double master_percentage = 0;     // MP over them
 };
 
 struct EvalResult {
@@ -42,6 +52,7 @@ struct EvalResult {
   double average_success_rate = 0;  // AR
   double master_percentage = 0;     // MP
   double mp_threshold = 0.5;
+  std::vector<SubcategoryEvalResult> by_subcategory;  // derived, FinalizeEvalResult
   double wall_seconds = 0;
   int64_t env_steps = 0;
 };
@@ -49,12 +60,13 @@ struct EvalResult {
 double SuccessRate(int successes, int episodes);
 double AverageSuccessRate(const std::vector<ObjectEvalResult>& objects);
 double MasterPercentage(const std::vector<ObjectEvalResult>& objects, double threshold = 0.5);
-// Fills success_rate of every object, then AR and MP.
+// Fills success_rate of every object, then AR, MP and by_subcategory.
 void FinalizeEvalResult(EvalResult* result);
 
 nlohmann::json EvalResultToJson(const EvalResult& r);
 absl::StatusOr<EvalResult> EvalResultFromJson(const nlohmann::json& j);
-// "object  episodes  successes  rate" rows, then AR and MP lines (percent).
+// "object  subcategory  episodes  successes  rate" rows, AR and MP (percent),
+// then one AR / MP line per subcategory when any object names one.
 std::string FormatEvalTable(const EvalResult& r);
 
 }  // namespace e2eaff::server

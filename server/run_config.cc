@@ -145,6 +145,7 @@ absl::StatusOr<RunConfig> RunConfigFromJson(const nlohmann::json& doc) {
   E2EAFF_RETURN_IF_ERROR(rc.Get("seed", &c.catalogue_seed));
   E2EAFF_RETURN_IF_ERROR(rc.Get("split", &c.train_split));
   E2EAFF_RETURN_IF_ERROR(rc.Get("max_objects", &c.max_objects));
+  E2EAFF_RETURN_IF_ERROR(rc.Get("select", &c.select));
   E2EAFF_RETURN_IF_ERROR(rc.NoUnknownKeys());
 
   Reader rs(srv, "server.");
@@ -170,6 +171,8 @@ absl::StatusOr<RunConfig> RunConfigFromJson(const nlohmann::json& doc) {
                                    c.train_split == "train+test",
                                "catalogue.split must be train, test, all or train+test"));
   E2EAFF_RETURN_IF_ERROR(Check(c.max_objects >= 0, "catalogue.max_objects must be >= 0"));
+  E2EAFF_RETURN_IF_ERROR(Check(c.select == "first" || c.select == "stratified",
+                               "catalogue.select must be \"first\" or \"stratified\", got \"" + c.select + "\""));
   E2EAFF_RETURN_IF_ERROR(Check(c.replicas >= 1 && c.replicas <= 1024, "replicas must be in [1, 1024]"));
   E2EAFF_RETURN_IF_ERROR(Check(!c.listen.empty(), "server.listen must not be empty"));
   E2EAFF_RETURN_IF_ERROR(Check(c.max_batch_delay_ms >= 0 && c.max_batch_delay_ms <= 10000,

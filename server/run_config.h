@@ -36,6 +36,10 @@ struct RunConfig {
   uint64_t catalogue_seed = 1;
   std::string train_split = "train";
   int max_objects = 0;
+  // Which max_objects of each split (assets::SelectUpTo): "first" (catalogue
+  // order, i.e. one subcategory) or "stratified" (round-robin over the
+  // subcategories). Also applies to "train+test".
+  std::string select = "first";
   int replicas = 8;
   uint64_t seed = 1;
 

@@ -1,11 +1,13 @@
 // Default catalogue: exact split sizes, determinism (byte-identical files for
 // the same seed), filtering, content-hash change detection, split-list form.
 #include <filesystem>
+#include <map>
 
 #include <gtest/gtest.h>
 
 #include <cstdlib>
 
+#include "absl/strings/str_cat.h"
 #include "assets/canonical_cloud.h"
 #include "assets/catalogue.h"
 #include "assets/content_hash.h"
@@ -91,6 +93,68 @@ TEST_F(DefaultCatalogueTest, ContentHashChangeIsReported) {
   EXPECT_NE(c->problems[0].reason.find("content hash changed"), std::string::npos);
   EXPECT_EQ(c->objects.size(), 116u);
   fs::remove_all(copy);
+}
+
+// Counts per subcategory name of a selection.
+std::map<std::string, int> PerSubcategory(const std::vector<const CatalogueObject*>& objs) {
+  std::map<std::string, int> n;
+  for (const CatalogueObject* o : objs) ++n[SubcategoryName(o->object.subcategory)];
+  return n;
+}
+
+TEST_F(DefaultCatalogueTest, StratifiedSelectionCoversEverySubcategory) {
+  absl::StatusOr<Catalogue> c = LoadCatalogue(*dir_);
+  ASSERT_TRUE(c.ok()) << c.status();
+  const auto doors = c->Select(TaskFamily::kDoor, Split::kTrain);
+  // "first" is today's behaviour: one subcategory only.
+  EXPECT_EQ(PerSubcategory(SelectUpTo(doors, 8, SelectMode::kFirst)),
+            (std::map<std::string, int>{{"one_door_left", 8}}));
+  EXPECT_EQ(PerSubcategory(SelectUpTo(doors, 8, SelectMode::kStratified)),
+            (std::map<std::string, int>{{"one_door_left", 2}, {"one_door_right", 2}, {"two_door_left", 2},
+                                        {"two_door_right", 2}}));
+  // Not divisible: the earlier subcategories get the extra one.
+  EXPECT_EQ(PerSubcategory(SelectUpTo(doors, 6, SelectMode::kStratified)),
+            (std::map<std::string, int>{{"one_door_left", 2}, {"one_door_right", 2}, {"two_door_left", 1},
+                                        {"two_door_right", 1}}));
+  EXPECT_EQ(PerSubcategory(SelectUpTo(c->Select(TaskFamily::kDrawer, Split::kTest), 8, SelectMode::kStratified)),
+            (std::map<std::string, int>{{"drawer_no_door", 4}, {"drawer_with_door", 4}}));
+  // Catalogue order within the selection and within each subcategory.
+  const auto strat = SelectUpTo(doors, 8, SelectMode::kStratified);
+  EXPECT_EQ(strat[0]->object.id, doors[0]->object.id);
+  EXPECT_EQ(strat[1]->object.id, doors[1]->object.id);
+  EXPECT_EQ(SelectUpTo(doors, 0, SelectMode::kStratified).size(), doors.size());
+  EXPECT_EQ(SelectUpTo(doors, 1000, SelectMode::kStratified).size(), doors.size());
+  // Every door of the catalogue has a bar, a knob or no handle at all.
+  std::map<std::string, int> kinds;
+  for (const CatalogueObject* o : c->Select(TaskFamily::kDoor, std::nullopt)) {
+    const std::string k = HandleKindOf(o->object);
+    ++kinds[k];
+    EXPECT_EQ(k == "none", !o->object.has_handle) << o->object.id;
+  }
+  EXPECT_EQ(kinds.count("other"), 0u);
+  EXPECT_GT(kinds["bar"], 0);
+  EXPECT_GT(kinds["knob"], 0);
+}
+
+TEST(SelectUpToTest, UnevenSubcategoriesRoundRobinUntilFull) {
+  // 5 of A, 1 of B, 2 of C (catalogue order A A B A C A C A): 6 taken =
+  // rounds (A B C) (A C) (A).
+  std::vector<CatalogueObject> store;
+  const Subcategory A = Subcategory::kOneDoorLeft, B = Subcategory::kTwoDoorLeft, C = Subcategory::kOneDoorRight;
+  for (Subcategory s : {A, A, B, A, C, A, C, A}) {
+    CatalogueObject o;
+    o.object.subcategory = s;
+    o.object.id = absl::StrCat("o", store.size());
+    store.push_back(o);
+  }
+  std::vector<const CatalogueObject*> all;
+  for (const CatalogueObject& o : store) all.push_back(&o);
+  std::vector<std::string> ids;
+  for (const CatalogueObject* o : SelectUpTo(all, 6, SelectMode::kStratified)) ids.push_back(o->object.id);
+  EXPECT_EQ(ids, (std::vector<std::string>{"o0", "o1", "o2", "o3", "o4", "o6"}));
+  EXPECT_EQ(ParseSelectMode("first").value(), SelectMode::kFirst);
+  EXPECT_EQ(ParseSelectMode("stratified").value(), SelectMode::kStratified);
+  EXPECT_FALSE(ParseSelectMode("random").ok());
 }
 
 TEST(CatalogueTest, RefusesNonEmptyForeignDirectoryAndBadIndex) {

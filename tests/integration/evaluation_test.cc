@@ -100,7 +100,7 @@ TEST_F(Evaluation, CliEvalReportsPerObjectRatesAsTableAndJson) {
   std::ofstream(dir + "/config.json") << EvalConfig(catalogue_).dump(2);
   const std::string ctl = BinaryPath("cli/e2eaffctl");
   const std::string cmd = ctl + " eval --policy zero --config " + dir + "/config.json --split test --rounds 2" +
-                          " --replicas 2 --workers 1 --set sim.task.start_q=0 --run-dir " + dir + "/run --out " +
+                          " --replicas 2 --workers 1 --set sim.task.start_q=0 --set catalogue.select=stratified --run-dir " + dir + "/run --out " +
                           dir + "/result.json > " + dir + "/stdout.txt 2> " + dir + "/stderr.txt";
   ASSERT_EQ(RunCommand(cmd), 0) << ReadFile(dir + "/stderr.txt") << ReadFile(dir + "/run/server.log");
   const nlohmann::json j = ReadJson(dir + "/result.json");
@@ -114,8 +114,17 @@ TEST_F(Evaluation, CliEvalReportsPerObjectRatesAsTableAndJson) {
   }
   EXPECT_DOUBLE_EQ(j["AR"].get<double>(), 1.0);
   EXPECT_DOUBLE_EQ(j["MP"].get<double>(), 1.0);
+  // Stratified: one drawer of each kind, each with its own AR / MP.
+  ASSERT_EQ(j["by_subcategory"].size(), 2u) << j.dump();
+  EXPECT_EQ(j["by_subcategory"][0]["subcategory"], "drawer_no_door");
+  EXPECT_EQ(j["by_subcategory"][1]["subcategory"], "drawer_with_door");
+  for (const auto& b : j["by_subcategory"]) {
+    EXPECT_EQ(b["objects"], 1);
+    EXPECT_DOUBLE_EQ(b["AR"].get<double>(), 1.0);
+  }
   const std::string table = ReadFile(dir + "/stdout.txt");
   EXPECT_NE(table.find("AR 100.0 %  MP 100.0 %"), std::string::npos) << table;
+  EXPECT_NE(table.find("drawer_with_door  AR 100.0 %  MP 100.0 %  (1 objects)"), std::string::npos) << table;
   // A checkpoint that does not exist is an error naming it, not a hang.
   EXPECT_NE(RunCommand(ctl + " eval --checkpoint " + dir + "/nope.e2ck --config " + dir +
                        "/config.json --workers 1 --run-dir " + dir + "/run2 > /dev/null 2> " + dir + "/err2.txt"),
