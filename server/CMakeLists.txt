@@ -9,6 +9,11 @@ e2eaff_library(e2eaff_task_names
   SOURCES task_names.cc
   DEPS e2eaff_proto nlohmann_json::nlohmann_json absl::status absl::statusor absl::strings)
 
+# Episode diagnostics of the metrics rows, shared with the simulator's tests.
+e2eaff_library(e2eaff_episode_diagnostics
+  SOURCES episode_diagnostics.cc
+  DEPS e2eaff_proto nlohmann_json::nlohmann_json absl::strings)
+
 e2eaff_library(e2eaff_server
   SOURCES
     admin_service.cc
@@ -24,7 +29,7 @@ e2eaff_library(e2eaff_server
     step_validation.cc
     trainer_backend.cc
     worker_supervisor.cc
-  DEPS e2eaff_eval_metrics e2eaff_task_names e2eaff_sim_config e2eaff_rpc e2eaff_proto e2eaff_learner e2eaff_assets e2eaff_robot_model
+  DEPS e2eaff_eval_metrics e2eaff_episode_diagnostics e2eaff_task_names e2eaff_sim_config e2eaff_rpc e2eaff_proto e2eaff_learner e2eaff_assets e2eaff_robot_model
        gRPC::grpc++_reflection nlohmann_json::nlohmann_json
        absl::status absl::statusor absl::strings absl::str_format Threads::Threads)
 

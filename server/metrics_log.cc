@@ -45,6 +45,12 @@ std::string FormatProgressLine(const nlohmann::json& row) {
   if (Num(row, "episodes") > 0) {
     episodes = absl::StrFormat(" | episodes %d (%.0f%% reached)", static_cast<int>(Num(row, "episodes")),
                                100.0 * Num(row, "episode_success_any"));
+    // Where failing episodes stop: reaching, grasping or moving the part.
+    if (row.contains("episode_near_handle")) {
+      absl::StrAppendFormat(&episodes, " | near %.0f%% grasp %.0f%% moved %.0f%%",
+                            100.0 * Num(row, "episode_near_handle"), 100.0 * Num(row, "episode_grasp"),
+                            100.0 * Num(row, "episode_moved"));
+    }
   }
   return absl::StrFormat(
       "it %d | steps %s | %.0f steps/s | success %.3f | reward %.3f | cp loss %.4g | "

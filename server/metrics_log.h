@@ -33,7 +33,9 @@ class MetricsLog {
 };
 
 // "it 12 | steps 67.6k | 812 steps/s | success 0.31 | reward -0.4 | cp loss 0.0123 | buffer 37% |
-//  workers 2 | episodes 32 (41% reached)"
+//  workers 2 | episodes 32 (41% reached) | near 90% grasp 12% moved 40%"
+// (the diagnostics part only when the row has server/episode_diagnostics.h's
+// fields)
 std::string FormatProgressLine(const nlohmann::json& row);
 
 // Success of the training episodes over the first and the most recent

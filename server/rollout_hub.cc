@@ -13,7 +13,7 @@ namespace e2eaff::server {
 using Clock = std::chrono::steady_clock;
 
 RolloutHub::RolloutHub(HubOptions options, std::vector<SlotSpec> slots, PolicyBackend* backend)
-    : options_(std::move(options)), backend_(backend) {
+    : options_(std::move(options)), backend_(backend), diagnostics_(options_.diagnostics_objects) {
   for (auto& spec : slots) {
     Slot s;
     s.spec = spec;
@@ -297,6 +297,7 @@ bool RolloutHub::AssignSlotsLocked() {
     for (int sid : w->slot_ids) {
       slots_[sid].state = SlotState::kFresh;
       episode_any_success_[sid] = false;
+      diagnostics_.ResetSlot(sid);
       pending_drops_.push_back(sid);  // a restarted environment is a new slot
     }
     v1::ServerMessage msg;
@@ -483,6 +484,7 @@ absl::Status RolloutHub::ProcessInboxesLocked(std::unique_lock<std::mutex>& lock
 // success at the final step (what the success EMA uses) and at any step (the
 // evaluation criterion of method.md §10), without the EMA's lag.
 void RolloutHub::CountEpisodeLocked(const v1::EnvStep& e) {
+  diagnostics_.Add(e.slot_id(), slots_.at(e.slot_id()).spec.object_index, e);
   auto& any = episode_any_success_[e.slot_id()];
   any = any || e.success();
   if (!e.done()) return;

@@ -49,6 +49,7 @@
 
 #include "absl/status/statusor.h"
 #include "e2eaff/v1/learner.grpc.pb.h"
+#include "server/episode_diagnostics.h"
 #include "server/policy_backend.h"
 #include "server/step_validation.h"
 
@@ -84,6 +85,9 @@ struct HubOptions {
   int min_workers_to_start = 1;
   std::chrono::milliseconds start_grace{10000};
   StepLimits limits;
+  // By object index (SlotSpec::object_index): id and handle kind, for the
+  // rows' episode diagnostics (server/episode_diagnostics.h).
+  std::vector<DiagnosticsObject> diagnostics_objects;
 };
 
 struct WorkerSnapshot {
@@ -203,6 +207,7 @@ class RolloutHub {
   // when the slot is (re)assigned, since its environment restarts then.
   std::map<int, bool> episode_any_success_;
   IterationTiming timing_;
+  EpisodeDiagnostics diagnostics_;
   bool stop_ = false;
   std::string stop_reason_;
 };

@@ -114,6 +114,7 @@ absl::StatusOr<nlohmann::json> RolloutHub::IterationRowLocked(nlohmann::json met
   row["policy_version"] = backend_->policy_version();
   row["schedule"] = ScheduleName(overlapped_ ? Schedule::kOverlapped : Schedule::kSync);
   AddTimingLocked(secs, &row);
+  diagnostics_.WriteAndReset(&row);
   timing_ = IterationTiming{};
   return row;
 }

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <thread>
 
@@ -99,11 +100,12 @@ struct RunObjects {
 absl::StatusOr<std::vector<const assets::CatalogueObject*>> SelectTaskObjects(const RunConfig& cfg, v1::Task task,
                                                                                const assets::Catalogue& cat) {
   std::vector<const assets::CatalogueObject*> out;
+  auto mode = assets::ParseSelectMode(cfg.select);
+  if (!mode.ok()) return absl::InvalidArgumentError(absl::StrCat("catalogue.select: ", mode.status().message()));
   if (cfg.train_split == "train+test") {
-    // The oracle's objects: the first max_objects of each split.
+    // The oracle's objects: max_objects of each split.
     for (assets::Split sp : {assets::Split::kTrain, assets::Split::kTest}) {
-      auto part = cat.Select(FamilyOfTask(task), sp);
-      if (cfg.max_objects > 0 && static_cast<int>(part.size()) > cfg.max_objects) part.resize(cfg.max_objects);
+      auto part = assets::SelectUpTo(cat.Select(FamilyOfTask(task), sp), cfg.max_objects, *mode);
       out.insert(out.end(), part.begin(), part.end());
     }
   } else {
@@ -113,8 +115,7 @@ absl::StatusOr<std::vector<const assets::CatalogueObject*>> SelectTaskObjects(co
       if (!s.ok()) return s.status();
       split = *s;
     }
-    out = cat.Select(FamilyOfTask(task), split);
-    if (cfg.max_objects > 0 && static_cast<int>(out.size()) > cfg.max_objects) out.resize(cfg.max_objects);
+    out = assets::SelectUpTo(cat.Select(FamilyOfTask(task), split), cfg.max_objects, *mode);
   }
   if (out.empty()) {
     return absl::InvalidArgumentError(absl::StrCat("catalogue '", cfg.catalogue_dir, "' has no ",
@@ -220,6 +221,12 @@ int RunEvaluation(const ServerFlags& flags, const RunConfig& cfg, const RunObjec
   hub->RequestStop("evaluation finished");
   if (st.ok() && !backend->complete()) st = absl::AbortedError("the evaluation was stopped before it finished");
   EvalResult result = backend->Result();
+  for (ObjectEvalResult& o : result.objects) {
+    for (const auto* c : run.objects) {
+      if (c->object.id == o.object_id) o.subcategory = assets::SubcategoryName(c->object.subcategory);
+    }
+  }
+  FinalizeEvalResult(&result);  // the per-subcategory rates need the names
   result.task = cfg.task_name;
   result.split = flags.eval_split;
   result.replicas = flags.eval_replicas;
@@ -467,6 +474,15 @@ int RunServer(const ServerFlags& flags) {
   if (!cat.ok()) return Fail(kExitBadInput, cat.status());
   auto run = SelectObjects(cfg, *cat);
   if (!run.ok()) return Fail(kExitBadInput, run.status());
+  {
+    // Which subcategories the run covers (catalogue.select decides).
+    std::map<std::string, int> per_sub;
+    for (const auto* o : run->objects) ++per_sub[assets::SubcategoryName(o->object.subcategory)];
+    std::string line;
+    for (const auto& [name, n] : per_sub) absl::StrAppend(&line, line.empty() ? "" : ", ", name, " ", n);
+    std::cerr << "[server] " << run->objects.size() << " objects (catalogue.select " << cfg.select << "): " << line
+              << "\n";
+  }
   const assets::RobotModel robot = assets::MakePandaModel();
   auto trainer_or = learner::Trainer::Create(*lcfg, run->infos, FingerCloudsOf(robot), run->hashes);
   if (!trainer_or.ok()) return Fail(kExitFailure, trainer_or.status());
@@ -534,6 +550,9 @@ int RunServer(const ServerFlags& flags) {
   hub_opts.worker_timeout = std::chrono::milliseconds(static_cast<int64_t>(cfg.worker_timeout_s * 1000));
   hub_opts.min_workers_to_start = std::max(cfg.min_workers_to_start, flags.spawn_workers);
   hub_opts.start_grace = std::chrono::milliseconds(static_cast<int64_t>(cfg.start_grace_s * 1000));
+  for (const auto* o : run->objects) {
+    hub_opts.diagnostics_objects.push_back({o->object.id, assets::HandleKindOf(o->object)});
+  }
   LockedTrainerBackend backend(trainer.get(), &trainer_mu);
   // Evaluation mode: the same hub drives an EvaluationBackend.
   std::unique_ptr<EvalPolicy> eval_policy;
@@ -598,6 +617,8 @@ int RunServer(const ServerFlags& flags) {
       auto* os = r.add_objects();
       os->set_object_id(run->objects[i]->object.id);
       os->set_split(assets::SplitName(run->objects[i]->split));
+      os->set_subcategory(assets::SubcategoryName(run->objects[i]->object.subcategory));
+      os->set_handle_kind(assets::HandleKindOf(run->objects[i]->object));
       os->set_success_rate(i < rates.size() ? rates[i] : 0.f);
       if (i < fill.size()) {
         os->set_buffer_fill(fill[i].records);
@@ -651,6 +672,7 @@ int RunServer(const ServerFlags& flags) {
         out->set_episodes(o.episodes);
         out->set_successes(o.successes);
         out->set_success_rate(static_cast<float>(o.success_rate));
+        out->set_subcategory(o.subcategory);
       }
       resp.set_average_success_rate(static_cast<float>(eval_result.average_success_rate));
       resp.set_master_percentage(static_cast<float>(eval_result.master_percentage));

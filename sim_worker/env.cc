@@ -256,6 +256,7 @@ struct Env::Impl {
   int step = 0;
   bool episode_success = false;
   bool done = false;
+  double q_at_reset = 0.0;  // for StepResult::part_displacement
   std::optional<Vector3d> max_point_in_part;
   std::mt19937_64 rng;
   Observation obs;
@@ -817,6 +818,7 @@ void Env::Impl::DoReset() {
   done = false;
   state.invalidateAllCacheAtOrAbove(SimTK::Stage::Position);
   RefreshObservation();
+  q_at_reset = obs.q;
 }
 
 RewardInputs Env::Impl::MakeRewardInputs() const {
@@ -930,6 +932,11 @@ absl::Status Env::Impl::Advance(StepResult* out) {
   out->terms = ComputeReward(cfg.task, MakeRewardInputs());
   out->reward = out->terms.total;
   out->success = SuccessAt(cfg.task, obs.q);
+  out->near_handle = out->terms.d <= cfg.task.dist_threshold;
+  // From the substeps' touches, not out->contacts: those may be filtered to
+  // the moving part (contacts.only_while_moving), a held closed door is not.
+  out->grasped = finger_actions[0] < 0 && finger_actions[1] < 0 && last[1].touched && last[2].touched;
+  out->part_displacement = std::abs(obs.q - q_at_reset);
   episode_success = episode_success || out->success;
   out->episode_success = episode_success;
   done = step >= cfg.task.episode_length;

@@ -80,6 +80,13 @@ struct StepResult {
   bool episode_success = false;  // criterion held at some step of this episode
   bool done = false;             // step == episode_length
   bool timeout = false;          // done by the time limit (always, no early end)
+  // Diagnostics (not inputs of learning): the hand tip within the task's
+  // dist_threshold of the handle point; both finger commands closing (< 0)
+  // with both fingers touching the target part during the step; |q − q
+  // right after the reset| (rad or m).
+  bool near_handle = false;
+  bool grasped = false;
+  double part_displacement = 0.0;
   std::vector<ContactEvent> contacts;
   double max_penetration_m = 0.0;  // deepest robot–object overlap in this step
   int num_contacts = 0;            // contact pairs summed over the substeps

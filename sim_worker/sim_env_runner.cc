@@ -237,6 +237,7 @@ class SimEnvRunner final : public EnvRunner {
     e.set_success(r.success);
     e.set_done(r.done);
     e.set_timeout(r.timeout);
+    FillStepDiagnostics(r, &e);
     if (r.done) {
       ToWire(r.obs, e.mutable_terminal());
       ToWire(r.next_episode ? *r.next_episode : env.observation(), e.mutable_obs());
@@ -265,6 +266,28 @@ class SimEnvRunner final : public EnvRunner {
 };
 
 }  // namespace
+
+void FillStepDiagnostics(const StepResult& r, v1::EnvStep* e) {
+  const RewardTerms& t = r.terms;
+  v1::RewardTerms* w = e->mutable_reward_terms();
+  w->set_d(static_cast<float>(t.d));
+  w->set_dist(static_cast<float>(t.dist));
+  w->set_dist_term(static_cast<float>(t.dist_term));
+  w->set_align_a(static_cast<float>(t.align_a));
+  w->set_align_b(static_cast<float>(t.align_b));
+  w->set_rot(static_cast<float>(t.rot));
+  w->set_rot_term(static_cast<float>(t.rot_term));
+  w->set_q_term(static_cast<float>(t.q_term));
+  w->set_grip(static_cast<float>(t.grip));
+  w->set_grip_term(static_cast<float>(t.grip_term));
+  w->set_offset(static_cast<float>(t.offset));
+  w->set_d_mp(static_cast<float>(t.d_mp));
+  w->set_mpr_term(static_cast<float>(t.mpr_term));
+  w->set_total(static_cast<float>(t.total));
+  e->set_near_handle(r.near_handle);
+  e->set_grasped(r.grasped);
+  e->set_part_displacement(static_cast<float>(r.part_displacement));
+}
 
 std::unique_ptr<EnvRunner> MakeSimEnvRunner(int threads) {
   return std::make_unique<SimEnvRunner>(threads);

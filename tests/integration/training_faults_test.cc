@@ -180,6 +180,66 @@ TEST_F(TrainingFaults, SpawnedWorkersTrainToTheIterationLimitAndStop) {
   EXPECT_NE(bad.server_log().find("server.schedule must be"), std::string::npos) << bad.server_log();
 }
 
+// catalogue.select=stratified gives an opening run one door of each
+// subcategory, and the rows carry the episode diagnostics.
+TEST_F(TrainingFaults, StratifiedOpenDoorRunReportsEpisodeDiagnostics) {
+  ServerHarness h("stratified_open_door");
+  auto cfg = TinyRunConfig(catalogue_);
+  cfg["task"] = "open_door";
+  cfg["replicas"] = 1;
+  cfg["catalogue"]["max_objects"] = 4;
+  cfg["catalogue"]["select"] = "stratified";
+  cfg["sim"] = {{"task", {{"episode_length", 8}}}};  // episodes end every 2 iterations of horizon 4
+  ASSERT_TRUE(h.StartServer(cfg, {}));
+  ASSERT_TRUE(h.StartWorker());
+  ASSERT_TRUE(h.WaitForIteration(4, seconds(120))) << h.server_log();
+  v1::StatusResponse st;
+  ASSERT_TRUE(h.Status(&st));
+  std::set<std::string> subs, ids;
+  for (const auto& o : st.objects()) {
+    subs.insert(o.subcategory());
+    ids.insert(o.object_id());
+    EXPECT_FALSE(o.handle_kind().empty()) << o.object_id();
+  }
+  EXPECT_EQ(subs, (std::set<std::string>{"one_door_left", "one_door_right", "two_door_left", "two_door_right"}));
+  EXPECT_NE(h.server_log().find("4 objects (catalogue.select stratified)"), std::string::npos) << h.server_log();
+  int with_episodes = 0;
+  for (const auto& r : h.Metrics()) {
+    ASSERT_TRUE(r.contains("diagnostics_by_handle")) << r.dump();
+    ASSERT_TRUE(r.contains("diagnostics_by_object")) << r.dump();
+    ASSERT_TRUE(r.contains("reward_terms_mean")) << r.dump();
+    EXPECT_EQ(r["reward_terms_mean"].size(), 14u) << r.dump();
+    EXPECT_GT(r["reward_terms_mean"].value("d", 0.0), 0.0) << r.dump();
+    if (r.value("episodes", 0) == 0) continue;
+    ++with_episodes;
+    for (const char* k : {"episode_near_handle", "episode_grasp", "episode_moved"}) {
+      ASSERT_TRUE(r.contains(k)) << k << " " << r.dump();
+      EXPECT_GE(r[k].get<double>(), 0.0);
+      EXPECT_LE(r[k].get<double>(), 1.0);
+    }
+    int64_t per_object = 0;
+    for (const auto& [id, d] : r["diagnostics_by_object"].items()) {
+      EXPECT_EQ(ids.count(id), 1u) << id;
+      per_object += d.value("episodes", int64_t{0});
+    }
+    EXPECT_EQ(per_object, r.value("episodes", int64_t{0})) << r.dump();
+    int64_t per_handle = 0;
+    for (const auto& [kind, d] : r["diagnostics_by_handle"].items()) per_handle += d.value("episodes", int64_t{0});
+    EXPECT_EQ(per_handle, r.value("episodes", int64_t{0})) << r.dump();
+  }
+  EXPECT_GE(with_episodes, 1);
+  EXPECT_NE(h.server_log().find("| near "), std::string::npos) << h.server_log();
+
+  ServerHarness bad("bad_select");
+  auto bad_cfg = TinyRunConfig(catalogue_);
+  bad_cfg["catalogue"]["select"] = "random";
+  ASSERT_TRUE(bad.StartServer(bad_cfg, {"--spawn-workers", "1"}));
+  const int status = bad.server().Wait(seconds(60));
+  ASSERT_NE(status, -1) << bad.server_log();
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << bad.server_log();
+  EXPECT_NE(bad.server_log().find("catalogue.select must be"), std::string::npos) << bad.server_log();
+}
+
 TEST_F(TrainingFaults, BadSimSectionFailsAtStartNamingTheField) {
   ServerHarness h("bad_sim");
   auto cfg = TinyRunConfig(catalogue_);

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "server/episode_diagnostics.h"
 #include "server/eval_metrics.h"
 #include "server/evaluation_backend.h"
 
@@ -62,6 +63,114 @@ TEST(EvalMetrics, JsonRoundTripRecomputesAndRejects) {
   const std::string table = FormatEvalTable(r);
   EXPECT_NE(table.find("AR 50.0 %"), std::string::npos) << table;
   EXPECT_NE(table.find("MP 50.0 %"), std::string::npos) << table;
+}
+
+TEST(EvalMetrics, PerSubcategoryArAndMpInTableAndJson) {
+  EvalResult r;
+  r.task = "open_door";
+  r.split = "test";
+  r.objects = {Obj("l1", 8, 8), Obj("r1", 8, 0), Obj("l2", 8, 2), Obj("r2", 8, 4)};
+  r.objects[0].subcategory = r.objects[2].subcategory = "one_door_left";
+  r.objects[1].subcategory = r.objects[3].subcategory = "one_door_right";
+  FinalizeEvalResult(&r);
+  ASSERT_EQ(r.by_subcategory.size(), 2u);
+  EXPECT_EQ(r.by_subcategory[0].subcategory, "one_door_left");  // order of first appearance
+  EXPECT_EQ(r.by_subcategory[0].objects, 2);
+  EXPECT_DOUBLE_EQ(r.by_subcategory[0].average_success_rate, (1.0 + 0.25) / 2);
+  EXPECT_DOUBLE_EQ(r.by_subcategory[0].master_percentage, 0.5);
+  EXPECT_DOUBLE_EQ(r.by_subcategory[1].average_success_rate, (0.0 + 0.5) / 2);
+  EXPECT_DOUBLE_EQ(r.by_subcategory[1].master_percentage, 0.5);
+  EXPECT_EQ(r.by_subcategory[1].successes, 4);
+  const nlohmann::json j = EvalResultToJson(r);
+  ASSERT_EQ(j["by_subcategory"].size(), 2u);
+  EXPECT_EQ(j["by_subcategory"][1]["subcategory"], "one_door_right");
+  EXPECT_DOUBLE_EQ(j["by_subcategory"][1]["AR"].get<double>(), 0.25);
+  EXPECT_EQ(j["objects"][0]["subcategory"], "one_door_left");
+  // Read back: recomputed from the objects' names, not copied.
+  nlohmann::json tampered = j;
+  tampered["by_subcategory"] = nlohmann::json::array();
+  auto back = EvalResultFromJson(tampered);
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->by_subcategory.size(), 2u);
+  EXPECT_DOUBLE_EQ(back->by_subcategory[0].average_success_rate, 0.625);
+  const std::string table = FormatEvalTable(r);
+  EXPECT_NE(table.find("one_door_left   AR  62.5 %  MP  50.0 %  (2 objects)"), std::string::npos) << table;
+  EXPECT_NE(table.find("one_door_right  AR  25.0 %"), std::string::npos) << table;
+  // Results without names (older servers) have no breakdown.
+  EvalResult plain;
+  plain.objects = {Obj("a", 2, 1)};
+  FinalizeEvalResult(&plain);
+  EXPECT_TRUE(plain.by_subcategory.empty());
+}
+
+// Reports of one slot for an episode of `length` steps in which near /
+// grasp / displacement / success switch on at the given steps (-1 = never).
+std::vector<v1::EnvStep> ScriptedEpisode(int slot, int length, int near_at, int grasp_at, int move_at,
+                                         int success_at, bool success_final) {
+  std::vector<v1::EnvStep> out;
+  for (int t = 1; t <= length; ++t) {
+    v1::EnvStep e;
+    e.set_slot_id(slot);
+    e.set_has_outcome(true);
+    e.set_near_handle(near_at >= 0 && t == near_at);  // only at that step: "some step" must remember it
+    e.set_grasped(grasp_at >= 0 && t == grasp_at);
+    e.set_part_displacement(move_at >= 0 && t >= move_at ? 0.02f : 0.005f);
+    e.set_success(t == length ? success_final : (success_at >= 0 && t == success_at));
+    e.set_done(t == length);
+    e.mutable_reward_terms()->set_dist_term(static_cast<float>(t));
+    e.mutable_reward_terms()->set_offset(-1.f);
+    out.push_back(e);
+  }
+  return out;
+}
+
+TEST(EpisodeDiagnostics, SharesTermMeansAndBreakdowns) {
+  EpisodeDiagnostics d({{"door_a", "bar"}, {"door_b", "none"}});
+  // Slot 0 (door_a, bar): everything, succeeded mid-episode but not at the end.
+  for (const auto& e : ScriptedEpisode(0, 4, 2, 3, 3, 3, false)) d.Add(0, 0, e);
+  // Slot 1 (door_b, no handle): nothing at all.
+  for (const auto& e : ScriptedEpisode(1, 4, -1, -1, -1, -1, false)) d.Add(1, 1, e);
+  // Slot 2 (door_a): an episode still running carries into the next iteration.
+  auto running = ScriptedEpisode(2, 4, 1, -1, -1, -1, true);
+  for (int t = 0; t < 2; ++t) d.Add(2, 0, running[t]);
+  nlohmann::json row;
+  d.WriteAndReset(&row);
+  EXPECT_DOUBLE_EQ(row["episode_near_handle"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(row["episode_grasp"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(row["episode_moved"].get<double>(), 0.5);
+  // Per step over all 10 reports: dist_term 1..4, 1..4, 1..2.
+  EXPECT_DOUBLE_EQ(row["reward_terms_mean"]["dist_term"].get<double>(), 23.0 / 10);
+  EXPECT_DOUBLE_EQ(row["reward_terms_mean"]["offset"].get<double>(), -1.0);
+  EXPECT_EQ(row["reward_terms_mean"].size(), 14u);
+  const auto& bar = row["diagnostics_by_handle"]["bar"];
+  EXPECT_EQ(bar["episodes"], 1);
+  EXPECT_DOUBLE_EQ(bar["grasp"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(bar["success_any"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(bar["success_final"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(bar["reward_terms_mean"]["dist_term"].get<double>(), 13.0 / 6);
+  EXPECT_DOUBLE_EQ(row["diagnostics_by_handle"]["none"]["near_handle"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(row["diagnostics_by_object"]["door_a"]["moved"].get<double>(), 1.0);
+  EXPECT_FALSE(row["diagnostics_by_object"]["door_a"].contains("reward_terms_mean"));
+  EXPECT_EQ(row["diagnostics_by_object"]["door_b"]["episodes"], 1);
+  // Next iteration: the running episode ends; it was near at its first step.
+  for (int t = 2; t < 4; ++t) d.Add(2, 0, running[t]);
+  nlohmann::json row2;
+  d.WriteAndReset(&row2);
+  EXPECT_DOUBLE_EQ(row2["episode_near_handle"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(row2["diagnostics_by_object"]["door_a"]["success_final"].get<double>(), 1.0);
+  EXPECT_FALSE(row2["diagnostics_by_object"].contains("door_b"));
+  // A reassigned slot forgets its running episode.
+  d.Add(2, 0, running[0]);
+  d.ResetSlot(2);
+  for (int t = 1; t < 4; ++t) d.Add(2, 0, running[t]);
+  nlohmann::json row3;
+  d.WriteAndReset(&row3);
+  EXPECT_DOUBLE_EQ(row3["episode_near_handle"].get<double>(), 0.0);
+  // No episodes ended: no shares, only the (empty) breakdowns.
+  nlohmann::json row4;
+  d.WriteAndReset(&row4);
+  EXPECT_FALSE(row4.contains("episode_grasp"));
+  EXPECT_FALSE(row4.contains("reward_terms_mean"));
 }
 
 // A policy that records how often it was asked.

@@ -19,6 +19,7 @@
 #include "sim_worker/episode.h"
 #include "sim_worker/sim_env_runner.h"
 #include "sim_worker/stepper.h"
+#include "server/episode_diagnostics.h"
 
 namespace e2eaff::sim {
 namespace {
@@ -427,6 +428,60 @@ TEST(Scripted, GraspOpensEveryDoorSubcategoryAlongTheArc) {
                                                       : static_cast<int>(std::size(kOpenSeeds));
     EXPECT_GE(opened, need) << "not opened:" << missed;
   }
+}
+
+// The episode diagnostics as the server computes them from the worker's
+// reports (FillStepDiagnostics -> EpisodeDiagnostics), on real episodes: the
+// scripted grasp-and-pull reaches, grasps, moves and opens the door; the zero
+// controller does none of it.
+nlohmann::json DiagnosticsOfEpisode(Controller& ctl, std::shared_ptr<const assets::TaskObject> obj) {
+  EnvConfig cfg = Cfg(Task::kOpenDoor);
+  auto env = Env::Create(obj, cfg, 1);
+  EXPECT_TRUE(env.ok()) << env.status();
+  server::EpisodeDiagnostics d({{obj->id, assets::HandleKindOf(*obj)}});
+  StepResult r;
+  ctl.Reset();
+  for (int t = 0; t < cfg.task.episode_length; ++t) {
+    auto a = ctl.Act(**env);
+    EXPECT_TRUE((*env)->Step(a, &r).ok());
+    v1::EnvStep e;
+    e.set_slot_id(0);
+    e.set_has_outcome(true);
+    e.set_success(r.success);
+    e.set_done(r.done);
+    FillStepDiagnostics(r, &e);
+    EXPECT_NEAR(e.reward_terms().total(), r.reward, 1e-5);
+    d.Add(0, 0, e);
+  }
+  nlohmann::json row;
+  d.WriteAndReset(&row);
+  return row;
+}
+
+class ZeroController final : public Controller {
+ public:
+  std::vector<double> Act(const Env& env) override { return std::vector<double>(env.action_dim(), 0.0); }
+};
+
+TEST(Diagnostics, ScriptedOpenDoorReachesGraspsMovesAndOpensZeroDoesNot) {
+  auto obj = std::shared_ptr<const assets::TaskObject>(MakeBuiltinCabinet(Subcategory::kOneDoorLeft));
+  auto script = MakeScriptedController(Script::kGraspPull);
+  const nlohmann::json s = DiagnosticsOfEpisode(*script, obj);
+  EXPECT_EQ(s["diagnostics_by_object"][obj->id]["episodes"], 1) << s.dump();
+  EXPECT_EQ(s.value("episode_near_handle", -1.0), 1.0) << s.dump();
+  EXPECT_EQ(s.value("episode_grasp", -1.0), 1.0) << s.dump();
+  EXPECT_EQ(s.value("episode_moved", -1.0), 1.0) << s.dump();
+  EXPECT_EQ(s["diagnostics_by_object"][obj->id].value("success_any", -1.0), 1.0) << s.dump();
+  EXPECT_GT(s["reward_terms_mean"].value("q_term", 0.0), 0.0) << s.dump();
+  ZeroController zero;
+  const nlohmann::json z = DiagnosticsOfEpisode(zero, obj);
+  EXPECT_EQ(z.value("episode_near_handle", -1.0), 0.0) << z.dump();
+  EXPECT_EQ(z.value("episode_grasp", -1.0), 0.0) << z.dump();
+  EXPECT_EQ(z.value("episode_moved", -1.0), 0.0) << z.dump();
+  EXPECT_EQ(z["diagnostics_by_object"][obj->id].value("success_any", -1.0), 0.0) << z.dump();
+  EXPECT_EQ(z["diagnostics_by_object"][obj->id].value("success_final", -1.0), 0.0) << z.dump();
+  // The hand never came within the threshold: the mean distance says how far.
+  EXPECT_GT(z["reward_terms_mean"].value("d", 0.0), EnvConfig::Defaults(Task::kOpenDoor).task.dist_threshold);
 }
 
 // ---------------------------------------------------------------- physics limits
