@@ -24,6 +24,10 @@ struct SlotRecord {
   int32_t object = -1;
   bool recording = false;  // contributes to the iteration being collected
   bool waiting = false;    // holds `horizon` transitions + s_H
+  // Dropped (DropSlots) and not heard from since: it does not join the next
+  // iteration's recording until it reports again (its environment may be
+  // gone for good, e.g. its worker died and no other took the slot).
+  bool dormant = false;
   float success_ema = 0.f;
   int count = 0;           // closed transitions
   std::vector<float> cloud, state;

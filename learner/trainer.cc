@@ -320,6 +320,7 @@ absl::StatusOr<ActResult> Trainer::Impl::Act(const StepBatch& batch, ActMode mod
       it->second.ClearSegment();  // a dropped (dormant) slot rejoins like a new one
       it->second.recording = true;
     }
+    it->second.dormant = false;  // it reports again: a joiner from here on
     SlotRecord& s = it->second;
     if (outcome) {
       for (const auto& c : e.contacts_in_part)
@@ -468,6 +469,7 @@ void Trainer::DropSlots(const std::vector<int32_t>& ids) {
     if (it == impl_->slots.end()) continue;
     it->second.ClearSegment();
     it->second.recording = false;
+    it->second.dormant = true;
   }
 }
 void Trainer::RestartAllSlots() {

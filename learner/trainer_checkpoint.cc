@@ -69,6 +69,7 @@ absl::StatusOr<Sections> Trainer::Impl::Serialize() const {
   vw.Pod<uint64_t>(slots.size());
   for (const auto& [id, s] : slots) {
     vw.Pod(id);
+    vw.Pod<uint8_t>(s.dormant);
     vw.Vec(s.log_std);
     std::vector<float> version(s.version.begin(), s.version.end());
     vw.Vec(version);
@@ -174,12 +175,14 @@ absl::Status Trainer::Impl::Deserialize(const Sections& sec, const std::string& 
     if (!st.ok()) return st;
     for (uint64_t i = 0; i < n; ++i) {
       int32_t id;
+      uint8_t dormant = 0;
       std::vector<float> ls, version;
-      for (absl::Status x : {r.Pod(&id), r.Vec(&ls), r.Vec(&version)})
+      for (absl::Status x : {r.Pod(&id), r.Pod(&dormant), r.Vec(&ls), r.Vec(&version)})
         if (!x.ok()) return x;
       auto it = ns.find(id);
       if (it == ns.end() || ls.size() != it->second.action.size() || version.size() * A != ls.size())
         return absl::DataLossError(absl::StrCat(path, ": slot_policies of slot ", id, " do not match its slot"));
+      it->second.dormant = dormant != 0;
       it->second.log_std = std::move(ls);
       it->second.version.assign(version.begin(), version.end());
     }

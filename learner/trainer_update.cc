@@ -47,11 +47,12 @@ absl::Status Trainer::Impl::Snapshot(bool release_at_start) {
   for (const auto& b : buffers) fill += static_cast<double>(b.size()) / b.capacity();
   u->stats.buffer_fill = buffers.empty() ? 0 : fill / buffers.size();
   u->release_at_start = release_at_start;
-  // Next segments: waiting slots keep s_H as row 0; joiners start recording.
+  // Next segments: waiting slots keep s_H as row 0; joiners start recording;
+  // dormant slots wait until they report again.
   for (auto& [id, s] : slots) {
     if (s.recording) {
       s.KeepLastObservation(cloud_row, S);
-    } else {
+    } else if (!s.dormant) {
       s.recording = true;
       s.ClearSegment();
     }

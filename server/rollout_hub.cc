@@ -230,6 +230,13 @@ v1::Assignment RolloutHub::MakeAssignmentLocked(const Worker& w) const {
   return a;
 }
 
+bool RolloutHub::AnyUnassignedLocked() const {
+  for (const auto& [sid, s] : slots_) {
+    if (s.worker_id.empty()) return true;
+  }
+  return false;
+}
+
 bool RolloutHub::AnyAssignedLocked() const {
   for (const auto& [sid, s] : slots_) {
     if (!s.worker_id.empty()) return true;

@@ -172,6 +172,7 @@ class RolloutHub {
   void StartIterationClockLocked();
   int AttachedWorkersLocked() const;
   bool AnyAssignedLocked() const;
+  bool AnyUnassignedLocked() const;
   void AddTimingLocked(double iteration_s, nlohmann::json* row) const;
   void CountEpisodeLocked(const v1::EnvStep& e);
 

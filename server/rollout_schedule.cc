@@ -171,6 +171,12 @@ absl::Status RolloutHub::StartUpdateLocked(std::unique_lock<std::mutex>& lock) {
   if (!st.ok()) return st;
   update_in_flight_ = true;
   QueueReleasedLocked(&released);
+  // Under this schedule a worker is idle only now (it reported, all its slots
+  // are held): hand it the slots of workers that left, or the first commit
+  // after their loss would find no idle worker to take them. Its new
+  // assignment replaces the released actions; the snapshot holds its data.
+  if (AnyUnassignedLocked()) AssignSlotsLocked();
+  ApplyDropsLocked(lock);
   FlushPendingLocked();
   return absl::OkStatus();
 }

@@ -421,6 +421,29 @@ TEST_P(TrainerSchedules, VariantsNoCpAndTwoStage) {
   EXPECT_LE(d2.updates.back().policy_lag_max, overlapped ? 1 : 0);
 }
 
+// A slot dropped for good (its worker died and no other took it) must not
+// hold up later iterations: it stays out of recording until it reports.
+TEST_P(TrainerSchedules, SlotDroppedForGoodDoesNotBlockIterations) {
+  LearnerConfig c = testing::TinyConfig();
+  auto tr = MakeTrainer(c);
+  Driver d;
+  d.overlapped = GetParam();
+  for (int s = 0; s < 3; ++s) d.AddEnv(s, s % 2);
+  ASSERT_TRUE(d.RunIterations(*tr, 1).ok());
+  for (int k = 0; k < 2; ++k) ASSERT_TRUE(d.Tick(*tr).ok());  // mid-iteration (an update may be in flight)
+  tr->DropSlots({2});
+  d.envs.erase(2);
+  d.msg.erase(2);
+  d.waiting.erase(2);
+  ASSERT_TRUE(d.RunIterations(*tr, 3).ok());
+  EXPECT_EQ(tr->iteration(), 4);
+  EXPECT_EQ(d.updates.back().samples, 2 * c.ppo.horizon);
+  // It comes back (reassigned): it records again.
+  d.AddEnv(2, 0);
+  ASSERT_TRUE(d.RunIterations(*tr, 2).ok());
+  EXPECT_EQ(d.updates.back().samples, 3 * c.ppo.horizon);
+}
+
 INSTANTIATE_TEST_SUITE_P(Trainer, TrainerSchedules, ::testing::Values(false, true),
                          [](const ::testing::TestParamInfo<bool>& i) { return i.param ? "overlapped" : "sync"; });
 
