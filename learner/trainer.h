@@ -45,7 +45,8 @@
 // acted for but not recorded until the next iteration ("joining"). If a
 // worker dies, DropSlots(ids) discards those slots' partial segments of this
 // iteration (never mixed into a batch); they keep their object and success
-// EMA and rejoin recording like new slots. RestartAllSlots() drops every
+// EMA, stay out of recording (never blocking an update) until they report
+// again, and then rejoin like new slots. RestartAllSlots() drops every
 // slot (a resumed server, whose environments all restart). A slot that
 // reappears with a different object index is dropped and rejoins. A step for
 // a waiting slot is an error (FailedPrecondition).
