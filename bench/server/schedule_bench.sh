@@ -23,12 +23,7 @@ mkdir -p "$out"
 if [ ! -f "$catalogue/catalogue.json" ]; then
   "$build/cli/e2eaffctl" dataset generate --out "$catalogue" >/dev/null
 fi
-if [ -z "${OPENBLAS_CORETYPE:-}" ]; then
-  if grep -qw avx512f /proc/cpuinfo; then export OPENBLAS_CORETYPE=SkylakeX
-  elif grep -qw avx2 /proc/cpuinfo; then export OPENBLAS_CORETYPE=Haswell
-  fi
-fi
-export OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
+# OPENBLAS_CORETYPE and OpenBLAS's thread count: the programs choose them (README "Programs").
 
 echo "date: $(date -u '+%Y-%m-%d %H:%M UTC'); cpu: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; load average: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "preset: configs/train_push_drawer.json, $iterations iterations per run, runs in $out"

@@ -21,12 +21,7 @@ catalogue=${E2EAFF_CATALOGUE:-$root/runs/catalogue}
 if [ ! -f "$catalogue/catalogue.json" ]; then
   "$build/cli/e2eaffctl" dataset generate --out "$catalogue" >/dev/null
 fi
-if [ -z "${OPENBLAS_CORETYPE:-}" ]; then
-  if grep -qw avx512f /proc/cpuinfo; then export OPENBLAS_CORETYPE=SkylakeX
-  elif grep -qw avx2 /proc/cpuinfo; then export OPENBLAS_CORETYPE=Haswell
-  fi
-fi
-export OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
+# OPENBLAS_CORETYPE and OpenBLAS's thread count: the programs choose them (README "Programs").
 mkdir -p "$out"
 for task in $tasks; do
   for seed in $seeds; do

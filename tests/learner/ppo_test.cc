@@ -183,18 +183,18 @@ TEST(Ppo, DecoupledLagCorrectionClipsAroundTheProximalPolicy) {
   cfg.epochs = 1;
   cfg.micro_batch = 0;
   cfg.adaptive_kl = false;
-  std::map<std::string, PpoStats> out;
-  for (const char* mode : {"behaviour", "decoupled"}) {
+  auto run = [&](const char* mode, float lag) {
     torch::manual_seed(5);
     auto policy = std::make_shared<MlpPolicy>(3, A);
     torch::manual_seed(6);
-    RolloutBatch b = make_batch(*policy, 1.f);
+    RolloutBatch b = make_batch(*policy, lag);
     torch::optim::Adam opt(policy->parameters(), torch::optim::AdamOptions(1e-4));
     double lr = 1e-4;
     std::mt19937_64 rng(1);
     cfg.lag_correction = mode;
-    out[mode] = PpoUpdate(cfg, *policy, opt, b, &lr, rng, torch::kCPU);
-  }
+    return PpoUpdate(cfg, *policy, opt, b, &lr, rng, torch::kCPU);
+  };
+  std::map<std::string, PpoStats> out = {{"behaviour", run("behaviour", 1.f)}, {"decoupled", run("decoupled", 1.f)}};
   EXPECT_NEAR(out["behaviour"].clip_fraction, 1.0, 1e-9);
   EXPECT_NEAR(out["decoupled"].clip_fraction, 0.0, 1e-9);
   EXPECT_NEAR(out["decoupled"].behaviour_weight_min, std::exp(0.5), 1e-4);
@@ -203,18 +203,7 @@ TEST(Ppo, DecoupledLagCorrectionClipsAroundTheProximalPolicy) {
   EXPECT_NEAR(out["decoupled"].first_ratio_dev_lagged, std::exp(0.5) - 1, 1e-4);
   EXPECT_NEAR(out["behaviour"].first_ratio_dev_lagged, std::exp(0.5) - 1, 1e-4);
   // Lag 0: the same update either way.
-  std::map<std::string, PpoStats> same;
-  for (const char* mode : {"behaviour", "decoupled"}) {
-    torch::manual_seed(5);
-    auto policy = std::make_shared<MlpPolicy>(3, A);
-    torch::manual_seed(6);
-    RolloutBatch b = make_batch(*policy, 0.f);
-    torch::optim::Adam opt(policy->parameters(), torch::optim::AdamOptions(1e-4));
-    double lr = 1e-4;
-    std::mt19937_64 rng(1);
-    cfg.lag_correction = mode;
-    same[mode] = PpoUpdate(cfg, *policy, opt, b, &lr, rng, torch::kCPU);
-  }
+  std::map<std::string, PpoStats> same = {{"behaviour", run("behaviour", 0.f)}, {"decoupled", run("decoupled", 0.f)}};
   EXPECT_EQ(same["behaviour"].policy_loss, same["decoupled"].policy_loss);
   EXPECT_EQ(same["behaviour"].clip_fraction, same["decoupled"].clip_fraction);
 }
