@@ -169,7 +169,7 @@ def throughput(args, topo, name, placement):
     finally:
         run.stop()
     rows = [r for r in run.metrics() if r.get("iteration", 0) >= 4]
-    rates = [r["env_steps_per_s"] for r in rows]
+    rates = [r["env_steps_per_s"] for r in rows if r.get("env_steps_per_s", 0) > 0]  # skip step-less windows
     if not rates:
         raise RuntimeError("%s: no iterations; see %s/server.log" % (name, run.dir))
     return {"iterations": len(run.metrics()), "median_env_steps_per_s": statistics.median(rates),

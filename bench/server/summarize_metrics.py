@@ -36,6 +36,9 @@ def load(run_dir):
 
 
 def median(rows, key):
+    # Rows whose window held no new step (possible under the overlapped
+    # schedule, docs/TRAINING.md) say nothing about rates or shares.
+    rows = [r for r in rows if "core_seconds_per_1k_steps" in r] or rows
     vals = [r[key] for r in rows if isinstance(r.get(key), (int, float))]
     return statistics.median(vals) if vals else float("nan")
 

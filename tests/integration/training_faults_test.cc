@@ -153,10 +153,16 @@ TEST_F(TrainingFaults, SpawnedWorkersTrainToTheIterationLimitAndStop) {
     // Workers were stopped with the server: nothing is left in its process group.
     EXPECT_TRUE(std::filesystem::exists(h.run_dir() + "/checkpoints"));
     ExpectWholeSegments(rows, 4);
+    int64_t steps_before = 0;
     for (const auto& r : rows) {
       EXPECT_EQ(r.value("schedule", ""), schedule);
       EXPECT_LE(r.value("policy_lag_max", 99), schedule == "sync" ? 0 : 1);
-      ASSERT_TRUE(r.contains("core_seconds_per_1k_steps")) << r.dump();
+      const int64_t steps = r.value("env_steps", int64_t{0});
+      const bool stepped = steps > steps_before;
+      steps_before = steps;
+      if (schedule == "sync") EXPECT_TRUE(stepped) << r.dump();
+      EXPECT_EQ(r.contains("core_seconds_per_1k_steps"), stepped) << r.dump();
+      if (!stepped) continue;
       EXPECT_GT(r["core_seconds_per_1k_steps"].value("physics", 0.0), 0.0) << r.dump();
       EXPECT_GT(r["core_seconds_per_1k_steps"].value("ppo", 0.0), 0.0) << r.dump();
     }
@@ -203,11 +209,19 @@ TEST_F(TrainingFaults, StratifiedOpenDoorRunReportsEpisodeDiagnostics) {
   }
   EXPECT_EQ(subs, (std::set<std::string>{"one_door_left", "one_door_right", "two_door_left", "two_door_right"}));
   EXPECT_NE(h.server_log().find("4 objects (catalogue.select stratified)"), std::string::npos) << h.server_log();
-  int with_episodes = 0;
+  int with_episodes = 0, with_steps = 0;
+  int64_t steps_before = 0;
   for (const auto& r : h.Metrics()) {
     ASSERT_TRUE(r.contains("diagnostics_by_handle")) << r.dump();
     ASSERT_TRUE(r.contains("diagnostics_by_object")) << r.dump();
-    ASSERT_TRUE(r.contains("reward_terms_mean")) << r.dump();
+    // A row is a window between commits; under the overlapped schedule it
+    // can hold no new step (docs/TRAINING.md), and then no step means.
+    const int64_t steps = r.value("env_steps", int64_t{0});
+    const bool stepped = steps > steps_before;
+    steps_before = steps;
+    EXPECT_EQ(r.contains("reward_terms_mean"), stepped) << r.dump();
+    if (!stepped) continue;
+    ++with_steps;
     EXPECT_EQ(r["reward_terms_mean"].size(), 14u) << r.dump();
     EXPECT_GT(r["reward_terms_mean"].value("d", 0.0), 0.0) << r.dump();
     if (r.value("episodes", 0) == 0) continue;
@@ -227,6 +241,7 @@ TEST_F(TrainingFaults, StratifiedOpenDoorRunReportsEpisodeDiagnostics) {
     for (const auto& [kind, d] : r["diagnostics_by_handle"].items()) per_handle += d.value("episodes", int64_t{0});
     EXPECT_EQ(per_handle, r.value("episodes", int64_t{0})) << r.dump();
   }
+  EXPECT_GE(with_steps, 2);
   EXPECT_GE(with_episodes, 1);
   EXPECT_NE(h.server_log().find("| near "), std::string::npos) << h.server_log();
 
