@@ -325,7 +325,7 @@ absl::StatusOr<ActResult> Trainer::Impl::Act(const StepBatch& batch, ActMode mod
     if (outcome) {
       for (const auto& c : e.contacts_in_part)
         buffers[e.object].Add({c, e.task_reward}, cfg.contact_buffer.eviction, rng);
-      if (e.done) {
+      if (e.done && !e.from_demo) {
         const float k = cfg.cp_training.success_ema;
         s.success_ema = k * s.success_ema + (1.f - k) * (e.success ? 1.f : 0.f);
       }

@@ -127,6 +127,9 @@ struct EnvStep {
   float task_reward = 0.f;
   bool done = false, timeout = false, success = false;
   bool has_terminal = false;
+  // The episode of that outcome began from a demonstration state
+  // (env.reset.demo_start_share): it does not move the object's success rate.
+  bool from_demo = false;
   EnvState terminal;  // pre-reset state when done (used for MPR and bootstrap)
   std::vector<Eigen::Vector3f> contacts_in_part;  // this step's contacts
 };

@@ -76,6 +76,11 @@ void EpisodeDiagnostics::Add(int slot_id, int object_index, const v1::EnvStep& e
   r.moved = r.moved || (std::isfinite(e.part_displacement()) && e.part_displacement() > kMovedThreshold);
   r.success = r.success || e.success();
   if (!e.done()) return;
+  if (e.episode_from_demo()) {
+    demo_.Add(r, e.success());
+    r = Running{};
+    return;
+  }
   all_.Add(r, e.success());
   by_handle_[KindOf(object_index)].Add(r, e.success());
   by_object_[IdOf(object_index)].Add(r, e.success());
@@ -92,6 +97,14 @@ void EpisodeDiagnostics::WriteAndReset(nlohmann::json* row) {
     out["episode_grasp"] = s["grasp"];
     out["episode_moved"] = s["moved"];
   }
+  if (demo_.episodes > 0) {
+    const nlohmann::json s = demo_.Shares();
+    out["demo_episodes"] = demo_.episodes;
+    out["demo_episode_success_any"] = s["success_any"];
+    out["demo_episode_success_final"] = s["success_final"];
+    out["demo_episode_grasp"] = s["grasp"];
+  }
+  demo_ = Counts{};
   if (terms_.steps > 0) out["reward_terms_mean"] = terms_.Means();
   nlohmann::json by_handle = nlohmann::json::object();
   std::set<std::string> kinds;

@@ -17,6 +17,10 @@
 //    other) with the shares and the term means; by object id with the shares
 //    only. Objects are identified by their index in the run's object list;
 //    an index out of range counts under handle kind "unknown" / id "#index".
+//  - Episodes that began from a demonstration state (EnvStep field 15,
+//    env.reset.demo_start_share) are kept out of every count above and
+//    counted apart: demo_episodes, demo_episode_success_any / _final and
+//    demo_episode_grasp (their steps still count in the term means).
 //  - ResetSlot forgets a slot's running episode (its environment restarted).
 // Thread-compatible: the hub calls it under its mutex.
 #pragma once
@@ -78,6 +82,7 @@ class EpisodeDiagnostics {
   std::vector<DiagnosticsObject> objects_;
   std::map<int, Running> running_;  // by slot
   Counts all_;
+  Counts demo_;  // episodes that began from a demonstration state
   Terms terms_;
   std::map<std::string, Counts> by_handle_;
   std::map<std::string, Terms> terms_by_handle_;

@@ -52,6 +52,12 @@ std::string FormatProgressLine(const nlohmann::json& row) {
                             100.0 * Num(row, "episode_moved"));
     }
   }
+  // Episodes begun from a demonstration state (env.reset.demo_start_share):
+  // share still successful at their final step.
+  if (Num(row, "demo_episodes") > 0) {
+    absl::StrAppendFormat(&episodes, " | demo starts %d (%.0f%% held)", static_cast<int>(Num(row, "demo_episodes")),
+                          100.0 * Num(row, "demo_episode_success_final"));
+  }
   return absl::StrFormat(
       "it %d | steps %s | %.0f steps/s | success %.3f | reward %.3f | cp loss %.4g | "
       "buffer %.0f%% | workers %d",

@@ -495,6 +495,10 @@ void RolloutHub::CountEpisodeLocked(const v1::EnvStep& e) {
   auto& any = episode_any_success_[e.slot_id()];
   any = any || e.success();
   if (!e.done()) return;
+  if (e.episode_from_demo()) {  // counted apart by diagnostics_
+    any = false;
+    return;
+  }
   ++timing_.episodes;
   timing_.episodes_final_success += e.success() ? 1 : 0;
   timing_.episodes_any_success += any ? 1 : 0;

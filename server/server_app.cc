@@ -418,6 +418,12 @@ int RunServer(const ServerFlags& flags) {
   for (v1::Task t : cfg.tasks) {
     auto resolved = ResolveEnvConfig(cfg, t);
     if (!resolved.ok()) return Fail(kExitBadInput, resolved.status());
+    // Evaluation starts every episode as the method does (docs/EVALUATION.md),
+    // whatever the training run's demonstration starts.
+    if (eval_mode && (*resolved)["reset"].value("demo_start_share", 0.0) > 0) {
+      std::cerr << "[server] evaluation: sim.reset.demo_start_share set to 0 (episodes start from the method's reset)\n";
+      (*resolved)["reset"]["demo_start_share"] = 0.0;
+    }
     env_configs[t] = std::move(*resolved);
   }
   const nlohmann::json* env_config_json = &env_configs.at(cfg.task);

@@ -88,6 +88,7 @@ absl::Status LockedTrainerBackend::Process(const std::vector<SlotReport>& report
       s.done = e.done();
       s.timeout = e.timeout();
       s.success = e.success();
+      s.from_demo = e.episode_from_demo();
       if (e.done()) {
         s.has_terminal = true;
         s.terminal = ToLearnerState(e.terminal());

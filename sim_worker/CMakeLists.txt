@@ -10,7 +10,7 @@ e2eaff_library(e2eaff_sim_config
   SOURCES config.cc
   DEPS absl::status absl::statusor absl::strings nlohmann_json::nlohmann_json)
 e2eaff_library(e2eaff_sim
-  SOURCES collision.cc task.cc env.cc stepper.cc controllers.cc
+  SOURCES collision.cc task.cc env.cc stepper.cc controllers.cc demo_starts.cc
           builtin_objects.cc episode.cc
   DEPS ${E2EAFF_SIM_DEPS})
 

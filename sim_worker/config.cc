@@ -240,6 +240,8 @@ absl::StatusOr<EnvConfig> EnvConfig::FromJson(const json& j) {
     Fields f(*s, top.Path("reset"));
     f.Num("pose_noise", &c.reset.pose_noise, 0, 1);
     f.Num("finger_noise_m", &c.reset.finger_noise_m, 0, 0.04);
+    f.Num("demo_start_share", &c.reset.demo_start_share, 0, 1);
+    f.Int("demo_tail_steps", &c.reset.demo_tail_steps, 0, 1000000);
     top.Merge(f.Finish());
   }
   if (const json* s = top.Section("contacts")) {
@@ -249,6 +251,9 @@ absl::StatusOr<EnvConfig> EnvConfig::FromJson(const json& j) {
     top.Merge(f.Finish());
   }
   if (absl::Status s = top.Finish(); !s.ok()) return s;
+  if (c.reset.demo_start_share > 0 && c.control.mode != ControlMode::kEndEffector)
+    return absl::InvalidArgumentError(
+        "env.reset.demo_start_share > 0 needs env.control.mode \"end_effector\" (the scripted demonstrations drive the hand)");
   return c;
 }
 
@@ -297,7 +302,8 @@ json EnvConfig::ToJson() const {
                   {"collision_source", p.collision_source}};
   j["placement"] = {{"reach_m", placement.reach_m}, {"handle_height_m", placement.handle_height_m}, {"offset_x_m", placement.offset_x_m},
                     {"offset_y_m", placement.offset_y_m}, {"offset_z_m", placement.offset_z_m}};
-  j["reset"] = {{"pose_noise", reset.pose_noise}, {"finger_noise_m", reset.finger_noise_m}};
+  j["reset"] = {{"pose_noise", reset.pose_noise}, {"finger_noise_m", reset.finger_noise_m},
+                {"demo_start_share", reset.demo_start_share}, {"demo_tail_steps", reset.demo_tail_steps}};
   j["contacts"] = {{"only_while_moving", contacts.only_while_moving},
                    {"moving_qdot_threshold", contacts.moving_qdot_threshold}};
   return j;

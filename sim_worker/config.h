@@ -117,6 +117,14 @@ struct PlacementConfig {
 struct ResetConfig {
   double pose_noise = 0.02;  // uniform ± on each of the 9 DOFs (rad or m), seeded
   double finger_noise_m = 0.0;
+  // Demonstration starts (beyond the method; 0 = the method's resets): the
+  // share of episodes that begin from a state of the scripted controller's
+  // successful episode on the same object (sim_worker/demo_starts.h), drawn
+  // uniformly over its steps up to demo_tail_steps past its first success,
+  // in the style of reference-state initialisation. Needs end-effector
+  // control (the scripts drive the hand).
+  double demo_start_share = 0.0;
+  int demo_tail_steps = 24;
 };
 
 struct ContactConfig {

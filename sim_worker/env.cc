@@ -257,6 +257,9 @@ struct Env::Impl {
   bool episode_success = false;
   bool done = false;
   double q_at_reset = 0.0;  // for StepResult::part_displacement
+  std::shared_ptr<const DemoStarts> demo;
+  bool from_demo = false;   // this episode began from demo->states[start_step]
+  int start_step = 0;
   std::optional<Vector3d> max_point_in_part;
   std::mt19937_64 rng;
   Observation obs;
@@ -284,6 +287,7 @@ struct Env::Impl {
                     const Contact& c, bool on_target, const Isometry3d& part_x,
                     SimTK::Vector_<SimTK::SpatialVec>& body_forces) const;
   void DoReset();
+  absl::Status RestoreFull(const std::vector<double>& v);
   void RefreshObservation();
   RewardInputs MakeRewardInputs() const;
   absl::Status Advance(StepResult* out);
@@ -816,9 +820,56 @@ void Env::Impl::DoReset() {
   step = 0;
   episode_success = false;
   done = false;
+  from_demo = false;
+  start_step = 0;
+  if (cfg.reset.demo_start_share > 0) {
+    const double pick = Uniform(rng), where = Uniform(rng);
+    if (demo && !demo->states.empty() && pick < cfg.reset.demo_start_share) {
+      const int n = std::min<int>(static_cast<int>(demo->states.size()),
+                                  demo->first_success_step + cfg.reset.demo_tail_steps + 1);
+      const int t = std::min(n - 1, static_cast<int>(where * n));
+      if (RestoreFull(demo->states[t]).ok()) {
+        from_demo = true;
+        start_step = step;
+        episode_success = false;
+        done = false;
+      }
+    }
+  }
   state.invalidateAllCacheAtOrAbove(SimTK::Stage::Position);
   RefreshObservation();
   q_at_reset = obs.q;
+}
+
+absl::Status Env::Impl::RestoreFull(const std::vector<double>& v) {
+  const int nq = state.getNQ(), nu = state.getNU();
+  const size_t want = static_cast<size_t>(nq + nu) + targets.size() + 2 + prev_actions.size() + 2 + 4;
+  if (v.size() != want)
+    return absl::InvalidArgumentError(absl::StrCat("RestoreFullState: ", v.size(), " values, this env has ", want));
+  for (double x : v) {
+    if (!std::isfinite(x)) return absl::InvalidArgumentError("RestoreFullState: a value is not finite");
+  }
+  const int last_step = static_cast<int>(v[want - 4]);
+  if (last_step < 0 || last_step >= cfg.task.episode_length)
+    return absl::InvalidArgumentError(absl::StrCat("RestoreFullState: step ", last_step, " outside [0, ",
+                                                   cfg.task.episode_length, ")"));
+  size_t k = 0;
+  SimTK::Vector& q = state.updQ();
+  for (int i = 0; i < nq; ++i) q[i] = v[k++];
+  SimTK::Vector& u = state.updU();
+  for (int i = 0; i < nu; ++i) u[i] = v[k++];
+  for (double& t : targets) t = v[k++];
+  finger_force[0] = v[k++];
+  finger_force[1] = v[k++];
+  for (double& a : prev_actions) a = v[k++];
+  finger_actions[0] = v[k++];
+  finger_actions[1] = v[k++];
+  step = static_cast<int>(v[k++]);
+  episode_success = v[k++] != 0;
+  done = v[k++] != 0;
+  state.setTime(v[k++]);
+  state.invalidateAllCacheAtOrAbove(SimTK::Stage::Position);
+  return absl::OkStatus();
 }
 
 RewardInputs Env::Impl::MakeRewardInputs() const {
@@ -937,6 +988,8 @@ absl::Status Env::Impl::Advance(StepResult* out) {
   // the moving part (contacts.only_while_moving), a held closed door is not.
   out->grasped = finger_actions[0] < 0 && finger_actions[1] < 0 && last[1].touched && last[2].touched;
   out->part_displacement = std::abs(obs.q - q_at_reset);
+  out->episode_from_demo = from_demo;
+  out->episode_start_step = start_step;
   episode_success = episode_success || out->success;
   out->episode_success = episode_success;
   done = step >= cfg.task.episode_length;
@@ -1076,6 +1129,17 @@ std::vector<double> Env::FullState() const {
   v.push_back(m.state.getTime());
   return v;
 }
+
+absl::Status Env::RestoreFullState(const std::vector<double>& full_state) {
+  Impl& m = *impl_;
+  if (auto st = m.RestoreFull(full_state); !st.ok()) return st;
+  m.RefreshObservation();
+  return absl::OkStatus();
+}
+
+void Env::SetDemoStarts(std::shared_ptr<const DemoStarts> demo) { impl_->demo = std::move(demo); }
+
+bool Env::episode_from_demo() const { return impl_->from_demo; }
 
 absl::Status Env::SetRobotPositions(const std::array<double, 11>& qv) {
   Impl& m = *impl_;

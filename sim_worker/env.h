@@ -87,12 +87,25 @@ struct StepResult {
   bool near_handle = false;
   bool grasped = false;
   double part_displacement = 0.0;
+  // The episode this step belongs to began from a demonstration state
+  // (ResetConfig::demo_start_share), at that episode step.
+  bool episode_from_demo = false;
+  int episode_start_step = 0;
   std::vector<ContactEvent> contacts;
   double max_penetration_m = 0.0;  // deepest robot–object overlap in this step
   int num_contacts = 0;            // contact pairs summed over the substeps
   // Set by Stepper with auto-reset when done: the first observation of the
   // next episode (the env has already been reset).
   std::optional<Observation> next_episode;
+};
+
+// States of one scripted episode on an env's object (Env::FullState() before
+// each step), the starts of ResetConfig::demo_start_share. Built by
+// RecordScriptedDemo (sim_worker/demo_starts.h); immutable, shared by the
+// replicas of an object.
+struct DemoStarts {
+  std::vector<std::vector<double>> states;  // states[t] = before step t + 1
+  int first_success_step = -1;              // -1: the script did not succeed (no states)
 };
 
 class Env {
@@ -126,6 +139,17 @@ class Env {
   // Every state variable (q, u, PD targets, finger efforts, previous actions,
   // step, episode flag) as one vector, for tests of Reset and determinism.
   std::vector<double> FullState() const;
+  // The inverse of FullState() on an env of the same object and config
+  // (InvalidArgument when the length or a value is not one it could hold).
+  absl::Status RestoreFullState(const std::vector<double>& full_state);
+  // With demo starts set and ResetConfig::demo_start_share > 0, each reset
+  // draws (from the env's seeded stream, always two numbers, so the stream
+  // does not depend on the demo) whether to begin from states[t], t uniform
+  // over [0, min(first success + demo_tail_steps + 1, states.size())); the
+  // episode then runs from step t to episode_length. Null or empty: every
+  // reset is the method's.
+  void SetDemoStarts(std::shared_ptr<const DemoStarts> demo);
+  bool episode_from_demo() const;
   // Test hooks: set the 11 robot positions (targets follow) or the target
   // joint; velocities are zeroed. Observation is refreshed.
   absl::Status SetRobotPositions(const std::array<double, 11>& q);

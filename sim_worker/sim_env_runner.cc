@@ -1,5 +1,7 @@
 #include "sim_worker/sim_env_runner.h"
 
+#include <iostream>
+
 #include <algorithm>
 #include <map>
 #include <memory>
@@ -113,6 +115,11 @@ class SimEnvRunner final : public EnvRunner {
       so.auto_reset = true;
       auto stepper = Stepper::Create(objects, configs->at(t), a.slots(members[g][0]).seed(), so);
       if (!stepper.ok()) return stepper.status();
+      if (configs->at(t).reset.demo_start_share > 0) {
+        std::cerr << "[worker] demo starts: " << (*stepper)->demo_envs() << " of " << (*stepper)->size()
+                  << " environments have a successful scripted demonstration (share "
+                  << configs->at(t).reset.demo_start_share << ")\n";
+      }
       groups[g] = std::move(*stepper);
       for (size_t k = 0; k < members[g].size(); ++k) {
         const v1::EnvironmentSlot& slot = a.slots(members[g][k]);
@@ -287,6 +294,7 @@ void FillStepDiagnostics(const StepResult& r, v1::EnvStep* e) {
   e->set_near_handle(r.near_handle);
   e->set_grasped(r.grasped);
   e->set_part_displacement(static_cast<float>(r.part_displacement));
+  e->set_episode_from_demo(r.episode_from_demo);
 }
 
 std::unique_ptr<EnvRunner> MakeSimEnvRunner(int threads) {

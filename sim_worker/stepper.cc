@@ -1,5 +1,9 @@
 #include "sim_worker/stepper.h"
 
+#include <map>
+
+#include "sim_worker/demo_starts.h"
+
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 
@@ -26,6 +30,24 @@ absl::StatusOr<std::unique_ptr<Stepper>> Stepper::Create(
       return absl::Status(env.status().code(), absl::StrCat("Stepper: env ", i, ": ", env.status().message()));
     }
     s->envs_.push_back(std::move(*env));
+  }
+  if (config.reset.demo_start_share > 0) {
+    // One scripted episode per distinct object, env seed 1 (as the scripts'
+    // measured success table), shared by its replicas.
+    std::map<const assets::TaskObject*, std::shared_ptr<const DemoStarts>> demos;
+    for (size_t i = 0; i < objects.size(); ++i) {
+      auto& demo = demos[objects[i].get()];
+      if (!demo) {
+        auto recorded = RecordScriptedDemo(objects[i], config, 1);
+        if (!recorded.ok()) {
+          return absl::Status(recorded.status().code(),
+                              absl::StrCat("Stepper: env ", i, ": demo starts: ", recorded.status().message()));
+        }
+        demo = *recorded;
+      }
+      s->envs_[i]->SetDemoStarts(demo);
+      if (!demo->states.empty()) ++s->demo_envs_;
+    }
   }
   s->statuses_.resize(objects.size());
   for (int t = 1; t < options.threads; ++t) s->threads_.emplace_back([p = s.get()] { p->Worker(); });

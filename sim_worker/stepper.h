@@ -3,7 +3,8 @@
 //
 // Contract:
 //  - Create() builds env i for objects[i] with seed SplitMix(base_seed + i);
-//    environments of the same object share the one immutable TaskObject.
+//    environments of the same object share the one immutable TaskObject (and,
+//    with ResetConfig::demo_start_share > 0, its one scripted demonstration).
 //  - Step(actions) takes E·action_dim doubles (row i = env i's action),
 //    advances every env one control step and writes E results, in env order.
 //    With auto_reset, an env that reports done is reset at once and its
@@ -52,6 +53,9 @@ class Stepper {
   absl::Status StepSome(const std::vector<int>& envs, const std::vector<double>& actions,
                         std::vector<StepResult>* results);
   void ResetAll();
+  // Envs whose object has a successful scripted demonstration (demo starts
+  // on; ResetConfig::demo_start_share), out of size().
+  int demo_envs() const { return demo_envs_; }
   Env& env(int i) { return *envs_[i]; }
   const Env& env(int i) const { return *envs_[i]; }
 
@@ -63,6 +67,7 @@ class Stepper {
                    std::vector<StepResult>* results);
 
   std::vector<std::unique_ptr<Env>> envs_;
+  int demo_envs_ = 0;
   StepperOptions options_;
   std::vector<std::thread> threads_;
   std::mutex mu_;

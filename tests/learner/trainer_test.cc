@@ -447,6 +447,29 @@ TEST_P(TrainerSchedules, SlotDroppedForGoodDoesNotBlockIterations) {
 INSTANTIATE_TEST_SUITE_P(Trainer, TrainerSchedules, ::testing::Values(false, true),
                          [](const ::testing::TestParamInfo<bool>& i) { return i.param ? "overlapped" : "sync"; });
 
+// An episode that began from a demonstration state does not move its
+// object's success rate; one that began from the method's reset does.
+TEST(Trainer, DemoStartEpisodesLeaveTheSuccessRateAlone) {
+  LearnerConfig c = testing::TinyConfig();
+  auto tr = MakeTrainer(c);
+  Driver d;
+  d.AddEnv(0, 0);
+  ASSERT_TRUE(d.Tick(*tr).ok());  // the slot's first report: no outcome
+  const std::vector<float> before = tr->ObjectSuccessRates();
+  EnvStep e = d.msg[0];
+  e.done = e.success = e.timeout = true;
+  e.has_terminal = true;
+  e.terminal = e.now;
+  e.from_demo = true;
+  StepBatch b;
+  b.envs.push_back(e);
+  ASSERT_TRUE(tr->Act(b).ok());
+  EXPECT_EQ(tr->ObjectSuccessRates(), before);
+  b.envs[0].from_demo = false;
+  ASSERT_TRUE(tr->Act(b).ok());
+  EXPECT_GT(tr->ObjectSuccessRates()[0], before[0]);
+}
+
 // A resumed server restarts its environments and may assign only some of the
 // checkpoint's slots: RestartAllSlots() must keep the success EMAs and must
 // not leave the next update waiting for slots that never report again.

@@ -173,6 +173,28 @@ TEST(EpisodeDiagnostics, SharesTermMeansAndBreakdowns) {
   EXPECT_FALSE(row4.contains("reward_terms_mean"));
 }
 
+// Episodes that began from a demonstration state are counted apart and
+// leave the method's episode shares alone.
+TEST(EpisodeDiagnostics, DemoStartEpisodesAreCountedApart) {
+  EpisodeDiagnostics d(std::vector<DiagnosticsObject>{{"door_a", "bar"}});
+  for (const auto& e : ScriptedEpisode(0, 4, -1, -1, -1, -1, false)) d.Add(0, 0, e);
+  for (auto e : ScriptedEpisode(1, 4, 1, 2, 2, 3, true)) {
+    e.set_episode_from_demo(true);
+    d.Add(1, 0, e);
+  }
+  nlohmann::json row;
+  d.WriteAndReset(&row);
+  EXPECT_DOUBLE_EQ(row["episode_grasp"].get<double>(), 0.0) << row.dump();
+  EXPECT_EQ(row["diagnostics_by_object"]["door_a"]["episodes"], 1) << row.dump();
+  EXPECT_EQ(row["demo_episodes"], 1) << row.dump();
+  EXPECT_DOUBLE_EQ(row["demo_episode_success_final"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(row["demo_episode_success_any"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(row["demo_episode_grasp"].get<double>(), 1.0);
+  nlohmann::json next;
+  d.WriteAndReset(&next);
+  EXPECT_FALSE(next.contains("demo_episodes"));
+}
+
 // A policy that records how often it was asked.
 class CountingPolicy final : public EvalPolicy {
  public:

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <set>
 
 #include <gtest/gtest.h>
 #include <urdf_parser/urdf_parser.h>
@@ -16,6 +17,7 @@
 #include "sim_worker/builtin_objects.h"
 #include "sim_worker/collision.h"
 #include "sim_worker/controllers.h"
+#include "sim_worker/demo_starts.h"
 #include "sim_worker/episode.h"
 #include "sim_worker/sim_env_runner.h"
 #include "sim_worker/stepper.h"
@@ -658,6 +660,93 @@ TEST(Env, RejectsBadInput) {
   EXPECT_TRUE(r.done);
   EXPECT_TRUE(r.timeout);
   EXPECT_FALSE(e2->Step(z, &r).ok());
+}
+
+// ---------------------------------------------------------------- demo starts
+
+TEST(DemoStarts, ScriptedDemoRestoresAndStartsEpisodesFromItsStates) {
+  auto obj = std::shared_ptr<const assets::TaskObject>(MakeBuiltinCabinet(Subcategory::kOneDoorLeft));
+  EnvConfig cfg = Cfg(Task::kOpenDoor);
+  auto demo = RecordScriptedDemo(obj, cfg, 1);
+  ASSERT_TRUE(demo.ok()) << demo.status();
+  ASSERT_GT((*demo)->first_success_step, 0);
+  ASSERT_EQ((*demo)->states.size(), static_cast<size_t>(cfg.task.episode_length));
+  // Deterministic.
+  auto again = RecordScriptedDemo(obj, cfg, 1);
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ((*again)->states, (*demo)->states);
+
+  // RestoreFullState is FullState's inverse, and rejects what it cannot hold.
+  auto env = std::move(*Env::Create(obj, cfg, 3));
+  const std::vector<double>& mid = (*demo)->states[(*demo)->first_success_step];
+  ASSERT_TRUE(env->RestoreFullState(mid).ok());
+  EXPECT_EQ(env->FullState(), mid);
+  EXPECT_EQ(env->step_count(), (*demo)->first_success_step);
+  EXPECT_GT(env->observation().q, cfg.task.success_threshold);  // the door is open there
+  EXPECT_FALSE(env->RestoreFullState(std::vector<double>(mid.begin(), mid.end() - 1)).ok());
+  std::vector<double> bad = mid;
+  bad[0] = std::nan("");
+  EXPECT_FALSE(env->RestoreFullState(bad).ok());
+
+  // share 1: every reset begins at a demo state within first success +
+  // demo_tail_steps, runs to episode_length, and says so in its results; the
+  // draws are seeded (two envs, one seed, the same starts).
+  cfg.reset.demo_start_share = 1.0;
+  cfg.reset.demo_tail_steps = 4;
+  auto a = std::move(*Env::Create(obj, cfg, 9));
+  auto b = std::move(*Env::Create(obj, cfg, 9));
+  a->SetDemoStarts(*demo);
+  b->SetDemoStarts(*demo);
+  std::set<int> starts;
+  for (int k = 0; k < 12; ++k) {
+    a->Reset();
+    b->Reset();
+    EXPECT_TRUE(a->episode_from_demo());
+    EXPECT_EQ(a->FullState(), b->FullState());
+    const int t = a->step_count();
+    ASSERT_LE(t, (*demo)->first_success_step + 4);
+    std::vector<double> want = (*demo)->states[t];
+    want[want.size() - 3] = 0;  // a new episode has not succeeded yet (FullState's episode flag)
+    EXPECT_EQ(a->FullState(), want);
+    starts.insert(t);
+    StepResult r;
+    ASSERT_TRUE(a->Step(std::vector<double>(a->action_dim(), 0.0), &r).ok());
+    EXPECT_TRUE(r.episode_from_demo);
+    EXPECT_EQ(r.episode_start_step, t);
+    EXPECT_EQ(r.step, t + 1);
+  }
+  EXPECT_GT(starts.size(), 3u);
+  // share 0, or no demonstration: the method's reset.
+  a->SetDemoStarts(nullptr);
+  a->Reset();
+  EXPECT_FALSE(a->episode_from_demo());
+  EXPECT_EQ(a->step_count(), 0);
+
+  // Joint control cannot drive the scripts.
+  nlohmann::json j = Cfg(Task::kOpenDoor, ControlMode::kJoint).ToJson();
+  j["reset"]["demo_start_share"] = 0.5;
+  auto parsed = EnvConfig::FromJson(j);
+  ASSERT_FALSE(parsed.ok());
+  EXPECT_NE(std::string(parsed.status().message()).find("demo_start_share"), std::string::npos);
+  EXPECT_FALSE(RecordScriptedDemo(obj, Cfg(Task::kOpenDoor, ControlMode::kJoint), 1).ok());
+}
+
+TEST(DemoStarts, StepperSharesOneDemoPerObjectAndSkipsObjectsTheScriptFails) {
+  auto door = std::shared_ptr<const assets::TaskObject>(MakeBuiltinCabinet(Subcategory::kOneDoorRight));
+  EnvConfig cfg = Cfg(Task::kOpenDoor);
+  cfg.reset.demo_start_share = 1.0;
+  cfg.task.success_threshold = 5.0;  // beyond any door's range: the script never succeeds
+  auto never = Stepper::Create({door, door}, cfg, 1);
+  ASSERT_TRUE(never.ok()) << never.status();
+  EXPECT_EQ((*never)->demo_envs(), 0);
+  (*never)->ResetAll();
+  EXPECT_FALSE((*never)->env(0).episode_from_demo());
+  cfg.task.success_threshold = EnvConfig::Defaults(Task::kOpenDoor).task.success_threshold;
+  auto some = Stepper::Create({door, door, door}, cfg, 1);
+  ASSERT_TRUE(some.ok()) << some.status();
+  EXPECT_EQ((*some)->demo_envs(), 3);
+  (*some)->ResetAll();
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE((*some)->env(i).episode_from_demo());
 }
 
 // ---------------------------------------------------------------- stepper
