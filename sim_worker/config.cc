@@ -160,6 +160,8 @@ absl::StatusOr<TaskConfig> TaskConfig::FromJson(const json& j, const std::string
   f.Num("mpr_weight", &c.mpr_weight, -kBig, kBig);
   f.Num("mpr_threshold", &c.mpr_threshold, 0, 10);
   f.Bool("stage_flag", &c.stage_flag);
+  f.Str("shaping", &c.shaping, {"paper", "grasp_gated"});
+  f.Num("grasp_bonus", &c.grasp_bonus, -kBig, kBig);
   if (absl::Status s = f.Finish(); !s.ok()) return s;
   return c;
 }
@@ -195,6 +197,7 @@ absl::StatusOr<EnvConfig> EnvConfig::FromJson(const json& j) {
     f.Num("ee_max_angular_rps", &c.control.ee_max_angular_rps, 0, 100);
     f.Num("ik_damping", &c.control.ik_damping, 1e-6, 10);
     f.Num("ee_max_target_lead", &c.control.ee_max_target_lead, 1e-4, 10);
+    f.Bool("binary_gripper", &c.control.binary_gripper);
     f.Num("velocity_obs_scale", &c.control.velocity_obs_scale, 0, 1e3);
     f.Num("obs_clip", &c.control.obs_clip, 0, 1e9);
     top.Merge(f.Finish());
@@ -269,7 +272,8 @@ json EnvConfig::ToJson() const {
                {"dist_threshold", t.dist_threshold}, {"rot_weight", t.rot_weight},
                {"q_weight", t.q_weight}, {"reward_offset", t.reward_offset},
                {"grip_weight", t.grip_weight}, {"mpr_weight", t.mpr_weight},
-               {"mpr_threshold", t.mpr_threshold}, {"stage_flag", t.stage_flag}};
+               {"mpr_threshold", t.mpr_threshold}, {"stage_flag", t.stage_flag},
+               {"shaping", t.shaping}, {"grasp_bonus", t.grasp_bonus}};
   const ControlConfig& c = control;
   j["control"] = {{"mode", c.mode == ControlMode::kJoint ? "joint" : "end_effector"},
                   {"control_dt_s", c.control_dt_s}, {"action_scale", c.action_scale},
@@ -278,6 +282,7 @@ json EnvConfig::ToJson() const {
                   {"finger_effort_n", c.finger_effort_n},
                   {"ee_max_linear_mps", c.ee_max_linear_mps},
                   {"ee_max_angular_rps", c.ee_max_angular_rps}, {"ik_damping", c.ik_damping}, {"ee_max_target_lead", c.ee_max_target_lead},
+                  {"binary_gripper", c.binary_gripper},
                   {"velocity_obs_scale", c.velocity_obs_scale}, {"obs_clip", c.obs_clip}};
   const PhysicsConfig& p = physics;
   j["physics"] = {{"substeps", p.substeps}, {"contact_stiffness", p.contact_stiffness},

@@ -45,6 +45,13 @@ struct TaskConfig {
   double mpr_weight = 0.1;            // 0.1 close door, 0.01 others
   double mpr_threshold = 0.1;
   bool stage_flag = false;            // state dim 42 (off: quirk §12)
+  // Reward shaping beyond the method (docs/TRAINING.md "Opening tasks"):
+  // "paper" = method.md §5 as is; "grasp_gated" (open tasks) = the peers'
+  // grasp-gated opening reward: q_term × (1 + grasped), + grasp_bonus while
+  // grasped, and the grip term paid for open fingers while the hand tip is
+  // farther than dist_threshold from the handle (closed ones within it).
+  std::string shaping = "paper";
+  double grasp_bonus = 0.5;
 
   static TaskConfig Defaults(Task task);
   // `j` must hold "task" (a name); other keys override that task's defaults.
@@ -66,6 +73,10 @@ struct ControlConfig {
   double ee_max_angular_rps = 2.0;
   double ik_damping = 0.05;          // damped least squares λ
   double ee_max_target_lead = 0.3;   // |PD target − q| ≤ this per arm joint (anti-windup), rad
+  // End-effector mode, beyond the method: the gripper value's sign alone
+  // commands the fingers (< 0 closes with finger_effort_n, ≥ 0 opens), as
+  // the peers' binary grippers; false = force proportional to the value.
+  bool binary_gripper = false;
   double velocity_obs_scale = 1.0;   // state dims 9–17 multiply velocities by this
   double obs_clip = 5.0;
 };

@@ -980,13 +980,15 @@ absl::Status Env::Impl::Advance(StepResult* out) {
   }
   out->step = step;
   out->obs = obs;
-  out->terms = ComputeReward(cfg.task, MakeRewardInputs());
-  out->reward = out->terms.total;
-  out->success = SuccessAt(cfg.task, obs.q);
-  out->near_handle = out->terms.d <= cfg.task.dist_threshold;
   // From the substeps' touches, not out->contacts: those may be filtered to
   // the moving part (contacts.only_while_moving), a held closed door is not.
   out->grasped = finger_actions[0] < 0 && finger_actions[1] < 0 && last[1].touched && last[2].touched;
+  RewardInputs reward_in = MakeRewardInputs();
+  reward_in.grasped = out->grasped;
+  out->terms = ComputeReward(cfg.task, reward_in);
+  out->reward = out->terms.total;
+  out->success = SuccessAt(cfg.task, obs.q);
+  out->near_handle = out->terms.d <= cfg.task.dist_threshold;
   out->part_displacement = std::abs(obs.q - q_at_reset);
   out->episode_from_demo = from_demo;
   out->episode_start_step = start_step;
@@ -1085,7 +1087,7 @@ absl::Status Env::Step(const double* action, int size, StepResult* out) {
         m.targets[2 + k] = std::clamp(t, d.lo, d.hi);
       }
       for (int i = 0; i < 9; ++i) m.prev_actions[i] = a[i];
-      m.finger_actions[0] = m.finger_actions[1] = a[8];
+      m.finger_actions[0] = m.finger_actions[1] = c.binary_gripper ? (a[8] < 0 ? -1.0 : 1.0) : a[8];
     }
     m.finger_force[0] = m.finger_actions[0] * c.finger_effort_n;
     m.finger_force[1] = m.finger_actions[1] * c.finger_effort_n;

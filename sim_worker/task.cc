@@ -43,6 +43,13 @@ RewardTerms ComputeReward(const TaskConfig& c, const RewardInputs& in) {
   t.grip = -(in.finger_action[0] + in.finger_action[1]);
   t.grip_term = c.grip_weight * t.grip;
   t.offset = c.reward_offset;
+  if (c.shaping == "grasp_gated" && !IsCloseTask(c.task)) {
+    // Opening pays double while held; the fingers are paid to stay open on
+    // the way and to close at the handle; holding earns a bonus.
+    if (in.grasped) t.q_term *= 2.0;
+    if (t.d > c.dist_threshold) t.grip_term = -t.grip_term;
+    if (in.grasped) t.offset += c.grasp_bonus;
+  }
   if (in.max_point.has_value()) {
     t.d_mp = (in.hand_tip - *in.max_point).norm();
     t.mpr_term = c.mpr_weight * DistReward(t.d_mp, c.mpr_threshold);

@@ -242,6 +242,28 @@ TEST(Reward, HandComputedTerms) {
   EXPECT_NEAR(t.grip_term, 0.0, 1e-12);
   EXPECT_NEAR(t.mpr_term, 0.0, 1e-12);
 
+  // shaping "grasp_gated": opening pays double while grasped, plus the bonus;
+  // the grip term flips sign while the tip is beyond the threshold (d = 0.2).
+  TaskConfig gg = od;
+  gg.shaping = "grasp_gated";
+  in.max_point.reset();
+  const RewardTerms paper = ComputeReward(od, in);
+  RewardTerms far = ComputeReward(gg, in);
+  EXPECT_NEAR(far.q_term, paper.q_term, 1e-12);
+  EXPECT_NEAR(far.grip_term, -paper.grip_term, 1e-12);
+  EXPECT_NEAR(far.offset, paper.offset, 1e-12);
+  in.grasped = true;
+  in.hand_tip = Vector3d(0.05, 0, 0);
+  const RewardTerms held = ComputeReward(gg, in);
+  EXPECT_NEAR(held.q_term, 2 * 2.0, 1e-12);
+  EXPECT_NEAR(held.grip_term, 0.1 * 1.5, 1e-12);
+  EXPECT_NEAR(held.offset, -0.75 + gg.grasp_bonus, 1e-12);
+  EXPECT_NEAR(held.total, held.dist_term + held.rot_term + held.q_term + held.grip_term + held.offset, 1e-12);
+  TaskConfig cg = cd;
+  cg.shaping = "grasp_gated";  // the close tasks keep the method's terms
+  EXPECT_NEAR(ComputeReward(cg, in).total, ComputeReward(cd, in).total, 1e-12);
+  in.grasped = false;
+
   EXPECT_TRUE(SuccessAt(cd, 0.009));
   EXPECT_FALSE(SuccessAt(cd, 0.011));
   EXPECT_TRUE(SuccessAt(pd, 0.091));
@@ -660,6 +682,22 @@ TEST(Env, RejectsBadInput) {
   EXPECT_TRUE(r.done);
   EXPECT_TRUE(r.timeout);
   EXPECT_FALSE(e2->Step(z, &r).ok());
+}
+
+TEST(Env, BinaryGripperCommandsFullForceBySign) {
+  auto obj = MakeBuiltinCabinet(Subcategory::kOneDoorLeft);
+  for (bool binary : {false, true}) {
+    EnvConfig cfg = Cfg(Task::kOpenDoor);
+    cfg.control.binary_gripper = binary;
+    auto env = std::move(*Env::Create(obj, cfg, 1));
+    std::vector<double> a(kEeActionDim, 0.0);
+    a[8] = -0.1;
+    StepResult r;
+    ASSERT_TRUE(env->Step(a, &r).ok());
+    const std::vector<double> f = env->FullState();  // ..., finger actions (2), step, flags (2), time
+    EXPECT_DOUBLE_EQ(f[f.size() - 6], binary ? -1.0 : -0.1);
+    EXPECT_NEAR(r.terms.grip, binary ? 2.0 : 0.2, 1e-12);
+  }
 }
 
 // ---------------------------------------------------------------- demo starts
