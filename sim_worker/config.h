@@ -132,7 +132,8 @@ struct ResetConfig {
   // share of episodes that begin from a state of the scripted controller's
   // successful episode on the same object (sim_worker/demo_starts.h), drawn
   // uniformly over its steps up to demo_tail_steps past its first success,
-  // in the style of reference-state initialisation. Needs end-effector
+  // in the style of reference-state initialisation; such an episode lasts
+  // episode_length steps from that state. Needs end-effector
   // control (the scripts drive the hand).
   double demo_start_share = 0.0;
   int demo_tail_steps = 24;

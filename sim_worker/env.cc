@@ -829,8 +829,11 @@ void Env::Impl::DoReset() {
                                   demo->first_success_step + cfg.reset.demo_tail_steps + 1);
       const int t = std::min(n - 1, static_cast<int>(where * n));
       if (RestoreFull(demo->states[t]).ok()) {
+        // The episode gets its whole length from there: a start near the
+        // demonstration's success is as long an episode as any other.
         from_demo = true;
-        start_step = step;
+        start_step = t;
+        step = 0;
         episode_success = false;
         done = false;
       }

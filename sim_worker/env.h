@@ -146,8 +146,9 @@ class Env {
   // draws (from the env's seeded stream, always two numbers, so the stream
   // does not depend on the demo) whether to begin from states[t], t uniform
   // over [0, min(first success + demo_tail_steps + 1, states.size())); the
-  // episode then runs from step t to episode_length. Null or empty: every
-  // reset is the method's.
+  // episode then runs episode_length steps from there (the step counter
+  // starts at 0; StepResult::episode_start_step says t). Null or empty:
+  // every reset is the method's.
   void SetDemoStarts(std::shared_ptr<const DemoStarts> demo);
   bool episode_from_demo() const;
   // Test hooks: set the 11 robot positions (targets follow) or the target

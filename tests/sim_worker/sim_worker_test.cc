@@ -727,8 +727,8 @@ TEST(DemoStarts, ScriptedDemoRestoresAndStartsEpisodesFromItsStates) {
   EXPECT_FALSE(env->RestoreFullState(bad).ok());
 
   // share 1: every reset begins at a demo state within first success +
-  // demo_tail_steps, runs to episode_length, and says so in its results; the
-  // draws are seeded (two envs, one seed, the same starts).
+  // demo_tail_steps, runs episode_length steps from there, and says so in its
+  // results; the draws are seeded (two envs, one seed, the same starts).
   cfg.reset.demo_start_share = 1.0;
   cfg.reset.demo_tail_steps = 4;
   auto a = std::move(*Env::Create(obj, cfg, 9));
@@ -741,17 +741,22 @@ TEST(DemoStarts, ScriptedDemoRestoresAndStartsEpisodesFromItsStates) {
     b->Reset();
     EXPECT_TRUE(a->episode_from_demo());
     EXPECT_EQ(a->FullState(), b->FullState());
-    const int t = a->step_count();
-    ASSERT_LE(t, (*demo)->first_success_step + 4);
-    std::vector<double> want = (*demo)->states[t];
-    want[want.size() - 3] = 0;  // a new episode has not succeeded yet (FullState's episode flag)
-    EXPECT_EQ(a->FullState(), want);
-    starts.insert(t);
+    EXPECT_EQ(a->step_count(), 0);
+    const std::vector<double> start = a->FullState();
     StepResult r;
     ASSERT_TRUE(a->Step(std::vector<double>(a->action_dim(), 0.0), &r).ok());
     EXPECT_TRUE(r.episode_from_demo);
-    EXPECT_EQ(r.episode_start_step, t);
-    EXPECT_EQ(r.step, t + 1);
+    EXPECT_EQ(r.step, 1);
+    const int t = r.episode_start_step;
+    ASSERT_GE(t, 0);
+    ASSERT_LE(t, (*demo)->first_success_step + 4);
+    // The demo's state but for the step counter and the episode flag
+    // (FullState's 4th- and 3rd-last entries).
+    std::vector<double> want = (*demo)->states[t];
+    want[want.size() - 4] = 0;
+    want[want.size() - 3] = 0;
+    EXPECT_EQ(start, want);
+    starts.insert(t);
   }
   EXPECT_GT(starts.size(), 3u);
   // share 0, or no demonstration: the method's reset.
