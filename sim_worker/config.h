@@ -137,6 +137,9 @@ struct ResetConfig {
   // control (the scripts drive the hand).
   double demo_start_share = 0.0;
   int demo_tail_steps = 24;
+  // > 0: draw only from the last demo_window_steps of that range (the
+  // grasp-and-pull end of the demonstration); 0 = the whole range.
+  int demo_window_steps = 0;
 };
 
 struct ContactConfig {

@@ -827,7 +827,8 @@ void Env::Impl::DoReset() {
     if (demo && !demo->states.empty() && pick < cfg.reset.demo_start_share) {
       const int n = std::min<int>(static_cast<int>(demo->states.size()),
                                   demo->first_success_step + cfg.reset.demo_tail_steps + 1);
-      const int t = std::min(n - 1, static_cast<int>(where * n));
+      const int lo = cfg.reset.demo_window_steps > 0 ? std::max(0, n - cfg.reset.demo_window_steps) : 0;
+      const int t = std::min(n - 1, lo + static_cast<int>(where * (n - lo)));
       if (RestoreFull(demo->states[t]).ok()) {
         // The episode gets its whole length from there: a start near the
         // demonstration's success is as long an episode as any other.

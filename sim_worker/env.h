@@ -145,7 +145,8 @@ class Env {
   // With demo starts set and ResetConfig::demo_start_share > 0, each reset
   // draws (from the env's seeded stream, always two numbers, so the stream
   // does not depend on the demo) whether to begin from states[t], t uniform
-  // over [0, min(first success + demo_tail_steps + 1, states.size())); the
+  // over [0, min(first success + demo_tail_steps + 1, states.size())) (its
+  // last demo_window_steps when that is > 0); the
   // episode then runs episode_length steps from there (the step counter
   // starts at 0; StepResult::episode_start_step says t). Null or empty:
   // every reset is the method's.

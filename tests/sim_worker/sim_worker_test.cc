@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <random>
 #include <set>
 
 #include <gtest/gtest.h>
@@ -759,6 +760,17 @@ TEST(DemoStarts, ScriptedDemoRestoresAndStartsEpisodesFromItsStates) {
     starts.insert(t);
   }
   EXPECT_GT(starts.size(), 3u);
+  // A window keeps the starts within its last steps.
+  cfg.reset.demo_window_steps = 6;
+  auto w = std::move(*Env::Create(obj, cfg, 9));
+  w->SetDemoStarts(*demo);
+  for (int k = 0; k < 8; ++k) {
+    w->Reset();
+    StepResult r;
+    ASSERT_TRUE(w->Step(std::vector<double>(w->action_dim(), 0.0), &r).ok());
+    EXPECT_GE(r.episode_start_step, (*demo)->first_success_step + 4 - 5);
+    EXPECT_LE(r.episode_start_step, (*demo)->first_success_step + 4);
+  }
   // share 0, or no demonstration: the method's reset.
   a->SetDemoStarts(nullptr);
   a->Reset();
