@@ -22,7 +22,8 @@ namespace {
 
 struct EvalFlags {
   std::string checkpoint, policy, task, split = "test", config, run_dir, out, server, token_file, tls_ca;
-  int rounds = 16, replicas = 8, workers = 2;
+  std::string record_episodes;
+  int rounds = 16, replicas = 8, workers = 2, record_limit = 16;
   uint64_t seed = 0;
   bool json = false;
   double timeout_s = 3600;
@@ -32,6 +33,10 @@ struct EvalFlags {
 int RunEval(const EvalFlags& f) {
   if (f.checkpoint.empty() == f.policy.empty()) {
     std::cerr << "e2eaffctl eval: give --checkpoint C (or, for tests, --policy zero)\n";
+    return kExitUsage;
+  }
+  if (!f.server.empty() && !f.record_episodes.empty()) {
+    std::cerr << "e2eaffctl eval: --record-episodes records on the local workers; it does not apply with --server\n";
     return kExitUsage;
   }
   absl::StatusOr<server::EvalResult> result;
@@ -78,6 +83,8 @@ int RunEval(const EvalFlags& f) {
     o.replicas = f.replicas;
     o.workers = f.workers;
     o.seed = f.seed;
+    o.record_episodes = f.record_episodes;
+    o.record_limit = f.record_limit;
     auto recorded = RecordedSimOverride(o.config, eval_task, cfg_task);
     if (!recorded.ok()) {
       std::cerr << "e2eaffctl eval: " << recorded.status().message() << "\n";
@@ -137,6 +144,11 @@ void RegisterEvalCommand(CLI::App& app, Action* action) {
   cmd->add_option("--seed", f.seed, "evaluation seed (0: from the configuration)");
   cmd->add_option("--set", f.overrides, "override a config value of the evaluation server: path=value");
   cmd->add_option("--out", f.out, "write the result as JSON to this file");
+  cmd->add_option("--record-episodes", f.record_episodes,
+                  "the local workers write their finished episodes as episode JSON into DIR/local-<i> "
+                  "(PNG frames: e2eaff-sim render FILE --out DIR)");
+  cmd->add_option("--record-limit", f.record_limit, "most episodes each local worker records")
+      ->check(CLI::Range(1, 100000))->capture_default_str();
   cmd->add_flag("--json", f.json, "print JSON instead of the table");
   cmd->add_option("--server", f.server, "ask a running server (HOST:PORT) instead of starting one");
   cmd->add_option("--token-file", f.token_file, "bearer token for --server");

@@ -239,6 +239,9 @@ absl::StatusOr<server::EvalResult> RunLocalEvaluation(const LocalEvalOptions& o)
     argv.insert(argv.end(), {"--evaluate-policy", o.policy});
   }
   if (o.seed != 0) argv.insert(argv.end(), {"--eval-seed", std::to_string(o.seed)});
+  if (!o.record_episodes.empty()) {
+    argv.insert(argv.end(), {"--record-episodes", o.record_episodes, "--record-limit", std::to_string(o.record_limit)});
+  }
   for (const auto& s : o.overrides) argv.insert(argv.end(), {"--set", s});
   const std::string log = (fs::path(o.run_dir) / "server.log").string();
   Child child;

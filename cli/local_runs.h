@@ -43,6 +43,8 @@ struct LocalEvalOptions {
   std::vector<std::string> overrides;  // --set path=value for the server
   std::string run_dir;           // server run dir (logs, eval_<split>.json, maps_<split>.json)
   double timeout_s = 3600;
+  std::string record_episodes;   // the workers' episode JSON (server --record-episodes)
+  int record_limit = 16;
 };
 
 // Starts `e2eaff-server --evaluate ... --spawn-workers N`, calls Admin.Evaluate

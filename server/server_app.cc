@@ -788,6 +788,13 @@ int RunServer(const ServerFlags& flags) {
           argv.push_back("--token-file");
           argv.push_back(flags.token_file);
         }
+        if (!flags.record_episodes.empty()) {
+          for (const std::string& a : {std::string("--record-episodes"),
+                                       (fs::path(flags.record_episodes) / absl::StrCat("local-", i)).string(),
+                                       std::string("--record-limit"), std::to_string(flags.record_limit)}) {
+            argv.push_back(a);
+          }
+        }
         if (!flags.tls_cert.empty()) {
           argv.push_back("--tls-ca");
           argv.push_back(flags.tls_cert);

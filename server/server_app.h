@@ -25,6 +25,10 @@ struct ServerFlags {
   std::string token_file;
   std::string tls_cert, tls_key;
   int spawn_workers = 0;
+  // Spawned workers record their finished episodes (sim_worker
+  // --record-episodes) into <dir>/local-<i>, at most record_limit each.
+  std::string record_episodes;
+  int record_limit = 16;
   std::string serve_checkpoint;  // serve-only mode
   // Evaluation mode (docs/EVALUATION.md): evaluate a checkpoint's
   // deterministic policy (or a scripted one: "zero") on a split with the

@@ -23,6 +23,11 @@ int main(int argc, char** argv) {
   app.add_option("--spawn-workers", f.spawn_workers, "launch and supervise N local sim_worker processes")
       ->check(CLI::Range(0, 64));
   app.add_option("--worker-binary", f.worker_binary, "sim_worker executable for --spawn-workers");
+  app.add_option("--record-episodes", f.record_episodes,
+                 "spawned workers write their finished episodes as episode JSON into DIR/local-<i> "
+                 "(render: e2eaff-sim render)");
+  app.add_option("--record-limit", f.record_limit, "most episodes each spawned worker records")
+      ->check(CLI::Range(1, 100000))->capture_default_str();
   app.add_option("--serve", f.serve_checkpoint, "serve affordance queries from CHECKPOINT, no training");
   app.add_option("--evaluate", f.evaluate_checkpoint,
                  "evaluation mode: evaluate CHECKPOINT's deterministic policy on the workers (docs/EVALUATION.md)");

@@ -17,7 +17,7 @@ e2eaff_library(e2eaff_sim
 # e2eaff-sim: episodes and rendering from the command line.
 e2eaff_executable(e2eaff-sim
   SOURCES sim_tool.cc render.cc
-  DEPS e2eaff_sim e2eaff_viz CLI11::CLI11)
+  DEPS e2eaff_sim e2eaff_viz CLI11::CLI11 absl::str_format)
 
 # Debian's Simbody 3.7 is built without NDEBUG, and NDEBUG changes the layout
 # of SimTK::CacheEntryInfo (SimTKcommon/internal/StateImpl.h): a file that

@@ -97,6 +97,9 @@ struct StepResult {
   // Set by Stepper with auto-reset when done: the first observation of the
   // next episode (the env has already been reset).
   std::optional<Observation> next_episode;
+  // Set by Stepper with StepperOptions::record_link_poses: Env::LinkPoses()
+  // after this step (before an auto-reset), for recording episodes.
+  std::vector<Pose> link_poses;
 };
 
 // States of one scripted episode on an env's object (Env::FullState() before

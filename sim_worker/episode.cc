@@ -70,6 +70,35 @@ absl::StatusOr<EpisodeRecord> RunEpisode(Env& env, Controller& controller, uint6
   return rec;
 }
 
+void EpisodeRecorder::Begin(const Env& env, uint64_t seed) {
+  rec_ = EpisodeRecord{};
+  rec_.task = TaskName(env.config().task.task);
+  rec_.object_id = env.object().id;
+  rec_.seed = seed;
+  rec_.geometry = Geometry(env);
+  EpisodeStep first;
+  first.result.obs = env.observation();
+  first.link_poses = env.LinkPoses();
+  rec_.steps.push_back(std::move(first));
+  active_ = true;
+}
+
+void EpisodeRecorder::Add(StepResult result) {
+  if (!active_) return;
+  EpisodeStep s;
+  s.link_poses = std::move(result.link_poses);
+  result.next_episode.reset();
+  s.result = std::move(result);
+  rec_.success_any = rec_.success_any || s.result.success;
+  rec_.max_penetration_m = std::max(rec_.max_penetration_m, s.result.max_penetration_m);
+  rec_.steps.push_back(std::move(s));
+}
+
+EpisodeRecord EpisodeRecorder::Finish() {
+  active_ = false;
+  return std::move(rec_);
+}
+
 json EpisodeToJson(const EpisodeRecord& rec) {
   json j;
   j["task"] = rec.task;
@@ -95,6 +124,8 @@ json EpisodeToJson(const EpisodeRecord& rec) {
                                      {"q", t.q_term}, {"grip", t.grip_term}, {"offset", t.offset},
                                      {"mpr", t.mpr_term}}},
                           {"success", r.success}, {"done", r.done},
+                          {"near_handle", r.near_handle}, {"grasped", r.grasped},
+                          {"from_demo", r.episode_from_demo},
                           {"object", PoseJson(o.object)}, {"part", PoseJson(o.part)},
                           {"hand", PoseJson(o.hand)}, {"hand_tip", PoseJson(o.hand_tip)},
                           {"finger1", PoseJson(o.finger1)}, {"finger2", PoseJson(o.finger2)},

@@ -36,6 +36,20 @@ struct EpisodeRecord {
 };
 
 absl::StatusOr<EpisodeRecord> RunEpisode(Env& env, Controller& controller, uint64_t seed);
+// The record of an episode driven from outside (the worker's recording of
+// server-driven episodes): Begin at a reset, Add each step's result (with
+// its link_poses), Finish when done.
+class EpisodeRecorder {
+ public:
+  void Begin(const Env& env, uint64_t seed);
+  void Add(StepResult result);
+  bool active() const { return active_; }
+  EpisodeRecord Finish();
+
+ private:
+  EpisodeRecord rec_;
+  bool active_ = false;
+};
 nlohmann::json EpisodeToJson(const EpisodeRecord& record);
 absl::Status WriteEpisode(const EpisodeRecord& record, const std::string& path);
 absl::StatusOr<nlohmann::json> ReadEpisodeJson(const std::string& path);

@@ -8,6 +8,8 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "viz/draw.h"
 #include "sim_worker/episode.h"
 #include "viz/camera.h"
 #include "viz/png.h"
@@ -76,6 +78,29 @@ void DrawCapsule(viz::Renderer& r, const Vector3d& a0, const Vector3d& b0, doubl
   }
 }
 
+// The step's numbers in the top-left corner: what the reward paid for and
+// whether the hand was near, grasping, the task met. Fields absent from
+// older episode files are left out.
+void DrawStepText(const json& st, const std::string& task, const std::string& object, viz::Image* image) {
+  auto num = [&](const json& j, const char* k) { return j.contains(k) && j[k].is_number() ? j[k].get<double>() : 0.0; };
+  auto flag = [&](const char* k) { return st.contains(k) && st[k].is_boolean() && st[k].get<bool>(); };
+  std::string text = absl::StrFormat("%s %s\nstep %d  q %.3f  reward %.2f", task, object.substr(0, 28),
+                                     static_cast<int>(num(st, "step")), num(st, "q"), num(st, "reward"));
+  if (st.contains("terms") && st["terms"].is_object()) {
+    const json& t = st["terms"];
+    absl::StrAppendFormat(&text, "\nd %.3f m  dist %.2f  rot %.2f  q %.2f\ngrip %.2f  offset %.2f  mpr %.3f",
+                          num(t, "d"), num(t, "dist"), num(t, "rot"), num(t, "q"), num(t, "grip"), num(t, "offset"),
+                          num(t, "mpr"));
+  }
+  std::string flags;
+  if (flag("near_handle")) flags += "near ";
+  if (flag("grasped")) flags += "GRASP ";
+  if (flag("success")) flags += "SUCCESS ";
+  if (flag("from_demo")) flags += "(demo start)";
+  if (!flags.empty()) text += "\n" + flags;
+  viz::DrawText(image, 6, 6, text, viz::Rgb{20, 20, 20}, 1);
+}
+
 }  // namespace
 
 absl::StatusOr<int> RenderEpisodeFile(const std::string& path, const std::string& out_dir,
@@ -134,6 +159,7 @@ absl::StatusOr<int> RenderEpisodeFile(const std::string& path, const std::string
       for (const auto& c : st["contacts"])
         pts.push_back((part * Vector3d(c[0].get<double>(), c[1].get<double>(), c[2].get<double>())).cast<float>());
       if (!pts.empty()) r.DrawPoints(pts, {}, 3, viz::Rgb{220, 30, 30});
+      DrawStepText(st, j.value("task", std::string()), j.value("object", std::string()), &r.mutable_image());
       char name[64];
       std::snprintf(name, sizeof(name), "frame_%05d.png", s);
       if (absl::Status w = viz::WritePng((std::filesystem::path(out_dir) / name).string(), r.image()); !w.ok()) return w;

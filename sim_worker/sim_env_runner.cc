@@ -3,6 +3,7 @@
 #include <iostream>
 
 #include <algorithm>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <utility>
@@ -12,6 +13,7 @@
 #include "absl/strings/str_cat.h"
 #include "assets/partnet_loader.h"
 #include "sim_worker/config.h"
+#include "sim_worker/episode.h"
 #include "sim_worker/stepper.h"
 
 namespace e2eaff::sim {
@@ -75,7 +77,7 @@ absl::StatusOr<EnvConfig> EnvConfigOf(Task task, const std::string& json, const 
 // Stepper runs one EnvConfig), slots mapped to (group, index in group).
 class SimEnvRunner final : public EnvRunner {
  public:
-  explicit SimEnvRunner(int threads) : threads_(threads) {}
+  SimEnvRunner(int threads, EpisodeRecording recording) : threads_(threads), recording_(std::move(recording)) {}
 
   int action_dim() const override { return kJointActionDim; }
 
@@ -84,6 +86,7 @@ class SimEnvRunner final : public EnvRunner {
     groups_.clear();
     slot_to_env_.clear();
     slot_order_.clear();
+    recorders_.clear();
     if (a.slots_size() == 0) return absl::OkStatus();
     auto configs = TaskConfigs(a);
     if (!configs.ok()) return configs.status();
@@ -113,6 +116,7 @@ class SimEnvRunner final : public EnvRunner {
       StepperOptions so;
       so.threads = threads_;
       so.auto_reset = true;
+      so.record_link_poses = Recording();
       auto stepper = Stepper::Create(objects, configs->at(t), a.slots(members[g][0]).seed(), so);
       if (!stepper.ok()) return stepper.status();
       if (configs->at(t).reset.demo_start_share > 0) {
@@ -125,6 +129,7 @@ class SimEnvRunner final : public EnvRunner {
         const v1::EnvironmentSlot& slot = a.slots(members[g][k]);
         slot_to_env[slot.slot_id()] = {g, static_cast<int>(k)};
         groups[g]->env(static_cast<int>(k)).Reset(slot.seed());
+        if (Recording()) recorders_[slot.slot_id()].Begin(groups[g]->env(static_cast<int>(k)), slot.seed());
       }
     }
     groups_ = std::move(groups);
@@ -172,6 +177,7 @@ class SimEnvRunner final : public EnvRunner {
       if (auto st = groups_[g]->StepSome(envs[g], act[g], &results); !st.ok()) return st;
       for (size_t j = 0; j < envs[g].size(); ++j) {
         stepped[order[g][j]] = ToReport(slot_ids[order[g][j]], results[j], groups_[g]->env(envs[g][j]));
+        if (Recording()) Record(slot_ids[order[g][j]], std::move(results[j]), groups_[g]->env(envs[g][j]));
       }
     }
     for (auto& e : stepped) reports->push_back(std::move(e));
@@ -182,7 +188,9 @@ class SimEnvRunner final : public EnvRunner {
       }
       v1::EnvStep e;
       e.set_slot_id(sid);
-      ToWire(groups_[it->second.first]->env(it->second.second).Reset(), e.mutable_obs());
+      Env& env = groups_[it->second.first]->env(it->second.second);
+      ToWire(env.Reset(), e.mutable_obs());
+      if (Recording()) recorders_[sid].Begin(env, 0);
       reports->push_back(std::move(e));
     }
     return absl::OkStatus();
@@ -265,7 +273,35 @@ class SimEnvRunner final : public EnvRunner {
     return e;
   }
 
+  bool Recording() const { return !recording_.dir.empty() && written_ < recording_.limit; }
+
+  // One step of a recorded slot; a finished episode is written and the
+  // slot's next one (the env was reset already) begins.
+  void Record(int slot_id, StepResult result, const Env& env) {
+    EpisodeRecorder& rec = recorders_[slot_id];
+    const bool done = result.done;
+    rec.Add(std::move(result));
+    if (!done) return;
+    EpisodeRecord finished = rec.Finish();
+    const std::string path = absl::StrCat(recording_.dir, "/", finished.object_id, "-slot", slot_id, "-ep",
+                                          episodes_[slot_id]++, ".json");
+    std::error_code ec;
+    std::filesystem::create_directories(recording_.dir, ec);
+    if (absl::Status st = WriteEpisode(finished, path); !st.ok()) {
+      std::cerr << "[worker] episode recording: " << st.message() << "\n";
+    } else {
+      ++written_;
+      std::cerr << "[worker] recorded " << path << " (" << (finished.success_any ? "success" : "no success") << ", "
+                << written_ << "/" << recording_.limit << ")\n";
+    }
+    if (Recording()) rec.Begin(env, 0);
+  }
+
   int threads_;
+  EpisodeRecording recording_;
+  std::map<int, EpisodeRecorder> recorders_;  // by slot (recording only)
+  std::map<int, int> episodes_;               // episodes written per slot
+  int written_ = 0;
   std::vector<std::unique_ptr<Stepper>> groups_;                              // one per task
   std::map<std::string, std::shared_ptr<const assets::TaskObject>> objects_;  // by hash/link
   std::map<int, std::pair<int, int>> slot_to_env_;                            // slot -> (group, env)
@@ -297,8 +333,8 @@ void FillStepDiagnostics(const StepResult& r, v1::EnvStep* e) {
   e->set_episode_from_demo(r.episode_from_demo);
 }
 
-std::unique_ptr<EnvRunner> MakeSimEnvRunner(int threads) {
-  return std::make_unique<SimEnvRunner>(threads);
+std::unique_ptr<EnvRunner> MakeSimEnvRunner(int threads, EpisodeRecording recording) {
+  return std::make_unique<SimEnvRunner>(threads, std::move(recording));
 }
 
 }  // namespace e2eaff::sim

@@ -74,6 +74,7 @@ void Stepper::RunJobs() {
     StepResult& r = (*results_)[k];
     r.next_episode.reset();
     statuses_[k] = envs_[i]->Step(actions_->data() + static_cast<size_t>(k) * dim, dim, &r);
+    if (statuses_[k].ok() && options_.record_link_poses) r.link_poses = envs_[i]->LinkPoses();
     if (statuses_[k].ok() && r.done && options_.auto_reset) r.next_episode = envs_[i]->Reset();
   }
 }

@@ -32,6 +32,7 @@ namespace e2eaff::sim {
 struct StepperOptions {
   int threads = 1;         // including the calling thread
   bool auto_reset = true;
+  bool record_link_poses = false;  // fill StepResult::link_poses (episode recording)
 };
 
 uint64_t SplitMix64(uint64_t x);

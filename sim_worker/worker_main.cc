@@ -57,6 +57,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 1024))->capture_default_str();
   app.add_option("--cache-dir", opts.cache_dir, "asset cache directory")->capture_default_str();
   app.add_option("--name", opts.name, "name shown in server logs and status");
+  e2eaff::sim::EpisodeRecording recording;
+  app.add_option("--record-episodes", recording.dir,
+                 "write each finished episode as episode JSON into DIR (render: e2eaff-sim render)");
+  app.add_option("--record-limit", recording.limit, "most episodes --record-episodes writes")
+      ->check(CLI::Range(1, 100000))->capture_default_str();
   int parent_pid = 0;
   app.add_option("--parent-pid", parent_pid,
                  "exit when this process (the supervising server) goes away");
@@ -82,7 +87,7 @@ int main(int argc, char** argv) {
   // Signals are handled by a thread that waits for them, so the shutdown path
   // can take locks and cancel the live RPC.
   e2eaff::rpc::InstallStopSignalHandlers();
-  auto runner = e2eaff::sim::MakeSimEnvRunner(opts.threads);
+  auto runner = e2eaff::sim::MakeSimEnvRunner(opts.threads, recording);
   e2eaff::sim::WorkerClient client(opts, runner.get());
   std::thread watcher([&] {
     const int sig = e2eaff::rpc::WaitForStopSignal();

@@ -857,6 +857,48 @@ TEST(Episode, WritesJsonWithPosesPerStep) {
 // task's env spec (open door starts closed, push drawer 0.2 m open) in the
 // control mode of that spec, reports come in assignment order, and a slot
 // naming a task without a spec fails the whole assignment, naming the slot.
+// --record-episodes: each finished episode of a slot becomes one episode JSON
+// (poses, terms, flags) that the renderer reads; a reset episode is not
+// written; the limit holds.
+TEST(EnvRunner, RecordsFinishedEpisodesUpToTheLimit) {
+  auto door = Generated(Subcategory::kOneDoorLeft, 1);
+  ASSERT_TRUE(door);
+  const std::map<std::string, std::string> dirs = {{door->content_hash, door->asset_dir}};
+  v1::Assignment a;
+  a.set_assignment_version(1);
+  a.set_task(v1::TASK_OPEN_DOOR);
+  a.set_env_config_json(R"({"control": {"mode": "end_effector"}, "task": {"episode_length": 3}})");
+  for (int id : {1, 2}) {
+    auto* s = a.add_slots();
+    s->set_slot_id(id);
+    s->set_object_id(door->id);
+    s->set_asset_hash(door->content_hash);
+    s->set_target_link(door->target_link);
+    s->set_seed(10 + id);
+  }
+  const std::string dir = ::testing::TempDir() + "/recorded_episodes";
+  std::filesystem::remove_all(dir);
+  auto runner = MakeSimEnvRunner(1, EpisodeRecording{dir, 3});
+  ASSERT_TRUE(runner->Configure(a, dirs).ok());
+  std::vector<v1::EnvStep> reports;
+  ASSERT_TRUE(runner->ResetAll(&reports).ok());
+  const std::vector<float> act(2 * kJointActionDim, 0.0f);
+  ASSERT_TRUE(runner->Step({1, 2}, act, {}, &reports).ok());
+  ASSERT_TRUE(runner->Step({1}, std::vector<float>(kJointActionDim, 0.0f), {2}, &reports).ok());  // slot 2 reset
+  for (int k = 0; k < 7; ++k) ASSERT_TRUE(runner->Step({1, 2}, act, {}, &reports).ok());
+  std::vector<std::string> files;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) files.push_back(e.path().string());
+  ASSERT_EQ(files.size(), 3u);  // slot 1: 3 episodes in 9 steps, slot 2: 2 in 7; the limit stops at 3
+  for (const auto& f : files) {
+    auto j = ReadEpisodeJson(f);
+    ASSERT_TRUE(j.ok()) << j.status();
+    ASSERT_EQ((*j)["steps"].size(), 4u) << f;  // the reset and 3 steps
+    EXPECT_TRUE((*j)["steps"][3]["done"].get<bool>());
+    EXPECT_TRUE((*j)["steps"][2].contains("grasped"));
+    EXPECT_EQ((*j)["steps"][3]["links"].size(), (*j)["geometry"]["robot_links"].size());
+  }
+}
+
 TEST(EnvRunner, MultiTaskAssignmentRunsEachSlotsTask) {
   auto door = Generated(Subcategory::kOneDoorLeft, 1);
   auto drawer = Generated(Subcategory::kDrawerNoDoor, 1);
