@@ -210,6 +210,7 @@ absl::StatusOr<EnvConfig> EnvConfig::FromJson(const json& j) {
     f.Num("contact_dissipation", &p.contact_dissipation, 0, 1e3);
     f.Num("friction", &p.friction, 0, 10);
     f.Num("friction_smoothing_mps", &p.friction_smoothing_mps, 1e-6, 10);
+    f.Str("friction_model", &p.friction_model, {"regularized", "anchored"});
     f.Num("mesh_thickness_m", &p.mesh_thickness_m, 1e-5, 1);
     f.Num("arm_stop_stiffness", &p.arm_stop_stiffness, 0, 1e9);
     f.Num("arm_stop_damping", &p.arm_stop_damping, 0, 1e9);
@@ -289,6 +290,7 @@ json EnvConfig::ToJson() const {
   j["physics"] = {{"substeps", p.substeps}, {"contact_stiffness", p.contact_stiffness},
                   {"contact_dissipation", p.contact_dissipation}, {"friction", p.friction},
                   {"friction_smoothing_mps", p.friction_smoothing_mps},
+                  {"friction_model", p.friction_model},
                   {"mesh_thickness_m", p.mesh_thickness_m},
                   {"arm_stop_stiffness", p.arm_stop_stiffness},
                   {"arm_stop_damping", p.arm_stop_damping},

@@ -87,6 +87,14 @@ struct PhysicsConfig {
   double contact_dissipation = 0.5;      // Hunt–Crossley c, s/m
   double friction = 0.5;                 // Coulomb μ
   double friction_smoothing_mps = 0.01;  // regularisation velocity (raised per step)
+  // Friction of gripper (hand, finger) contacts on the target part:
+  // "regularized" = Coulomb smoothed over max(friction_smoothing_mps,
+  // μ·fn·h/m_eff), which a light finger's stability bound makes a wide
+  // viscous band (a held grasp creeps: bench/sim/grasp_hold); "anchored" =
+  // stick–slip: a tangential spring–damper to the point where the contact
+  // began, slipping (its anchor dragged) once it would pass μ·fn, so a
+  // grasp holds statically. Other contacts stay regularized.
+  std::string friction_model = "regularized";
   double mesh_thickness_m = 0.01;        // triangle soups collide as slabs this thick
   double arm_stop_stiffness = 5e4;       // joint-limit stops, N·m/rad
   double arm_stop_damping = 50.0;

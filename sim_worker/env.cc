@@ -278,6 +278,18 @@ struct Env::Impl {
     }
   };
   mutable SubstepContacts sub;
+  // Stick–slip anchors of gripper contacts on the target part (physics.
+  // friction_model "anchored"), keyed by capsule and target box (−1: mesh):
+  // the contact's start point on the part and on the robot body. Updated in
+  // ApplyContact, which runs once per substep; an anchor not touched in a
+  // substep is dropped (the contact broke).
+  struct Anchor {
+    Vector3d in_part, in_body;
+    uint64_t seen = 0;
+  };
+  bool anchored_friction = false;
+  mutable std::map<std::pair<const BodyCapsule*, int>, Anchor> anchors;
+  mutable uint64_t substep_serial = 0;
   Env::Timing timing;
 
   absl::Status Build(uint64_t seed);
@@ -285,7 +297,10 @@ struct Env::Impl {
                      SimTK::Vector& mobility_forces) const;
   void ApplyContact(const SimTK::State& s, const RobotBody& rb, const BodyCapsule& cap,
                     const Contact& c, bool on_target, const Isometry3d& part_x,
-                    SimTK::Vector_<SimTK::SpatialVec>& body_forces) const;
+                    SimTK::Vector_<SimTK::SpatialVec>& body_forces, int target_key = -1) const;
+  Vector3d AnchoredFriction(const RobotBody& rb, const BodyCapsule& cap, int target_key, const Contact& c,
+                            const SimTK::Transform& X, const Isometry3d& part_x, const Vector3d& vt, double fn,
+                            double k_cap, double m_eff) const;
   void DoReset();
   absl::Status RestoreFull(const std::vector<double>& v);
   void RefreshObservation();
@@ -310,9 +325,45 @@ class EnvForce : public SimTK::Force::Custom::Implementation {
 
 }  // namespace
 
+// Stick–slip friction of one gripper contact: a tangential spring from the
+// anchor on the part to the anchor on the body, stiffness at the contact's
+// stability cap (k_cap / 2) with damping capped at m_eff / h; past μ·fn the
+// force saturates and the part-side anchor is dragged to where the spring
+// carries exactly μ·fn (sliding).
+Vector3d Env::Impl::AnchoredFriction(const RobotBody& rb, const BodyCapsule& cap, int target_key, const Contact& c,
+                                     const SimTK::Transform& X, const Isometry3d& part_x, const Vector3d& vt,
+                                     double fn, double k_cap, double m_eff) const {
+  (void)rb;
+  const Isometry3d body_x = ToEigen(X);
+  auto [it, fresh] = anchors.try_emplace({&cap, target_key});
+  Anchor& an = it->second;
+  if (fresh || an.seen + 1 < substep_serial) {
+    an.in_part = part_x.inverse() * c.point;
+    an.in_body = body_x.inverse() * c.point;
+  }
+  an.seen = substep_serial;
+  const Vector3d n = c.normal;
+  Vector3d dx = body_x * an.in_body - part_x * an.in_part;
+  dx -= dx.dot(n) * n;
+  const double k_t = 0.5 * k_cap;
+  const double c_t = std::min(2.0 * std::sqrt(k_t * m_eff), m_eff / h);
+  Vector3d ft = -k_t * dx - c_t * vt;
+  const double limit = cfg.physics.friction * fn;
+  const double mag = ft.norm();
+  if (mag > limit && mag > 0) {
+    ft *= limit / mag;
+    const double dn = dx.norm();
+    if (dn > 0 && k_t > 0) {  // slide: the spring keeps carrying the limit
+      const Vector3d body_pt = body_x * an.in_body;
+      an.in_part = part_x.inverse() * (body_pt - dx * (std::min(dn, limit / k_t) / dn));
+    }
+  }
+  return ft;
+}
+
 void Env::Impl::ApplyContact(const SimTK::State& s, const RobotBody& rb, const BodyCapsule& cap,
                              const Contact& c, bool on_target, const Isometry3d& part_x,
-                             SimTK::Vector_<SimTK::SpatialVec>& body_forces) const {
+                             SimTK::Vector_<SimTK::SpatialVec>& body_forces, int target_key) const {
   const PhysicsConfig& p = cfg.physics;
   const SimTK::Transform& X = rb.mb->getBodyTransform(s);
   const SimTK::SpatialVec& Vb = rb.mb->getBodyVelocity(s);
@@ -353,8 +404,13 @@ void Env::Impl::ApplyContact(const SimTK::State& s, const RobotBody& rb, const B
   if (fn <= 0) return;
   const Vector3d vt = v_rel - vn * c.normal;
   const double vt_norm = vt.norm();
-  const double vs = std::max(p.friction_smoothing_mps, p.friction * fn * h / m_eff);
-  const Vector3d ft = -p.friction * fn * vt / std::max(vt_norm, vs);
+  Vector3d ft;
+  if (anchored_friction && on_target && cap.role >= 0) {
+    ft = AnchoredFriction(rb, cap, target_key, c, X, part_x, vt, fn, k_cap, m_eff);
+  } else {
+    const double vs = std::max(p.friction_smoothing_mps, p.friction * fn * h / m_eff);
+    ft = -p.friction * fn * vt / std::max(vt_norm, vs);
+  }
   const Vector3d F = fn * c.normal + ft;
   SimTK::SpatialVec& bf = body_forces[rb.mobod];
   bf[0] += S(r_rel.cross(F));
@@ -486,7 +542,7 @@ void Env::Impl::ComputeForces(const SimTK::State& s,
         if (near_target && cb.Overlaps(target_bounds)) {
           for (size_t k = 0; k < target_obbs->size(); ++k) {
             if (cb.Overlaps(tl_obb_bounds[k]) && CapsuleBox(a, b, cap.r, (*target_obbs)[k], &c))
-              ApplyContact(s, rb, cap, c, true, part_x, body_forces);
+              ApplyContact(s, rb, cap, c, true, part_x, body_forces, static_cast<int>(k));
           }
         }
       } else {
@@ -514,6 +570,7 @@ absl::Status Env::Impl::Build(uint64_t seed) {
   h = cfg.control.control_dt_s / pc.substeps;
   stop_stiffness_cap = (pc.stop_max_omega_h / h) * (pc.stop_max_omega_h / h);
   contact_stiffness_cap = (pc.contact_max_omega_h / h) * (pc.contact_max_omega_h / h);
+  anchored_friction = pc.friction_model == "anchored";
   rng.seed(seed);
 
   // Collision source.
@@ -822,6 +879,7 @@ void Env::Impl::DoReset() {
   done = false;
   from_demo = false;
   start_step = 0;
+  anchors.clear();
   if (cfg.reset.demo_start_share > 0) {
     const double pick = Uniform(rng), where = Uniform(rng);
     if (demo && !demo->states.empty() && pick < cfg.reset.demo_start_share) {
@@ -872,6 +930,7 @@ absl::Status Env::Impl::RestoreFull(const std::vector<double>& v) {
   episode_success = v[k++] != 0;
   done = v[k++] != 0;
   state.setTime(v[k++]);
+  anchors.clear();
   state.invalidateAllCacheAtOrAbove(SimTK::Stage::Position);
   return absl::OkStatus();
 }
@@ -945,7 +1004,11 @@ absl::Status Env::Impl::Advance(StepResult* out) {
   const auto t0 = std::chrono::steady_clock::now();
   for (int k = 0; k < n; ++k) {
     sub.Clear();
+    ++substep_serial;
     system.realize(state, SimTK::Stage::Acceleration);
+    if (!anchors.empty()) {
+      for (auto it = anchors.begin(); it != anchors.end();) it = it->second.seen == substep_serial ? std::next(it) : anchors.erase(it);
+    }
     const SimTK::Vector& ud = state.getUDot();
     for (int i = 0; i < nu; ++i) udot_buf[i] = ud[i];
     if (sub.pairs > 0) {

@@ -1,6 +1,7 @@
 // Does a closed grasp hold an opened door against its spring? (not a test)
 //
 //   build/bench/sim/grasp_hold [--steps N] [--friction MU] [--effort N]
+//                              [--friction-model regularized|anchored]
 //
 // For each door subcategory (built-in cabinets) the task's scripted
 // grasp-and-pull runs once (env seed 1); its state at the first step the
@@ -25,12 +26,14 @@ using namespace e2eaff;
 int main(int argc, char** argv) {
   int steps = 192;
   double friction = -1, effort = -1;
+  std::string model;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--steps")) steps = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--friction")) friction = std::atof(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--effort")) effort = std::atof(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--friction-model")) model = argv[i + 1];
     else {
-      std::fprintf(stderr, "usage: grasp_hold [--steps N] [--friction MU] [--effort N]\n");
+      std::fprintf(stderr, "usage: grasp_hold [--steps N] [--friction MU] [--effort N] [--friction-model M]\n");
       return 2;
     }
   }
@@ -38,8 +41,9 @@ int main(int argc, char** argv) {
   cfg.control.mode = sim::ControlMode::kEndEffector;
   if (friction >= 0) cfg.physics.friction = friction;
   if (effort >= 0) cfg.control.finger_effort_n = effort;
-  std::printf("friction %.2f, finger effort %.0f N, %d steps held still, gripper closed\n", cfg.physics.friction,
-              cfg.control.finger_effort_n, steps);
+  if (!model.empty()) cfg.physics.friction_model = model;
+  std::printf("friction %.2f (%s), finger effort %.0f N, %d steps held still, gripper closed\n", cfg.physics.friction,
+              cfg.physics.friction_model.c_str(), cfg.control.finger_effort_n, steps);
   int held = 0, cases = 0;
   for (auto sub : {assets::Subcategory::kOneDoorLeft, assets::Subcategory::kOneDoorRight,
                    assets::Subcategory::kTwoDoorLeft, assets::Subcategory::kTwoDoorRight}) {

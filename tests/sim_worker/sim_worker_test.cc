@@ -701,6 +701,35 @@ TEST(Env, BinaryGripperCommandsFullForceBySign) {
   }
 }
 
+// physics.friction_model "anchored": a still, closed grasp restored where the
+// scripted grasp-and-pull first opened the door keeps it open against the
+// spring for a whole episode, on every built-in door (bench/sim/grasp_hold:
+// with the regularized model 3 of the 4 close again).
+TEST(Physics, AnchoredFrictionGraspHoldsTheDoorAgainstItsSpring) {
+  for (Subcategory sub : kDoorSubs) {
+    auto obj = std::shared_ptr<const assets::TaskObject>(MakeBuiltinCabinet(sub));
+    EnvConfig cfg = Cfg(Task::kOpenDoor);
+    cfg.physics.friction_model = "anchored";
+    auto demo = RecordScriptedDemo(obj, cfg, 1);
+    ASSERT_TRUE(demo.ok()) << demo.status();
+    ASSERT_GE((*demo)->first_success_step, 0) << obj->id;
+    EnvConfig longer = cfg;
+    longer.task.episode_length = (*demo)->first_success_step + 193;
+    auto env = std::move(*Env::Create(obj, longer, 1));
+    ASSERT_TRUE(env->RestoreFullState((*demo)->states[(*demo)->first_success_step]).ok());
+    std::vector<double> still(kEeActionDim, 0.0);
+    still[8] = -1.0;
+    StepResult r;
+    double max_pen = 0;
+    for (int k = 0; k < 192; ++k) {
+      ASSERT_TRUE(env->Step(still, &r).ok());
+      max_pen = std::max(max_pen, r.max_penetration_m);
+    }
+    EXPECT_GT(r.obs.q, cfg.task.success_threshold) << obj->id;
+    EXPECT_LT(max_pen, 0.01) << obj->id;
+  }
+}
+
 // ---------------------------------------------------------------- demo starts
 
 TEST(DemoStarts, ScriptedDemoRestoresAndStartsEpisodesFromItsStates) {
