@@ -198,6 +198,7 @@ absl::StatusOr<EnvConfig> EnvConfig::FromJson(const json& j) {
     f.Num("ik_damping", &c.control.ik_damping, 1e-6, 10);
     f.Num("ee_max_target_lead", &c.control.ee_max_target_lead, 1e-4, 10);
     f.Bool("binary_gripper", &c.control.binary_gripper);
+    f.Num("ee_base_speed_mps", &c.control.ee_base_speed_mps, 0, 100);
     f.Num("velocity_obs_scale", &c.control.velocity_obs_scale, 0, 1e3);
     f.Num("obs_clip", &c.control.obs_clip, 0, 1e9);
     top.Merge(f.Finish());
@@ -284,7 +285,7 @@ json EnvConfig::ToJson() const {
                   {"finger_effort_n", c.finger_effort_n},
                   {"ee_max_linear_mps", c.ee_max_linear_mps},
                   {"ee_max_angular_rps", c.ee_max_angular_rps}, {"ik_damping", c.ik_damping}, {"ee_max_target_lead", c.ee_max_target_lead},
-                  {"binary_gripper", c.binary_gripper},
+                  {"binary_gripper", c.binary_gripper}, {"ee_base_speed_mps", c.ee_base_speed_mps},
                   {"velocity_obs_scale", c.velocity_obs_scale}, {"obs_clip", c.obs_clip}};
   const PhysicsConfig& p = physics;
   j["physics"] = {{"substeps", p.substeps}, {"contact_stiffness", p.contact_stiffness},

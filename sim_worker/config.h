@@ -77,6 +77,11 @@ struct ControlConfig {
   // commands the fingers (< 0 closes with finger_effort_n, ≥ 0 opens), as
   // the peers' binary grippers; false = force proportional to the value.
   bool binary_gripper = false;
+  // End-effector mode, beyond the method: > 0 moves the base PD targets at
+  // a · this (m/s) instead of a · action_scale (the joint mode's 20 per s,
+  // i.e. 0.33 m per step per unit action, which makes the base's
+  // exploration noise alone break a held grasp: bench/sim/grasp_hold).
+  double ee_base_speed_mps = 0.0;
   double velocity_obs_scale = 1.0;   // state dims 9–17 multiply velocities by this
   double obs_clip = 5.0;
 };

@@ -1129,7 +1129,8 @@ absl::Status Env::Step(const double* action, int size, StepResult* out) {
       double dbase[2];
       for (int i = 0; i < 2; ++i) {
         const double old = m.targets[i];
-        m.targets[i] = std::clamp(old + a[i] * dt * c.action_scale, m.dofs[i].lo, m.dofs[i].hi);
+        const double rate = c.ee_base_speed_mps > 0 ? c.ee_base_speed_mps : c.action_scale;
+        m.targets[i] = std::clamp(old + a[i] * dt * rate, m.dofs[i].lo, m.dofs[i].hi);
         dbase[i] = m.targets[i] - old;
       }
       m.system.realize(m.state, SimTK::Stage::Position);

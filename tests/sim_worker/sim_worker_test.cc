@@ -730,6 +730,24 @@ TEST(Physics, AnchoredFrictionGraspHoldsTheDoorAgainstItsSpring) {
   }
 }
 
+// control.ee_base_speed_mps: the end-effector mode's base targets move at
+// a · that speed instead of a · action_scale.
+TEST(Env, EndEffectorBaseSpeedScalesTheBaseTargets) {
+  auto obj = MakeBuiltinCabinet(Subcategory::kOneDoorLeft);
+  for (double speed : {0.0, 0.5}) {
+    EnvConfig cfg = Cfg(Task::kOpenDoor);
+    cfg.control.ee_base_speed_mps = speed;
+    auto env = std::move(*Env::Create(obj, cfg, 1));
+    const double before = env->pd_targets()[0];
+    std::vector<double> a(kEeActionDim, 0.0);
+    a[0] = 0.2;
+    StepResult r;
+    ASSERT_TRUE(env->Step(a, &r).ok());
+    const double rate = speed > 0 ? speed : cfg.control.action_scale;
+    EXPECT_NEAR(env->pd_targets()[0] - before, 0.2 * cfg.control.control_dt_s * rate, 1e-12) << speed;
+  }
+}
+
 // ---------------------------------------------------------------- demo starts
 
 TEST(DemoStarts, ScriptedDemoRestoresAndStartsEpisodesFromItsStates) {
