@@ -14,9 +14,31 @@ endif()
 option(E2EAFF_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(E2EAFF_BUILD_TESTS "Build the test suite" ON)
 option(E2EAFF_BUILD_BENCH "Build the benchmarks" ON)
+# The fuzz configuration: only the parsers and validators that the libFuzzer
+# harnesses of tests/fuzz exercise, instrumented with libFuzzer + ASan + UBSan,
+# and the harnesses; no Simbody, no LibTorch, no test suite. Needs clang++
+# (bench/fuzz/run_fuzz.sh builds it into build-fuzz/).
+option(E2EAFF_FUZZ "Build only the libFuzzer harnesses (requires clang++)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(E2eaffTargets)
+
+if(E2EAFF_FUZZ)
+  find_package(Threads REQUIRED)
+  find_package(absl CONFIG REQUIRED)
+  find_package(Eigen3 CONFIG REQUIRED)
+  find_package(nlohmann_json CONFIG REQUIRED)
+  find_package(urdfdom CONFIG REQUIRED)
+  find_package(Protobuf REQUIRED)
+  find_package(gRPC CONFIG REQUIRED)
+  include_directories(${CMAKE_CURRENT_SOURCE_DIR})
+  add_subdirectory(proto)
+  add_subdirectory(geometry)
+  add_subdirectory(assets)
+  add_subdirectory(server)  # its torch-free libraries only
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
 
 find_package(Threads REQUIRED)
 find_package(absl CONFIG REQUIRED)

@@ -402,7 +402,11 @@ absl::StatusOr<ObjectLoadResult> LoadPartNetObject(const std::string& object_dir
   };
 
   ObjectLoadResult result;
-  for (const auto& [link_name, sem] : semantics) {
+  for (const auto& entry : semantics) {
+    // Named copies, not a structured binding: C++17 lambdas (problem below)
+    // cannot capture bindings, which clang rejects.
+    const std::string& link_name = entry.first;
+    const std::pair<std::string, std::string>& sem = entry.second;
     const bool is_door = sem.first == "hinge" && sem.second == "rotation_door";
     const bool is_drawer = sem.first == "slider" && sem.second == "drawer";
     if (!is_door && !is_drawer) continue;

@@ -6,6 +6,19 @@ if(E2EAFF_SANITIZE)
   add_compile_options(${E2EAFF_SAN_FLAGS})
   add_link_options(${E2EAFF_SAN_FLAGS})
 endif()
+# The fuzz configuration: every project object gets libFuzzer's coverage
+# instrumentation and ASan + UBSan (UB aborts, so the fuzzer reports it as a
+# crash); e2eaff_fuzzer() links the libFuzzer driver into each harness.
+if(E2EAFF_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "E2EAFF_FUZZ=ON needs clang++ (libFuzzer), e.g. CXX=clang++ CC=clang; "
+                        "this is ${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER}")
+  endif()
+  set(E2EAFF_FUZZ_FLAGS -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                        -fno-omit-frame-pointer -g)
+  add_compile_options(${E2EAFF_FUZZ_FLAGS})
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # e2eaff_library(NAME SOURCES ... DEPS ...): a static library of project code.
 function(e2eaff_library name)
@@ -38,4 +51,15 @@ function(e2eaff_test name)
   set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT}
     ENVIRONMENT "E2EAFF_SOURCE_DIR=${CMAKE_SOURCE_DIR};E2EAFF_BINARY_DIR=${CMAKE_BINARY_DIR};OPENBLAS_NUM_THREADS=1"
     LABELS "${ARG_LABELS}")
+endfunction()
+
+# e2eaff_fuzzer(NAME ENTRY FUNCTION DEPS ...): a libFuzzer executable whose
+# LLVMFuzzerTestOneInput calls e2eaff::fuzz::FUNCTION (tests/fuzz/fuzz_target.h).
+function(e2eaff_fuzzer name)
+  cmake_parse_arguments(ARG "" "ENTRY" "DEPS" ${ARGN})
+  add_executable(${name} ${CMAKE_SOURCE_DIR}/tests/fuzz/libfuzzer_main.cc)
+  target_compile_options(${name} PRIVATE ${E2EAFF_WARNINGS})
+  target_compile_definitions(${name} PRIVATE E2EAFF_FUZZ_ENTRY=${ARG_ENTRY})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
 endfunction()

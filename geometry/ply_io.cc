@@ -256,7 +256,10 @@ absl::StatusOr<PlyPointCloud> ParsePly(const std::string& bytes, const std::stri
     if (slot) *slot = static_cast<int>(i);
   }
   if (ix < 0 || iy < 0 || iz < 0) return err(line, "vertex element lacks x, y or z");
-  const bool rgb = ir >= 0 && ig >= 0 && ib >= 0;
+  // Colours are uchar red/green/blue; other types are ordinary properties
+  // (a float "red" of 300 must not be narrowed to a byte).
+  const bool rgb = ir >= 0 && ig >= 0 && ib >= 0 && props[ir].type == PType::kUchar &&
+                   props[ig].type == PType::kUchar && props[ib].type == PType::kUchar;
   PlyPointCloud cloud;
   std::vector<int> slot(props.size(), -1);  // index into float/uchar property arrays
   std::vector<int> kind(props.size(), 0);   // 0 xyz/rgb, 1 float, 2 uchar
@@ -275,7 +278,8 @@ absl::StatusOr<PlyPointCloud> ParsePly(const std::string& bytes, const std::stri
   }
   size_t record = 0;
   for (const Prop& p : props) record += p.size;
-  if (binary && static_cast<uint64_t>(num_vertices) * record > bytes.size() - pos) {
+  // Division, not num_vertices * record, which wraps for a forged count.
+  if (binary && static_cast<uint64_t>(num_vertices) > (bytes.size() - pos) / record) {
     return absl::InvalidArgumentError(absl::StrCat(src, ": binary body holds fewer than ", num_vertices,
                                                    " vertices of ", record, " bytes"));
   }

@@ -12,7 +12,8 @@
 // Reader: accepts `element vertex` files (ascii / binary_little_endian) whose
 // vertex properties are scalar float/double/uchar/int/... (other elements,
 // e.g. faces, must come after vertex and are ignored); x/y/z go to points,
-// red/green/blue (uchar) to colors, other float-like ones to float_properties
+// red/green/blue (all three uchar) to colors, other float-like ones (a float
+// "red" included) to float_properties
 // and uchar ones to uchar_properties. Errors name the file and the header line
 // or the vertex index. Thread-compatible.
 #pragma once

@@ -14,6 +14,20 @@ e2eaff_library(e2eaff_episode_diagnostics
   SOURCES episode_diagnostics.cc
   DEPS e2eaff_proto nlohmann_json::nlohmann_json absl::strings)
 
+# The run configuration and the checks of a worker's report (no LibTorch, no
+# gRPC services): the fuzz harnesses of tests/fuzz link these alone.
+e2eaff_library(e2eaff_run_config
+  SOURCES run_config.cc query_options.cc
+  DEPS e2eaff_task_names nlohmann_json::nlohmann_json absl::status absl::statusor absl::strings)
+e2eaff_library(e2eaff_step_validation
+  SOURCES step_validation.cc
+  DEPS e2eaff_proto absl::status absl::strings)
+
+# The fuzz configuration (E2EAFF_FUZZ) stops here: the rest needs LibTorch.
+if(E2EAFF_FUZZ)
+  return()
+endif()
+
 e2eaff_library(e2eaff_server
   SOURCES
     admin_service.cc
@@ -24,12 +38,11 @@ e2eaff_library(e2eaff_server
     metrics_log.cc
     query_batcher.cc
     rollout_hub.cc rollout_schedule.cc
-    run_config.cc
     server_app.cc
-    step_validation.cc
     trainer_backend.cc
     worker_supervisor.cc
   DEPS e2eaff_eval_metrics e2eaff_episode_diagnostics e2eaff_task_names e2eaff_sim_config e2eaff_rpc e2eaff_proto e2eaff_learner e2eaff_assets e2eaff_robot_model
+       e2eaff_run_config e2eaff_step_validation
        gRPC::grpc++_reflection nlohmann_json::nlohmann_json
        absl::status absl::statusor absl::strings absl::str_format Threads::Threads)
 

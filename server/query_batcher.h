@@ -53,21 +53,9 @@
 #include "absl/status/statusor.h"
 #include "geometry/labeled_cloud.h"
 #include "learner/trainer.h"
+#include "server/query_options.h"
 
 namespace e2eaff::server {
-
-// The server.query section of the run configuration.
-struct QueryBatchOptions {
-  bool batching = true;
-  int max_batch_requests = 32;      // queries per forward pass
-  int64_t max_batch_points = 65536; // input points per forward pass (sum over queries)
-  double max_delay_ms = 2;          // how long the oldest query may wait for company
-  int max_queue = 64;               // waiting queries beyond which RESOURCE_EXHAUSTED
-  double default_deadline_ms = 30000;  // for clients that set no deadline (also the cap)
-
-  // Rejects unknown keys and bad values naming "server.query.<field>".
-  static absl::StatusOr<QueryBatchOptions> FromJson(const nlohmann::json& j);
-};
 
 struct QueryAnswer {
   int64_t model_version = 0;

@@ -1,11 +1,13 @@
 #include "server/run_config.h"
 
-#include "server/query_batcher.h"
+#include "server/query_options.h"
 
 #include <algorithm>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <sstream>
+#include <type_traits>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
@@ -38,6 +40,14 @@ absl::Status ApplyOverride(nlohmann::json& doc, const std::string& assignment) {
   if (eq == std::string::npos || eq == 0) {
     return absl::InvalidArgumentError(absl::StrCat("override '", assignment, "' must be path=value"));
   }
+  // The document is written back as JSON (config.json, checkpoints), and
+  // nlohmann's dump() throws on invalid UTF-8, which a JSON file cannot hold
+  // but a command-line argument can.
+  try {
+    (void)nlohmann::json(assignment).dump();
+  } catch (const nlohmann::json::exception&) {
+    return absl::InvalidArgumentError("override is not valid UTF-8");
+  }
   const std::string path = assignment.substr(0, eq);
   const std::string text = assignment.substr(eq + 1);
   nlohmann::json value = nlohmann::json::parse(text, nullptr, false);
@@ -51,11 +61,28 @@ absl::Status ApplyOverride(nlohmann::json& doc, const std::string& assignment) {
     node = &(*node)[parts[i]];
     if (node->is_null()) *node = nlohmann::json::object();
   }
+  // The last section too: "server.listen.port=1" must not index a string
+  // (nlohmann throws type_error there, which ended the process).
+  if (!node->is_object()) {
+    return absl::InvalidArgumentError(absl::StrCat("override '", path, "': '",
+                                                   parts.size() >= 2 ? parts[parts.size() - 2] : std::string(),
+                                                   "' is not a section"));
+  }
   (*node)[parts.back()] = value;
   return absl::OkStatus();
 }
 
 namespace {
+
+// Whether the JSON integer `v` is representable as T (get<T>() narrows
+// silently otherwise).
+template <typename T>
+bool IntegerFits(const nlohmann::json& v) {
+  if (v.is_number_unsigned()) return v.get<uint64_t>() <= static_cast<uint64_t>(std::numeric_limits<T>::max());
+  const int64_t x = v.get<int64_t>();
+  if (x < 0) return std::is_signed_v<T> && x >= static_cast<int64_t>(std::numeric_limits<T>::min());
+  return static_cast<uint64_t>(x) <= static_cast<uint64_t>(std::numeric_limits<T>::max());
+}
 
 class Reader {
  public:
@@ -66,6 +93,20 @@ class Reader {
     seen_.insert(key);
     auto it = obj_.find(key);
     if (it == obj_.end()) return absl::OkStatus();
+    if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+      // Integers only, and within T: nlohmann's get<int>() of 1e300 is
+      // undefined behaviour and of 4294967297 silently gives 1.
+      if (!it->is_number_integer()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(prefix_, key, " must be an integer, got ", it->type_name(), " ",
+                         it->dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)));
+      }
+      if (!IntegerFits<T>(*it)) {
+        return absl::InvalidArgumentError(absl::StrCat(prefix_, key, " = ", it->dump(), " is outside [",
+                                                       std::numeric_limits<T>::min(), ", ",
+                                                       std::numeric_limits<T>::max(), "]"));
+      }
+    }
     try {
       *out = it->get<T>();
     } catch (const nlohmann::json::exception&) {

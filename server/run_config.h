@@ -2,10 +2,13 @@
 // command-line overrides. The "sim" and "learner" sections are owned by their
 // libraries and validated there; this file owns the rest.
 //
-// Contract: FromJson rejects unknown keys and out-of-range values with a
-// message naming the field path (e.g. "server.worker_timeout_s must be > 0").
+// Contract: FromJson rejects unknown keys, values of the wrong type (integer
+// fields take JSON integers that fit the field: 1.5, 1e300 and 4294967297 are
+// errors for an int) and out-of-range values with a message naming the field
+// path (e.g. "server.worker_timeout_s must be > 0").
 // ApplyOverride("server.checkpoint_every=5") sets one dotted path to a JSON
-// value (numbers, booleans, strings, or raw JSON) before validation.
+// value (numbers, booleans, strings, or raw JSON) before validation; an
+// assignment that is not valid UTF-8 is an error (the document must dump).
 #pragma once
 
 #include <cstdint>
@@ -59,7 +62,7 @@ struct RunConfig {
   // <= 1) or "sync" (the paper's schedule): server/rollout_schedule.cc.
   std::string schedule = "overlapped";
   int max_query_points = 16384;
-  // server.query: batching of Affordance.Query (server/query_batcher.h,
+  // server.query: batching of Affordance.Query (server/query_options.h,
   // QueryBatchOptions; validated here, e.g. --set server.query.max_delay_ms=5).
   nlohmann::json query = nlohmann::json::object();
 

@@ -87,6 +87,29 @@ TEST(PlyTest, RejectsBadInput) {
                         "property float y\nproperty float z\nend_header\nabc", "d.ply").ok());
 }
 
+// Found by the fuzz targets (tests/fuzz/corpus/ply_reader/): a vertex count
+// whose byte size wraps 64 bits passed the size check and the reader ran past
+// the buffer; float red/green/blue of 300 were narrowed to bytes (undefined).
+TEST(PlyTest, ForgedBinaryCountIsRejected) {
+  const std::string header = "ply\nformat binary_little_endian 1.0\nelement vertex 4611686018427387904\n"
+                             "property float x\nproperty float y\nproperty float z\nend_header\n";
+  absl::StatusOr<PlyPointCloud> r = ParsePly(header + std::string(24, '\0'), "w.ply");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("fewer than 4611686018427387904 vertices"), std::string::npos) << r.status();
+}
+
+TEST(PlyTest, NonUcharColoursAreOrdinaryProperties) {
+  absl::StatusOr<PlyPointCloud> r =
+      ParsePly("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+               "property float z\nproperty float red\nproperty float green\nproperty float blue\nend_header\n"
+               "0 0 0 300 -5 1\n", "c.ply");
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_TRUE(r->colors.empty());
+  ASSERT_EQ(r->float_properties.size(), 3u);
+  EXPECT_EQ(r->float_properties[0].name, "red");
+  EXPECT_EQ(r->float_properties[0].values, std::vector<float>{300.f});
+}
+
 }  // namespace
 }  // namespace e2eaff::geometry
 
