@@ -6,21 +6,9 @@
 #include <type_traits>
 
 #include "absl/strings/str_cat.h"
+#include "server/json_integer.h"
 
 namespace e2eaff::server {
-namespace {
-
-// Whether the JSON integer `v` is representable as T (get<T>() narrows
-// silently otherwise).
-template <typename T>
-bool IntegerFits(const nlohmann::json& v) {
-  if (v.is_number_unsigned()) return v.get<uint64_t>() <= static_cast<uint64_t>(std::numeric_limits<T>::max());
-  const int64_t x = v.get<int64_t>();
-  if (x < 0) return std::is_signed_v<T> && x >= static_cast<int64_t>(std::numeric_limits<T>::min());
-  return static_cast<uint64_t>(x) <= static_cast<uint64_t>(std::numeric_limits<T>::max());
-}
-
-}  // namespace
 
 absl::StatusOr<QueryBatchOptions> QueryBatchOptions::FromJson(const nlohmann::json& j) {
   QueryBatchOptions o;
@@ -45,7 +33,7 @@ absl::StatusOr<QueryBatchOptions> QueryBatchOptions::FromJson(const nlohmann::js
     }
     if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
       // get<int>() of 4294967297 would silently give 1.
-      if (!IntegerFits<T>(*it)) {
+      if (!JsonIntegerFits<T>(*it)) {
         return absl::InvalidArgumentError(absl::StrCat("server.query.", key, " = ", it->dump(), " is outside [",
                                                        std::numeric_limits<T>::min(), ", ",
                                                        std::numeric_limits<T>::max(), "]"));

@@ -10,6 +10,7 @@
 #include <type_traits>
 
 #include "absl/strings/str_cat.h"
+#include "server/json_integer.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 
@@ -74,16 +75,6 @@ absl::Status ApplyOverride(nlohmann::json& doc, const std::string& assignment) {
 
 namespace {
 
-// Whether the JSON integer `v` is representable as T (get<T>() narrows
-// silently otherwise).
-template <typename T>
-bool IntegerFits(const nlohmann::json& v) {
-  if (v.is_number_unsigned()) return v.get<uint64_t>() <= static_cast<uint64_t>(std::numeric_limits<T>::max());
-  const int64_t x = v.get<int64_t>();
-  if (x < 0) return std::is_signed_v<T> && x >= static_cast<int64_t>(std::numeric_limits<T>::min());
-  return static_cast<uint64_t>(x) <= static_cast<uint64_t>(std::numeric_limits<T>::max());
-}
-
 class Reader {
  public:
   Reader(const nlohmann::json& obj, std::string prefix) : obj_(obj), prefix_(std::move(prefix)) {}
@@ -101,7 +92,7 @@ class Reader {
             absl::StrCat(prefix_, key, " must be an integer, got ", it->type_name(), " ",
                          it->dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)));
       }
-      if (!IntegerFits<T>(*it)) {
+      if (!JsonIntegerFits<T>(*it)) {
         return absl::InvalidArgumentError(absl::StrCat(prefix_, key, " = ", it->dump(), " is outside [",
                                                        std::numeric_limits<T>::min(), ", ",
                                                        std::numeric_limits<T>::max(), "]"));

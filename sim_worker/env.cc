@@ -298,7 +298,7 @@ struct Env::Impl {
   void ApplyContact(const SimTK::State& s, const RobotBody& rb, const BodyCapsule& cap,
                     const Contact& c, bool on_target, const Isometry3d& part_x,
                     SimTK::Vector_<SimTK::SpatialVec>& body_forces, int target_key = -1) const;
-  Vector3d AnchoredFriction(const RobotBody& rb, const BodyCapsule& cap, int target_key, const Contact& c,
+  Vector3d AnchoredFriction(const BodyCapsule& cap, int target_key, const Contact& c,
                             const SimTK::Transform& X, const Isometry3d& part_x, const Vector3d& vt, double fn,
                             double k_cap, double m_eff) const;
   void DoReset();
@@ -330,10 +330,9 @@ class EnvForce : public SimTK::Force::Custom::Implementation {
 // stability cap (k_cap / 2) with damping capped at m_eff / h; past μ·fn the
 // force saturates and the part-side anchor is dragged to where the spring
 // carries exactly μ·fn (sliding).
-Vector3d Env::Impl::AnchoredFriction(const RobotBody& rb, const BodyCapsule& cap, int target_key, const Contact& c,
+Vector3d Env::Impl::AnchoredFriction(const BodyCapsule& cap, int target_key, const Contact& c,
                                      const SimTK::Transform& X, const Isometry3d& part_x, const Vector3d& vt,
                                      double fn, double k_cap, double m_eff) const {
-  (void)rb;
   const Isometry3d body_x = ToEigen(X);
   auto [it, fresh] = anchors.try_emplace({&cap, target_key});
   Anchor& an = it->second;
@@ -406,7 +405,7 @@ void Env::Impl::ApplyContact(const SimTK::State& s, const RobotBody& rb, const B
   const double vt_norm = vt.norm();
   Vector3d ft;
   if (anchored_friction && on_target && cap.role >= 0) {
-    ft = AnchoredFriction(rb, cap, target_key, c, X, part_x, vt, fn, k_cap, m_eff);
+    ft = AnchoredFriction(cap, target_key, c, X, part_x, vt, fn, k_cap, m_eff);
   } else {
     const double vs = std::max(p.friction_smoothing_mps, p.friction * fn * h / m_eff);
     ft = -p.friction * fn * vt / std::max(vt_norm, vs);
