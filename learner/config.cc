@@ -241,6 +241,9 @@ absl::Status ParseVariant(const json& j, VariantConfig* c) {
   E2_RETURN_IF_ERROR(r.Num("num_tasks", &c->num_tasks, 1, 1024));
   E2_RETURN_IF_ERROR(r.Num("two_stage_rl_iterations", &c->two_stage_rl_iterations, 0, 1 << 30));
   E2_RETURN_IF_ERROR(r.Num("two_stage_cp_rounds", &c->two_stage_cp_rounds, 0, 1 << 20));
+  E2_RETURN_IF_ERROR(r.Num("warm_start_iterations", &c->warm_start_iterations, 0, 1 << 30));
+  E2_RETURN_IF_ERROR(r.Num("warm_start_epochs", &c->warm_start_epochs, 0, 1 << 16));
+  E2_RETURN_IF_ERROR(r.Num("bc_coef", &c->bc_coef, 0, kBig));
   return r.Finish();
 }
 
@@ -318,6 +321,25 @@ absl::Status LearnerConfig::Validate() const {
   return absl::OkStatus();
 }
 
+namespace {
+
+// The variant section; the warm-start keys only when it is on, so that
+// checkpoints written before the option existed still compare equal.
+json VariantJson(const VariantConfig& v) {
+  json j = {{"mode", v.mode}, {"use_mpo", v.use_mpo}, {"use_mpr", v.use_mpr},
+            {"affordance_channel", v.affordance_channel}, {"multi_task", v.multi_task},
+            {"num_tasks", v.num_tasks}, {"two_stage_rl_iterations", v.two_stage_rl_iterations},
+            {"two_stage_cp_rounds", v.two_stage_cp_rounds}};
+  if (v.warm_start_iterations > 0) {
+    j["warm_start_iterations"] = v.warm_start_iterations;
+    j["warm_start_epochs"] = v.warm_start_epochs;
+    j["bc_coef"] = v.bc_coef;
+  }
+  return j;
+}
+
+}  // namespace
+
 json LearnerConfig::ToJson() const {
   json sa = json::array();
   for (const auto& l : contact_predictor.sa)
@@ -359,10 +381,7 @@ json LearnerConfig::ToJson() const {
                        {"scale_max", ct.scale_max}, {"lr", ct.lr}, {"loss_weight", ct.loss_weight},
                        {"weight_decay", ct.weight_decay}, {"success_ema", ct.success_ema}}},
       {"reward", {{"mpr_coef", reward.mpr_coef}, {"mpr_threshold", reward.mpr_threshold}}},
-      {"variant", {{"mode", v.mode}, {"use_mpo", v.use_mpo}, {"use_mpr", v.use_mpr},
-                   {"affordance_channel", v.affordance_channel}, {"multi_task", v.multi_task},
-                   {"num_tasks", v.num_tasks}, {"two_stage_rl_iterations", v.two_stage_rl_iterations},
-                   {"two_stage_cp_rounds", v.two_stage_cp_rounds}}},
+      {"variant", VariantJson(v)},
       {"checkpoint", {{"keep_last", checkpoint.keep_last}, {"every_iterations", checkpoint.every_iterations}}},
   };
 }

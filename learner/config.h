@@ -130,6 +130,17 @@ struct VariantConfig {
   int num_tasks = 4;                // one-hot width when multi_task
   int two_stage_rl_iterations = 1000;  // stage 1 length (iterations)
   int two_stage_cp_rounds = 50;        // CP updates between stage 1 and stage 3
+  // Scripted warm start (beyond the method; docs/TRAINING.md): for the first
+  // warm_start_iterations iterations the workers act with their scripted
+  // controllers (Actions.scripted) and the actor is trained by behaviour
+  // cloning on those samples — loss bc_coef * |mean(s) - a_scripted|^2 —
+  // instead of the PPO surrogate (the critic's value loss as usual), with
+  // warm_start_epochs passes (0 = ppo.epochs); PPO takes over afterwards.
+  // Their episodes count in the success rates and fill the contact buffers
+  // like any other (the CP gate may open on them).
+  int warm_start_iterations = 0;
+  int warm_start_epochs = 0;
+  float bc_coef = 1.f;
 };
 
 struct CheckpointConfig {

@@ -39,7 +39,8 @@ torch::Tensor GaussianLogProb(const torch::Tensor& a, const torch::Tensor& mean,
 }
 
 PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Adam& optimizer, RolloutBatch b,
-                   double* lr, std::mt19937_64& rng, const torch::Device& device) {
+                   double* lr, std::mt19937_64& rng, const torch::Device& device, float bc_coef,
+                   int epochs_override) {
   PpoStats stats;
   for (torch::Tensor* t : {&b.cloud, &b.state, &b.actions, &b.old_logp, &b.old_mean, &b.old_log_std, &b.returns,
                            &b.advantages})
@@ -47,8 +48,24 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
   const bool per_sample_std = b.old_log_std.dim() == 2;
   const bool has_lag = b.policy_lag.defined() && b.policy_lag.numel() == b.state.size(0);
   const int64_t M = b.state.size(0);
-  if (config.normalize_advantages && M > 1)
-    b.advantages = (b.advantages - b.advantages.mean()) / (b.advantages.std() + 1e-8);
+  // Scripted (behaviour-cloning) samples: `rl` masks the others, which alone
+  // set the advantage statistics, the KL of the adaptive lr and the clip fraction.
+  const bool has_bc = b.scripted.defined() && b.scripted.numel() == M && (b.scripted > 0.5).any().item<bool>();
+  torch::Tensor rl = has_bc ? (b.scripted <= 0.5).to(torch::kFloat) : torch::Tensor();
+  if (has_bc) stats.scripted_samples = (b.scripted > 0.5).sum().item<int64_t>();
+  if (config.normalize_advantages && M > 1) {
+    if (!has_bc) {
+      b.advantages = (b.advantages - b.advantages.mean()) / (b.advantages.std() + 1e-8);
+    } else if (M - stats.scripted_samples > 1) {
+      const torch::Tensor n = rl.sum();
+      const torch::Tensor mean = (b.advantages * rl).sum() / n;
+      const torch::Tensor var = ((b.advantages - mean).pow(2) * rl).sum() / (n - 1);
+      b.advantages = (b.advantages - mean) / (var.sqrt() + 1e-8);
+    }
+  }
+  const int epochs = epochs_override > 0 ? epochs_override : config.epochs;
+  double bc_sum = 0;
+  int bc_steps = 0;
   const int64_t mb = std::max<int64_t>(1, M / config.minibatches);
   std::vector<int64_t> perm(M);
   policy.train();
@@ -81,7 +98,7 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
     stats.behaviour_weight_min = behaviour_w.min().item<double>();
   }
   const bool per_sample_old_std = b.old_log_std.dim() == 2;
-  for (int ep = 0; ep < config.epochs; ++ep) {
+  for (int ep = 0; ep < epochs; ++ep) {
     std::iota(perm.begin(), perm.end(), 0);
     std::shuffle(perm.begin(), perm.end(), rng);
     torch::Tensor ptensor = torch::from_blob(perm.data(), {M}, torch::kLong).clone();
@@ -95,7 +112,8 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
       // weighted by the micro-batch's share of the minibatch.
       const int64_t micro = config.micro_batch > 0 ? std::min<int64_t>(config.micro_batch, len) : len;
       optimizer.zero_grad();
-      double kl = 0, surr_sum = 0, v_sum = 0, ent = 0, clipfrac = 0;
+      double kl = 0, surr_sum = 0, v_sum = 0, ent = 0, clipfrac = 0, bc = 0;
+      bool mb_bc = false;
       for (int64_t m0 = 0; m0 < len; m0 += micro) {
         const int64_t n = std::min(micro, len - m0);
         const double share = static_cast<double>(n) / len;
@@ -110,7 +128,20 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
         torch::Tensor ratio = torch::exp(logp - old_logp);
         torch::Tensor clipped = torch::min(ratio * adv, torch::clamp(ratio, 1 - config.clip, 1 + config.clip) * adv);
         const torch::Tensor w = behaviour_w.defined() ? sel(behaviour_w) : torch::Tensor();
-        torch::Tensor surr = -(w.defined() ? w * clipped : clipped).mean();
+        torch::Tensor per_sample = -(w.defined() ? w * clipped : clipped);
+        torch::Tensor rl_mb;  // defined when the batch has scripted samples: 1 = a PPO sample
+        if (has_bc) {
+          const torch::Tensor sc = sel(b.scripted) > 0.5;
+          rl_mb = sel(rl);
+          const torch::Tensor se = (out.mean - act).pow(2).sum(-1);
+          per_sample = torch::where(sc, bc_coef * se, per_sample);
+          const double nsc = sc.sum().item<double>();
+          if (nsc > 0) {
+            bc += (se.detach() * sc).sum().item<double>() / nsc * share;
+            mb_bc = true;
+          }
+        }
+        torch::Tensor surr = per_sample.mean();
         torch::Tensor vloss = (ret - out.value).pow(2).mean();
         const double kHalfLog2PiE = 0.5 + 0.5 * std::log(2.0 * M_PI);
         torch::Tensor entropy = (out.log_std + kHalfLog2PiE).sum();
@@ -120,9 +151,14 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
           torch::Tensor ls = out.log_std.detach();
           torch::Tensor k_t = (ls - old_ls + (torch::exp(2 * old_ls) + (old_mean - out.mean.detach()).pow(2)) /
                                                  (2 * torch::exp(2 * ls)) - 0.5)
-                                  .sum(-1)
-                                  .mean();
-          kl += k_t.item<double>() * share;
+                                  .sum(-1);
+          // Scripted samples do not steer the lr: a minibatch of only those has KL 0 (lr unchanged).
+          auto masked_mean = [&](const torch::Tensor& v) {
+            if (!rl_mb.defined()) return v.mean().item<double>();
+            const double n = rl_mb.sum().item<double>();
+            return n > 0 ? (v * rl_mb).sum().item<double>() / n : 0.0;
+          };
+          kl += masked_mean(k_t) * share;
           if (ep == 0 && k == 0 && has_lag) {
             // Against the policy that acted: ratio x (proximal / behaviour).
             torch::Tensor dev = ((w.defined() ? ratio.detach() * w : ratio.detach()) - 1).abs().to(torch::kCPU);
@@ -133,7 +169,7 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
                 *out = std::max(*out, dev.masked_select(mask).max().item<double>());
             }
           }
-          clipfrac += ((ratio.detach() - 1).abs() > config.clip).to(torch::kFloat).mean().item<double>() * share;
+          clipfrac += masked_mean(((ratio.detach() - 1).abs() > config.clip).to(torch::kFloat)) * share;
         }
         loss.backward();
         surr_sum += surr.item<double>() * share;
@@ -154,6 +190,7 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
       stats.kl += kl;
       stats.clip_fraction += clipfrac;
       stats.minibatch_steps++;
+      if (mb_bc) bc_sum += bc, bc_steps++;
     }
   }
   if (stats.minibatch_steps > 0) {
@@ -161,6 +198,7 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
     stats.policy_loss /= n; stats.value_loss /= n; stats.entropy /= n; stats.kl /= n; stats.clip_fraction /= n;
   }
   stats.lr = *lr;
+  stats.bc_loss = bc_steps ? bc_sum / bc_steps : 0;
   return stats;
 }
 

@@ -40,6 +40,10 @@ struct RolloutBatch {
   torch::Tensor returns;     // [M]
   torch::Tensor advantages;  // [M]
   torch::Tensor policy_lag;  // optional [M]: versions between the behaviour and the trained policy
+  // Optional [M]: 1 = the action is a scripted one (behaviour cloning: loss
+  // bc_coef * sum_a (mean - action)^2 instead of the clipped surrogate; the
+  // adaptive lr and the clip fraction count only the other samples).
+  torch::Tensor scripted;
 };
 
 struct PpoStats {
@@ -52,6 +56,8 @@ struct PpoStats {
   // Decoupled lag correction: range of the proximal / behaviour weights
   // (1 / 1 when no sample was lagged).
   double behaviour_weight_min = 1, behaviour_weight_max = 1;
+  int64_t scripted_samples = 0;
+  double bc_loss = 0;  // squared error of the scripted samples' mean, averaged over the minibatch steps
 };
 
 void ComputeGae(const torch::Tensor& rewards, const torch::Tensor& values, const torch::Tensor& dones,
@@ -60,7 +66,10 @@ void ComputeGae(const torch::Tensor& rewards, const torch::Tensor& values, const
 
 torch::Tensor GaussianLogProb(const torch::Tensor& a, const torch::Tensor& mean, const torch::Tensor& log_std);
 
+// bc_coef weights the scripted samples' loss; epochs_override > 0 replaces
+// config.epochs (the warm start's passes).
 PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Adam& optimizer, RolloutBatch batch,
-                   double* lr, std::mt19937_64& rng, const torch::Device& device);
+                   double* lr, std::mt19937_64& rng, const torch::Device& device, float bc_coef = 1.f,
+                   int epochs_override = 0);
 
 }  // namespace e2eaff::learner

@@ -54,6 +54,11 @@
 // gamma * V(terminal) to its reward (V(s) of the pre-action state when no
 // `terminal` is given). Evaluation: Act(batch, kEvaluate) uses mean actions and
 // changes no state (no recording, buffers, EMAs or RNG draws).
+// Scripted warm start (variant.warm_start_iterations > 0): a step whose
+// has_applied_action is set closes its transition with that action (and marks
+// it scripted); the update trains scripted samples by behaviour cloning
+// (bc_coef * squared error of the mean, no surrogate, no KL-adaptive lr step)
+// and the others by PPO, the critic on all of them.
 // Variants: config.variant (no_cp: no affordance channel, MPO or MPR, no CP
 // training; two_stage: stage 1 = no_cp features while buffers fill, at
 // two_stage_rl_iterations the CP trains two_stage_cp_rounds rounds, then the
@@ -130,6 +135,11 @@ struct EnvStep {
   // The episode of that outcome began from a demonstration state
   // (env.reset.demo_start_share): it does not move the object's success rate.
   bool from_demo = false;
+  // The worker applied this action instead of the one it was given (the
+  // scripted warm start): the transition records it, as a behaviour-cloning
+  // sample (learner.variant.warm_start_iterations).
+  bool has_applied_action = false;
+  std::array<float, 11> applied_action{};
   EnvState terminal;  // pre-reset state when done (used for MPR and bootstrap)
   std::vector<Eigen::Vector3f> contacts_in_part;  // this step's contacts
 };
@@ -175,6 +185,11 @@ struct UpdateStats {
   // max |ratio - 1| in the first minibatch before any step (PpoStats).
   double first_ratio_dev_current = -1, first_ratio_dev_lagged = -1;
   double behaviour_weight_min = 1, behaviour_weight_max = 1;  // ppo.lag_correction = decoupled
+  // Samples whose action was the worker's scripted one (trained by
+  // behaviour cloning, not PPO) and their squared error to the policy mean
+  // (summed over action entries), averaged over the update's minibatch steps.
+  int64_t scripted_samples = 0;
+  double bc_loss = 0;
 };
 
 // One cloud of a batched affordance query (Trainer::QueryMaps); the pointers
@@ -258,6 +273,10 @@ class Trainer {
   std::vector<BufferFill> ObjectBufferFill() const;  // per object contact-buffer records
   int64_t iteration() const;
   int64_t policy_version() const;  // == iteration()
+  // True while iteration() < variant.warm_start_iterations: the actions Act
+  // returns are to be replaced by the workers' scripted ones (the server
+  // sends Actions.scripted), whose reports carry the applied action.
+  bool ScriptedActing() const;
   int64_t env_steps() const;       // recorded transitions so far
   int64_t model_version() const;   // CP version (bumped per CP update)
   const LearnerConfig& config() const;

@@ -75,6 +75,14 @@ absl::StatusOr<Sections> Trainer::Impl::Serialize() const {
     vw.Vec(version);
   }
   sec["slot_policies"] = vw.data();
+  // Added with the scripted warm start; absent = no scripted samples.
+  BinaryWriter xw;
+  xw.Pod<uint64_t>(slots.size());
+  for (const auto& [id, s] : slots) {
+    xw.Pod(id);
+    xw.Vec(s.scripted);
+  }
+  sec["slot_scripted"] = xw.data();
   return sec;
 }
 
@@ -187,6 +195,23 @@ absl::Status Trainer::Impl::Deserialize(const Sections& sec, const std::string& 
       it->second.version.assign(version.begin(), version.end());
     }
   }
+  if (sec.count("slot_scripted")) {
+    BinaryReader r(sec.at("slot_scripted"), path + " slot_scripted");
+    uint64_t n = 0;
+    absl::Status st = r.Pod(&n);
+    if (!st.ok()) return st;
+    for (uint64_t i = 0; i < n; ++i) {
+      int32_t id;
+      std::vector<float> scripted;
+      for (absl::Status x : {r.Pod(&id), r.Vec(&scripted)})
+        if (!x.ok()) return x;
+      auto it = ns.find(id);
+      if (it == ns.end() || scripted.size() != static_cast<size_t>(it->second.count))
+        return absl::DataLossError(absl::StrCat(path, ": slot_scripted of slot ", id, " does not match its slot"));
+      it->second.scripted = std::move(scripted);
+    }
+  }
+  for (auto& [id, s] : ns) s.scripted.resize(s.count, 0.f);  // older files: no scripted samples
   const bool old_format = !sec.count("slot_policies");
   // Torch state into fresh modules; commit only when everything loaded.
   ContactPredictor ncp(cfg.contact_predictor);

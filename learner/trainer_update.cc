@@ -99,7 +99,11 @@ void Trainer::Impl::Run(PendingUpdate& u) {
       lag_sum += static_cast<double>(l);
     }
     rb.policy_lag = FromVec(lag, {M});
-    PpoStats ps = PpoUpdate(cfg.ppo, *ac, *ac_opt, rb, &ppo_lr, learn_rng, device);
+    bool any_scripted = false;
+    for (float v : g.scripted) any_scripted |= v > 0.5f;
+    if (any_scripted) rb.scripted = FromVec(g.scripted, {M});
+    PpoStats ps = PpoUpdate(cfg.ppo, *ac, *ac_opt, rb, &ppo_lr, learn_rng, device, cfg.variant.bc_coef,
+                            any_scripted ? cfg.variant.warm_start_epochs : 0);
     us.ppo_seconds = Seconds(t0);
     us.ppo_cpu_seconds = ThreadCpuSeconds() - cpu0;
     us.samples = M;
@@ -111,6 +115,8 @@ void Trainer::Impl::Run(PendingUpdate& u) {
     us.first_ratio_dev_lagged = ps.first_ratio_dev_lagged;
     us.behaviour_weight_min = ps.behaviour_weight_min;
     us.behaviour_weight_max = ps.behaviour_weight_max;
+    us.scripted_samples = ps.scripted_samples;
+    us.bc_loss = ps.bc_loss;
     if (u.train_cp) {
       auto t1 = Clock::now();
       const double cpu1 = ThreadCpuSeconds();

@@ -58,6 +58,10 @@ std::string FormatProgressLine(const nlohmann::json& row) {
     absl::StrAppendFormat(&episodes, " | demo starts %d (%.0f%% held)", static_cast<int>(Num(row, "demo_episodes")),
                           100.0 * Num(row, "demo_episode_success_final"));
   }
+  // The scripted warm start: the workers' scripts acted, the actor cloned them.
+  if (Num(row, "scripted_samples") > 0) {
+    absl::StrAppendFormat(&episodes, " | scripted warm start (bc loss %.3g)", Num(row, "bc_loss"));
+  }
   return absl::StrFormat(
       "it %d | steps %s | %.0f steps/s | success %.3f | reward %.3f | cp loss %.4g | "
       "buffer %.0f%% | workers %d",

@@ -61,6 +61,10 @@ class PolicyBackend {
   virtual absl::StatusOr<nlohmann::json> Update(std::vector<ReleasedAction>* released) = 0;
   virtual void DropSlots(const std::vector<int>& slot_ids) = 0;
   virtual int64_t policy_version() const = 0;
+  // Whether the actions sent now are to be replaced by the workers' scripted
+  // controllers (Actions.scripted: the scripted warm start); the backend
+  // learns from the actions the workers report applying.
+  virtual bool ScriptedActing() const { return false; }
 
   virtual bool SupportsOverlap() const { return false; }
   virtual void SetUpdateDoneCallback(std::function<void()> /*callback*/) {}

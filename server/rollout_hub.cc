@@ -59,7 +59,10 @@ absl::StatusOr<v1::JoinResponse> RolloutHub::Join(const v1::JoinRequest& req,
 }
 
 void RolloutHub::SendLocked(Worker& w, v1::ServerMessage msg) {
-  if (msg.has_actions()) w.policy_version_sent = msg.actions().policy_version();
+  if (msg.has_actions()) {
+    w.policy_version_sent = msg.actions().policy_version();
+    w.scripted_sent = msg.actions().scripted();
+  }
   w.outbox.push_back(std::move(msg));
   w.awaiting_report = true;
   w.last_sent = Clock::now();
@@ -392,6 +395,12 @@ bool RolloutHub::ValidateInboxLocked(Worker& w, const v1::WorkerStep& step) {
       return reject(grpc::StatusCode::INVALID_ARGUMENT,
                     absl::StrCat("envs[", i, "] was sent an action but reports no outcome"));
     }
+    if (state == SlotState::kInFlight && (e.applied_action_size() > 0) != w.scripted_sent) {
+      return reject(grpc::StatusCode::INVALID_ARGUMENT,
+                    absl::StrCat("envs[", i, "].applied_action: ", w.scripted_sent
+                                                                     ? "scripted actions were asked for but none reported"
+                                                                     : "reported but no scripted actions were asked for"));
+    }
   }
   if (seen.size() != expected.size()) {
     for (int sid : expected) {
@@ -407,6 +416,7 @@ bool RolloutHub::ValidateInboxLocked(Worker& w, const v1::WorkerStep& step) {
 void RolloutHub::FlushPendingLocked() {
   const int dim = backend_->action_dim();
   const int64_t version = backend_->policy_version();
+  const bool scripted = backend_->ScriptedActing();
   for (auto& [id, w] : workers_) {
     if (w->dropped || !w->attached || w->awaiting_report || w->inbox.has_value() ||
         w->pending.empty()) {
@@ -415,6 +425,7 @@ void RolloutHub::FlushPendingLocked() {
     v1::ServerMessage msg;
     v1::Actions* act = msg.mutable_actions();
     act->set_policy_version(version);
+    act->set_scripted(scripted);
     for (auto& [sid, a] : w->pending) {
       act->add_slot_ids(sid);
       for (float v : a) act->mutable_actions()->add_values(v);

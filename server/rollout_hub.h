@@ -147,6 +147,7 @@ class RolloutHub {
     bool dropped = false;
     grpc::Status drop_status;
     int64_t policy_version_sent = 0;
+    bool scripted_sent = false;  // the last Actions asked for scripted actions
     std::condition_variable cv;
   };
 

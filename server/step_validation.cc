@@ -79,7 +79,8 @@ absl::Status ValidateEnvStep(const v1::EnvStep& s, const StepLimits& limits, int
   if (auto st = ValidateObservation(s.obs(), limits, index, "obs"); !st.ok()) return st;
   const auto& c = s.contacts_in_part();
   if (!s.has_outcome()) {
-    if (s.done() || s.timeout() || s.success() || s.reward() != 0.0f || c.values_size() != 0) {
+    if (s.done() || s.timeout() || s.success() || s.reward() != 0.0f || c.values_size() != 0 ||
+        s.applied_action_size() != 0) {
       return Bad(index, "carries outcome fields but has_outcome is false");
     }
     return absl::OkStatus();
@@ -89,6 +90,30 @@ absl::Status ValidateEnvStep(const v1::EnvStep& s, const StepLimits& limits, int
                                    limits.max_abs_reward, "|"));
   }
   if (s.timeout() && !s.done()) return Bad(index, "timeout is set but done is not");
+  if (s.applied_action_size() != 0) {
+    if (s.applied_action_size() != limits.action_dim) {
+      return Bad(index, absl::StrCat("applied_action has ", s.applied_action_size(), " values, expected ",
+                                     limits.action_dim));
+    }
+    for (int i = 0; i < s.applied_action_size(); ++i) {
+      if (!(std::fabs(s.applied_action(i)) <= 1.0f)) {
+        return Bad(index, absl::StrCat("applied_action[", i, "] = ", s.applied_action(i), " is not in [-1, 1]"));
+      }
+    }
+  }
+  if (!std::isfinite(s.part_displacement())) return Bad(index, "part_displacement is not finite");
+  if (s.has_reward_terms()) {
+    const v1::RewardTerms& t = s.reward_terms();
+    const float terms[] = {t.d(), t.dist(), t.dist_term(), t.align_a(), t.align_b(), t.rot(), t.rot_term(),
+                           t.q_term(), t.grip(), t.grip_term(), t.offset(), t.d_mp(), t.mpr_term(), t.total()};
+    const char* names[] = {"d", "dist", "dist_term", "align_a", "align_b", "rot", "rot_term",
+                           "q_term", "grip", "grip_term", "offset", "d_mp", "mpr_term", "total"};
+    for (size_t i = 0; i < sizeof(terms) / sizeof(terms[0]); ++i) {
+      if (!std::isfinite(terms[i])) {
+        return Bad(index, absl::StrCat("reward_terms.", names[i], " is not finite"));
+      }
+    }
+  }
   if (s.done()) {
     if (!s.has_terminal()) return Bad(index, "done is set but terminal is missing");
     if (auto st = ValidateObservation(s.terminal(), limits, index, "terminal"); !st.ok()) return st;

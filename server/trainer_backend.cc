@@ -43,7 +43,9 @@ nlohmann::json StatsToJson(const learner::UpdateStats& s) {
                         {"first_ratio_dev_current", s.first_ratio_dev_current},
                         {"first_ratio_dev_lagged", s.first_ratio_dev_lagged},
                         {"behaviour_weight_min", s.behaviour_weight_min},
-                        {"behaviour_weight_max", s.behaviour_weight_max}};
+                        {"behaviour_weight_max", s.behaviour_weight_max},
+                        {"scripted_samples", s.scripted_samples},
+                        {"bc_loss", s.bc_loss}};
 }
 
 void ToReleased(const learner::ActResult& r, std::vector<ReleasedAction>* released) {
@@ -89,6 +91,11 @@ absl::Status LockedTrainerBackend::Process(const std::vector<SlotReport>& report
       s.timeout = e.timeout();
       s.success = e.success();
       s.from_demo = e.episode_from_demo();
+      if (e.applied_action_size() > 0) {  // validated: the wire's action width
+        s.has_applied_action = true;
+        for (int i = 0; i < e.applied_action_size() && i < static_cast<int>(s.applied_action.size()); ++i)
+          s.applied_action[i] = e.applied_action(i);
+      }
       if (e.done()) {
         s.has_terminal = true;
         s.terminal = ToLearnerState(e.terminal());

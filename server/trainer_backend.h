@@ -32,6 +32,10 @@ class LockedTrainerBackend final : public PolicyBackend {
     std::lock_guard<std::mutex> lock(*mu_);
     return trainer_->policy_version();
   }
+  bool ScriptedActing() const override {
+    std::lock_guard<std::mutex> lock(*mu_);
+    return trainer_->ScriptedActing();
+  }
 
  private:
   learner::Trainer* trainer_;

@@ -27,9 +27,11 @@ class EnvRunner {
   virtual absl::Status ResetAll(std::vector<v1::EnvStep>* reports) = 0;
   // Applies actions[i] (action_dim floats) to slot_ids[i] and advances those
   // environments one control step; resets the slots in reset_ids. Reports
-  // exactly the stepped and reset slots.
+  // exactly the stepped and reset slots. With `scripted`, each stepped slot
+  // applies its scripted controller's action instead (end-effector mode
+  // only, else InvalidArgument) and reports it in EnvStep.applied_action.
   virtual absl::Status Step(const std::vector<int>& slot_ids, const std::vector<float>& actions,
-                            const std::vector<int>& reset_ids,
+                            const std::vector<int>& reset_ids, bool scripted,
                             std::vector<v1::EnvStep>* reports) = 0;
 };
 

@@ -13,6 +13,7 @@
 #include "absl/strings/str_cat.h"
 #include "assets/partnet_loader.h"
 #include "sim_worker/config.h"
+#include "sim_worker/controllers.h"
 #include "sim_worker/episode.h"
 #include "sim_worker/stepper.h"
 
@@ -87,6 +88,7 @@ class SimEnvRunner final : public EnvRunner {
     slot_to_env_.clear();
     slot_order_.clear();
     recorders_.clear();
+    scripts_.clear();
     if (a.slots_size() == 0) return absl::OkStatus();
     auto configs = TaskConfigs(a);
     if (!configs.ok()) return configs.status();
@@ -152,9 +154,11 @@ class SimEnvRunner final : public EnvRunner {
   }
 
   absl::Status Step(const std::vector<int>& slot_ids, const std::vector<float>& actions,
-                    const std::vector<int>& reset_ids, std::vector<v1::EnvStep>* reports) override {
+                    const std::vector<int>& reset_ids, bool scripted,
+                    std::vector<v1::EnvStep>* reports) override {
     reports->clear();
     if (groups_.empty()) return absl::FailedPreconditionError("no environments are configured");
+    std::vector<std::vector<float>> applied(scripted ? slot_ids.size() : 0);
     // Per group: the envs to step, their actions and their position in the request.
     std::vector<std::vector<int>> envs(groups_.size()), order(groups_.size());
     std::vector<std::vector<double>> act(groups_.size());
@@ -168,6 +172,14 @@ class SimEnvRunner final : public EnvRunner {
       order[g].push_back(static_cast<int>(k));
       // The wire carries kJointActionDim floats per slot; a mode may use fewer.
       const int dim = groups_[g]->action_dim();
+      if (scripted) {
+        auto a = ScriptedAction(slot_ids[k], groups_[g]->env(i));
+        if (!a.ok()) return a.status();
+        act[g].insert(act[g].end(), a->begin(), a->end());
+        applied[k].assign(a->begin(), a->end());
+        applied[k].resize(kJointActionDim, 0.f);
+        continue;
+      }
       for (int d = 0; d < dim; ++d) act[g].push_back(actions[k * kJointActionDim + d]);
     }
     std::vector<v1::EnvStep> stepped(slot_ids.size());
@@ -176,7 +188,12 @@ class SimEnvRunner final : public EnvRunner {
       std::vector<StepResult> results;
       if (auto st = groups_[g]->StepSome(envs[g], act[g], &results); !st.ok()) return st;
       for (size_t j = 0; j < envs[g].size(); ++j) {
-        stepped[order[g][j]] = ToReport(slot_ids[order[g][j]], results[j], groups_[g]->env(envs[g][j]));
+        const int k = order[g][j];
+        stepped[k] = ToReport(slot_ids[k], results[j], groups_[g]->env(envs[g][j]));
+        if (scripted) {
+          for (float v : applied[k]) stepped[k].add_applied_action(v);
+        }
+        if (results[j].done) scripts_.erase(slot_ids[k]);  // the next episode starts the script afresh
         if (Recording()) Record(slot_ids[order[g][j]], std::move(results[j]), groups_[g]->env(envs[g][j]));
       }
     }
@@ -190,6 +207,7 @@ class SimEnvRunner final : public EnvRunner {
       e.set_slot_id(sid);
       Env& env = groups_[it->second.first]->env(it->second.second);
       ToWire(env.Reset(), e.mutable_obs());
+      scripts_.erase(sid);
       if (Recording()) recorders_[sid].Begin(env, 0);
       reports->push_back(std::move(e));
     }
@@ -197,6 +215,22 @@ class SimEnvRunner final : public EnvRunner {
   }
 
  private:
+  // The slot's scripted controller (made at its first scripted step of an
+  // episode, so a script always starts with its approach phase) acting on env.
+  absl::StatusOr<std::vector<double>> ScriptedAction(int slot_id, const Env& env) {
+    if (env.config().control.mode != ControlMode::kEndEffector) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "server asked for scripted actions (learner.variant.warm_start_iterations) but slot ", slot_id,
+          " runs sim.control.mode=joint; the scripts need end_effector"));
+    }
+    auto it = scripts_.find(slot_id);
+    if (it == scripts_.end()) {
+      it = scripts_.emplace(slot_id, MakeScriptedController(DefaultScript(env.config().task.task))).first;
+      it->second->Reset();
+    }
+    return it->second->Act(env);
+  }
+
   // The env spec of every task of the assignment, by v1::Task value.
   static absl::StatusOr<std::map<int, EnvConfig>> TaskConfigs(const v1::Assignment& a) {
     std::map<int, EnvConfig> out;
@@ -301,6 +335,7 @@ class SimEnvRunner final : public EnvRunner {
   EpisodeRecording recording_;
   std::map<int, EpisodeRecorder> recorders_;  // by slot (recording only)
   std::map<int, int> episodes_;               // episodes written per slot
+  std::map<int, std::unique_ptr<Controller>> scripts_;  // by slot, for scripted steps
   int written_ = 0;
   std::vector<std::unique_ptr<Stepper>> groups_;                              // one per task
   std::map<std::string, std::shared_ptr<const assets::TaskObject>> objects_;  // by hash/link

@@ -59,6 +59,10 @@ int WorkerStepTarget(const uint8_t* data, size_t size) {
     CheckObservation(e.obs(), limits, what + ".obs");
     if (!e.has_outcome()) continue;
     FuzzCheck(FiniteWithin(e.reward(), limits.max_abs_reward), what + ": reward out of bounds");
+    FuzzCheck(e.applied_action_size() == 0 || e.applied_action_size() == limits.action_dim,
+              what + ": applied_action width");
+    for (float v : e.applied_action()) FuzzCheck(FiniteWithin(v, 1.0f), what + ": applied_action value");
+    FuzzCheck(std::isfinite(e.part_displacement()), what + ": part_displacement");
     if (e.done()) CheckObservation(e.terminal(), limits, what + ".terminal");
     if (c.values_size() != 0) {
       FuzzCheck(c.shape_size() == 2 && c.shape(1) == 3 && c.shape(0) <= limits.max_contacts &&

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <random>
 
 #include "learner/checkpoint_file.h"
@@ -185,6 +186,10 @@ struct Driver {
   std::map<int32_t, bool> waiting;
   std::vector<float> log;
   std::vector<UpdateStats> updates;
+  // Set: while the trainer asks for scripted actions, the "worker" applies
+  // this one instead of the trainer's and reports it (the warm start).
+  std::optional<std::array<float, 11>> script;
+  bool scripted_now = false;
 
   void AddEnv(int32_t slot, int object) {
     ToyEnv e;
@@ -197,10 +202,13 @@ struct Driver {
     msg[slot] = s;
     waiting[slot] = false;
   }
-  void Apply(int32_t slot, const std::array<float, 11>& a) {
-    for (float x : a) log.push_back(x);
+  void Apply(int32_t slot, const std::array<float, 11>& given) {
+    for (float x : given) log.push_back(x);
     EnvStep& s = msg[slot];
+    const std::array<float, 11>& a = scripted_now ? *script : given;
     envs[slot].Step(a, &s);
+    s.has_applied_action = scripted_now;
+    s.applied_action = a;
   }
   // One tick: all non-waiting envs act; runs Update when ready.
   absl::Status Tick(Trainer& tr) {
@@ -209,6 +217,7 @@ struct Driver {
       if (!waiting[slot]) b.envs.push_back(s);
     auto r = tr.Act(b);
     if (!r.ok()) return r.status();
+    scripted_now = script.has_value() && tr.ScriptedActing();
     for (size_t i = 0; i < r->slot.size(); ++i) {
       log.push_back(r->total_reward[i]);
       if (r->acted[i]) Apply(r->slot[i], r->actions[i]);
@@ -219,7 +228,7 @@ struct Driver {
       auto u = tr.Update();
       if (!u.ok()) return u.status();
       Record(u->stats);
-      Release(u->released);
+      Release(u->released, tr);
     }
     return absl::OkStatus();
   }
@@ -239,7 +248,7 @@ struct Driver {
     } else if (tr.ReadyForUpdate()) {
       auto r = tr.StartUpdate();
       if (!r.ok()) return r.status();
-      Release(*r);
+      Release(*r, tr);
     }
     return absl::OkStatus();
   }
@@ -248,7 +257,8 @@ struct Driver {
     for (double v : {st.policy_loss, st.value_loss, st.kl, st.lr, st.cp_loss, st.mean_success})
       log.push_back(static_cast<float>(v));
   }
-  void Release(const ActResult& r) {
+  void Release(const ActResult& r, const Trainer& tr) {
+    scripted_now = script.has_value() && tr.ScriptedActing();
     for (size_t i = 0; i < r.slot.size(); ++i) {
       waiting[r.slot[i]] = false;
       Apply(r.slot[i], r.actions[i]);
@@ -693,4 +703,71 @@ TEST(Trainer, OverlappedCheckpointResumesExactly) {
   EXPECT_EQ(a->env_steps(), b->env_steps());
 }
 
+}  // namespace e2eaff::learner
+
+namespace e2eaff::learner {
+namespace {
+
+// The scripted warm start: while ScriptedActing(), the applied (scripted)
+// actions are what the transitions record and what the actor clones; PPO
+// takes over at warm_start_iterations; a checkpoint taken mid-iteration of
+// the warm start resumes bit for bit.
+TEST(Trainer, ScriptedWarmStartClonesTheAppliedActionsAndResumes) {
+  LearnerConfig c = testing::TinyConfig();
+  c.ppo.lr_max = 3e-3;
+  c.ppo.lr = 3e-3;
+  c.variant.warm_start_iterations = 8;
+  c.variant.warm_start_epochs = 4;
+  auto tr = MakeTrainer(c);
+  Driver d;
+  d.script = std::array<float, 11>{0.5f, -0.5f, 0.25f, 0.f, 0.75f, -0.25f, 0.5f, 0.f, -0.75f, 0.5f, 0.5f};
+  d.AddEnv(0, 0);
+  d.AddEnv(1, 1);
+  auto mean_error = [&](Trainer& t) {
+    StepBatch b;
+    for (auto& [slot, s] : d.msg) b.envs.push_back(s);
+    auto r = t.Act(b, ActMode::kEvaluate);  // deterministic: the clipped mean
+    EXPECT_TRUE(r.ok()) << r.status();
+    double err = 0;
+    for (const auto& a : r->actions)
+      for (int k = 0; k < 11; ++k) err += std::pow(a[k] - (*d.script)[k], 2);
+    return err / r->actions.size();
+  };
+  EXPECT_TRUE(tr->ScriptedActing());
+  const double before = mean_error(*tr);
+  ASSERT_TRUE(d.RunIterations(*tr, 3).ok());
+  ASSERT_TRUE(d.Tick(*tr).ok());  // mid-iteration: the open segments hold scripted rows
+  const std::string path = Tmp("warm_start") + "/mid.e2ck";
+  ASSERT_TRUE(tr->Save(path).ok());
+  Driver resumed = d;
+  ASSERT_TRUE(d.RunIterations(*tr, 5).ok());
+  EXPECT_FALSE(tr->ScriptedActing());
+  ASSERT_EQ(d.updates.size(), 8u);
+  for (const auto& u : d.updates) EXPECT_EQ(u.scripted_samples, u.samples);
+  EXPECT_LT(d.updates.back().bc_loss, d.updates.front().bc_loss);
+  const double after = mean_error(*tr);
+  EXPECT_LT(after, 0.25 * before) << "before " << before << ", after " << after;
+
+  auto b = MakeTrainer(c);
+  ASSERT_TRUE(b->Load(path).ok());
+  const size_t prefix = resumed.log.size();
+  resumed.log.clear();
+  ASSERT_TRUE(resumed.RunIterations(*b, 5).ok());
+  ASSERT_EQ(d.log.size(), prefix + resumed.log.size());
+  EXPECT_EQ(0, std::memcmp(d.log.data() + prefix, resumed.log.data(), resumed.log.size() * sizeof(float)));
+
+  // After the warm start the policy's own actions are recorded and PPO runs.
+  ASSERT_TRUE(d.RunIterations(*tr, 1).ok());
+  EXPECT_EQ(d.updates.back().scripted_samples, 0);
+  // An applied action outside [-1, 1] is refused, naming the field.
+  StepBatch bad;
+  bad.envs.push_back(d.msg[0]);
+  bad.envs[0].has_applied_action = true;
+  bad.envs[0].applied_action[3] = std::nanf("");
+  auto r = tr->Act(bad);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("applied_action[3]"), std::string::npos) << r.status();
+}
+
+}  // namespace
 }  // namespace e2eaff::learner

@@ -8,9 +8,58 @@
 #include "server/episode_diagnostics.h"
 #include "server/eval_metrics.h"
 #include "server/evaluation_backend.h"
+#include "server/step_validation.h"
 
 namespace e2eaff::server {
 namespace {
+
+// A well-formed report with an outcome (43 state values, unit quaternions).
+v1::EnvStep OutcomeStep() {
+  v1::EnvStep e;
+  for (int i = 0; i < 43; ++i) e.mutable_obs()->add_state(0.f);
+  for (v1::Pose* p : {e.mutable_obs()->mutable_object_pose(), e.mutable_obs()->mutable_part_pose(),
+                      e.mutable_obs()->mutable_hand_pose(), e.mutable_obs()->mutable_finger1_pose(),
+                      e.mutable_obs()->mutable_finger2_pose()})
+    p->set_qw(1.f);
+  e.set_has_outcome(true);
+  e.set_reward(0.5f);
+  return e;
+}
+
+// The applied action of the scripted warm start and the diagnostics fields
+// are checked like every other field: the message names what was wrong.
+TEST(StepValidation, AppliedActionAndDiagnosticsAreChecked) {
+  const StepLimits limits;
+  v1::EnvStep ok = OutcomeStep();
+  ASSERT_TRUE(ValidateEnvStep(ok, limits, 0).ok()) << ValidateEnvStep(ok, limits, 0);
+  for (int i = 0; i < limits.action_dim; ++i) ok.add_applied_action(i == 2 ? -1.f : 0.25f);
+  EXPECT_TRUE(ValidateEnvStep(ok, limits, 0).ok()) << ValidateEnvStep(ok, limits, 0);
+  auto expect_bad = [&](v1::EnvStep e, const std::string& what) {
+    const absl::Status st = ValidateEnvStep(e, limits, 3);
+    EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument) << what;
+    EXPECT_NE(st.message().find(what), std::string::npos) << st;
+  };
+  v1::EnvStep short_action = ok;
+  short_action.mutable_applied_action()->RemoveLast();
+  expect_bad(short_action, "applied_action has 10 values");
+  v1::EnvStep big = ok;
+  big.set_applied_action(4, 1.5f);
+  expect_bad(big, "applied_action[4]");
+  v1::EnvStep nan_action = ok;
+  nan_action.set_applied_action(0, std::nanf(""));
+  expect_bad(nan_action, "applied_action[0]");
+  v1::EnvStep first = OutcomeStep();
+  first.set_has_outcome(false);
+  first.set_reward(0.f);
+  first.add_applied_action(0.f);
+  expect_bad(first, "has_outcome is false");
+  v1::EnvStep term = OutcomeStep();
+  term.mutable_reward_terms()->set_q_term(std::nanf(""));
+  expect_bad(term, "reward_terms.q_term");
+  v1::EnvStep disp = OutcomeStep();
+  disp.set_part_displacement(INFINITY);
+  expect_bad(disp, "part_displacement");
+}
 
 ObjectEvalResult Obj(const std::string& id, int episodes, int successes) {
   ObjectEvalResult o;

@@ -930,9 +930,9 @@ TEST(EnvRunner, RecordsFinishedEpisodesUpToTheLimit) {
   std::vector<v1::EnvStep> reports;
   ASSERT_TRUE(runner->ResetAll(&reports).ok());
   const std::vector<float> act(2 * kJointActionDim, 0.0f);
-  ASSERT_TRUE(runner->Step({1, 2}, act, {}, &reports).ok());
-  ASSERT_TRUE(runner->Step({1}, std::vector<float>(kJointActionDim, 0.0f), {2}, &reports).ok());  // slot 2 reset
-  for (int k = 0; k < 7; ++k) ASSERT_TRUE(runner->Step({1, 2}, act, {}, &reports).ok());
+  ASSERT_TRUE(runner->Step({1, 2}, act, {}, false, &reports).ok());
+  ASSERT_TRUE(runner->Step({1}, std::vector<float>(kJointActionDim, 0.0f), {2}, false, &reports).ok());  // slot 2 reset
+  for (int k = 0; k < 7; ++k) ASSERT_TRUE(runner->Step({1, 2}, act, {}, false, &reports).ok());
   std::vector<std::string> files;
   for (const auto& e : std::filesystem::directory_iterator(dir)) files.push_back(e.path().string());
   ASSERT_EQ(files.size(), 3u);  // slot 1: 3 episodes in 9 steps, slot 2: 2 in 7; the limit stops at 3
@@ -984,7 +984,7 @@ TEST(EnvRunner, MultiTaskAssignmentRunsEachSlotsTask) {
   EXPECT_NEAR(reports[2].obs().joint_q(), 0.0, 0.02);
   // Full-size actions for all three (the drawer's end-effector mode reads fewer).
   std::vector<float> actions(3 * kJointActionDim, 0.0f);
-  ASSERT_TRUE(runner->Step({3, 5, 7}, actions, {}, &reports).ok());
+  ASSERT_TRUE(runner->Step({3, 5, 7}, actions, {}, false, &reports).ok());
   ASSERT_EQ(reports.size(), 3u);
   EXPECT_EQ(reports[0].slot_id(), 3);
   EXPECT_EQ(reports[1].slot_id(), 5);
@@ -995,12 +995,70 @@ TEST(EnvRunner, MultiTaskAssignmentRunsEachSlotsTask) {
   const absl::Status bad = runner->Configure(a, dirs);
   EXPECT_FALSE(bad.ok());
   EXPECT_NE(bad.message().find("slots[1].task"), std::string::npos) << bad;
-  EXPECT_FALSE(runner->Step({3}, std::vector<float>(kJointActionDim, 0.0f), {}, &reports).ok());
+  EXPECT_FALSE(runner->Step({3}, std::vector<float>(kJointActionDim, 0.0f), {}, false, &reports).ok());
   a.mutable_slots(1)->set_task(v1::TASK_PUSH_DRAWER);
   a.mutable_task_env_configs(0)->set_env_config_json(R"({"task": 3})");
   const absl::Status bad_spec = runner->Configure(a, dirs);
   EXPECT_NE(bad_spec.message().find("task_env_configs[0].env_config_json: task must be an object"), std::string::npos)
       << bad_spec;
+}
+
+}  // namespace
+}  // namespace e2eaff::sim
+
+namespace e2eaff::sim {
+namespace {
+
+// Actions.scripted (the scripted warm start): the runner applies each slot's
+// scripted controller instead of the sent action and reports it, padded to
+// the wire width; the script starts afresh with each episode and opens the
+// drawer; joint mode is refused, naming the mode.
+TEST(EnvRunner, ScriptedStepsApplyAndReportTheScriptsActions) {
+  auto drawer = Generated(Subcategory::kDrawerNoDoor, 1);
+  ASSERT_TRUE(drawer);
+  const std::map<std::string, std::string> dirs = {{drawer->content_hash, drawer->asset_dir}};
+  v1::Assignment a;
+  a.set_assignment_version(1);
+  a.set_task(v1::TASK_PULL_DRAWER);
+  a.set_env_config_json(
+      R"({"control": {"mode": "end_effector"}, "placement": {"handle_height_m": 0.72, "reach_m": 0.55}})");
+  auto* s = a.add_slots();
+  s->set_slot_id(4);
+  s->set_object_id(drawer->id);
+  s->set_asset_hash(drawer->content_hash);
+  s->set_target_link(drawer->target_link);
+  s->set_seed(21);
+  auto runner = MakeSimEnvRunner(1);
+  ASSERT_TRUE(runner->Configure(a, dirs).ok());
+  std::vector<v1::EnvStep> reports;
+  ASSERT_TRUE(runner->ResetAll(&reports).ok());
+  const std::vector<float> zeros(kJointActionDim, 0.0f);
+  bool success = false, any_nonzero = false;
+  float max_q = 0;
+  for (int k = 0; k < 200 && !success; ++k) {
+    ASSERT_TRUE(runner->Step({4}, zeros, {}, true, &reports).ok());
+    ASSERT_EQ(reports.size(), 1u);
+    const v1::EnvStep& e = reports[0];
+    ASSERT_EQ(e.applied_action_size(), kJointActionDim);
+    for (int i = 0; i < kJointActionDim; ++i) {
+      EXPECT_LE(std::fabs(e.applied_action(i)), 1.0f);
+      any_nonzero |= e.applied_action(i) != 0.0f;
+    }
+    success = e.success();
+    max_q = std::max(max_q, e.obs().joint_q());
+  }
+  EXPECT_TRUE(any_nonzero);
+  EXPECT_TRUE(success) << "the scripted pull should open the drawer; max q " << max_q;
+  // Unscripted steps report no applied action.
+  ASSERT_TRUE(runner->Step({4}, zeros, {}, false, &reports).ok());
+  EXPECT_EQ(reports[0].applied_action_size(), 0);
+
+  a.set_env_config_json(R"({"control": {"mode": "joint"}})");
+  ASSERT_TRUE(runner->Configure(a, dirs).ok());
+  ASSERT_TRUE(runner->ResetAll(&reports).ok());
+  const absl::Status joint = runner->Step({4}, zeros, {}, true, &reports);
+  EXPECT_EQ(joint.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(joint.message().find("end_effector"), std::string::npos) << joint;
 }
 
 }  // namespace
