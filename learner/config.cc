@@ -244,6 +244,7 @@ absl::Status ParseVariant(const json& j, VariantConfig* c) {
   E2_RETURN_IF_ERROR(r.Num("warm_start_iterations", &c->warm_start_iterations, 0, 1 << 30));
   E2_RETURN_IF_ERROR(r.Num("warm_start_epochs", &c->warm_start_epochs, 0, 1 << 16));
   E2_RETURN_IF_ERROR(r.Num("bc_coef", &c->bc_coef, 0, kBig));
+  E2_RETURN_IF_ERROR(r.Bool("warm_start_dagger", &c->warm_start_dagger));
   return r.Finish();
 }
 
@@ -334,6 +335,7 @@ json VariantJson(const VariantConfig& v) {
     j["warm_start_iterations"] = v.warm_start_iterations;
     j["warm_start_epochs"] = v.warm_start_epochs;
     j["bc_coef"] = v.bc_coef;
+    j["warm_start_dagger"] = v.warm_start_dagger;
   }
   return j;
 }

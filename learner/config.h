@@ -138,9 +138,13 @@ struct VariantConfig {
   // warm_start_epochs passes (0 = ppo.epochs); PPO takes over afterwards.
   // Their episodes count in the success rates and fill the contact buffers
   // like any other (the CP gate may open on them).
+  // warm_start_dagger: the share of steps on which the script's action is
+  // applied falls linearly from 1 (iteration 0) to 1/N (the last), the others
+  // apply the policy's and are labelled by the script (DAgger); false: 1.
   int warm_start_iterations = 0;
   int warm_start_epochs = 0;
   float bc_coef = 1.f;
+  bool warm_start_dagger = false;
 };
 
 struct CheckpointConfig {

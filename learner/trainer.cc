@@ -229,10 +229,10 @@ absl::Status Trainer::Impl::Validate(const StepBatch& batch, bool train) const {
     if (!st.ok()) return st;
     if (e.has_terminal && !(st = ValidateEnvState(e.terminal, w + ".terminal")).ok()) return st;
     if (!std::isfinite(e.task_reward)) return absl::InvalidArgumentError(absl::StrCat(w, ".task_reward: not finite"));
-    if (e.has_applied_action)
+    if (e.has_scripted_action)
       for (int a = 0; a < A; ++a)
-        if (!(std::fabs(e.applied_action[a]) <= 1.f))
-          return absl::InvalidArgumentError(absl::StrCat(w, ".applied_action[", a, "]: must be finite in [-1, 1]"));
+        if (!(std::fabs(e.scripted_action[a]) <= 1.f))
+          return absl::InvalidArgumentError(absl::StrCat(w, ".scripted_action[", a, "]: must be finite in [-1, 1]"));
     for (size_t c = 0; c < e.contacts_in_part.size(); ++c)
       if (!e.contacts_in_part[c].allFinite())
         return absl::InvalidArgumentError(absl::StrCat(w, ".contacts_in_part[", c, "]: not finite"));
@@ -339,9 +339,10 @@ absl::StatusOr<ActResult> Trainer::Impl::Act(const StepBatch& batch, ActMode mod
           r += cfg.ppo.gamma * (term_row[i] >= 0 ? val[term_row[i]] : s.value.back());
         s.reward.push_back(r);
         s.done.push_back(e.done ? 1.f : 0.f);
-        s.scripted.push_back(e.has_applied_action ? 1.f : 0.f);
-        if (e.has_applied_action)  // the open row's action is what the worker applied
-          std::copy(e.applied_action.begin(), e.applied_action.begin() + A, s.action.begin() + s.count * A);
+        s.scripted.push_back(e.has_scripted_action ? 1.f : 0.f);
+        if (e.has_scripted_action)  // the open row's action is what the worker applied
+          std::copy(e.scripted_action.begin(), e.scripted_action.begin() + A, s.action.begin() + s.count * A);
+        // (the row keeps the policy's mean, log_std and logp: PPO never reads them for a scripted sample)
         s.count++;
         env_steps++;
       }
@@ -544,6 +545,11 @@ std::vector<float> Trainer::ObjectSuccessRates() const { return impl_->SuccessRa
 int64_t Trainer::iteration() const { return impl_->iteration; }
 int64_t Trainer::policy_version() const { return impl_->iteration; }
 bool Trainer::ScriptedActing() const { return impl_->iteration < impl_->cfg.variant.warm_start_iterations; }
+float Trainer::ScriptAppliedShare() const {
+  const auto& v = impl_->cfg.variant;
+  if (!v.warm_start_dagger || v.warm_start_iterations <= 0) return 1.f;
+  return std::max(0.f, 1.f - static_cast<float>(impl_->iteration) / v.warm_start_iterations);
+}
 int64_t Trainer::env_steps() const { return impl_->env_steps; }
 int64_t Trainer::model_version() const { return impl_->model_version; }
 const LearnerConfig& Trainer::config() const { return impl_->cfg; }

@@ -55,8 +55,8 @@
 // `terminal` is given). Evaluation: Act(batch, kEvaluate) uses mean actions and
 // changes no state (no recording, buffers, EMAs or RNG draws).
 // Scripted warm start (variant.warm_start_iterations > 0): a step whose
-// has_applied_action is set closes its transition with that action (and marks
-// it scripted); the update trains scripted samples by behaviour cloning
+// has_scripted_action is set closes its transition with that action as its
+// label (and marks it scripted); the update trains scripted samples by behaviour cloning
 // (bc_coef * squared error of the mean, no surrogate, no KL-adaptive lr step)
 // and the others by PPO, the critic on all of them.
 // Variants: config.variant (no_cp: no affordance channel, MPO or MPR, no CP
@@ -135,11 +135,11 @@ struct EnvStep {
   // The episode of that outcome began from a demonstration state
   // (env.reset.demo_start_share): it does not move the object's success rate.
   bool from_demo = false;
-  // The worker applied this action instead of the one it was given (the
-  // scripted warm start): the transition records it, as a behaviour-cloning
-  // sample (learner.variant.warm_start_iterations).
-  bool has_applied_action = false;
-  std::array<float, 11> applied_action{};
+  // The worker's scripted action for this step (the scripted warm start,
+  // learner.variant.warm_start_iterations), whether or not it was applied:
+  // the transition records it as its action, a behaviour-cloning label.
+  bool has_scripted_action = false;
+  std::array<float, 11> scripted_action{};
   EnvState terminal;  // pre-reset state when done (used for MPR and bootstrap)
   std::vector<Eigen::Vector3f> contacts_in_part;  // this step's contacts
 };
@@ -277,6 +277,10 @@ class Trainer {
   // returns are to be replaced by the workers' scripted ones (the server
   // sends Actions.scripted), whose reports carry the applied action.
   bool ScriptedActing() const;
+  // The share of scripted steps that apply the script (Actions.
+  // script_applied_share): 1, or with variant.warm_start_dagger
+  // 1 - iteration() / warm_start_iterations.
+  float ScriptAppliedShare() const;
   int64_t env_steps() const;       // recorded transitions so far
   int64_t model_version() const;   // CP version (bumped per CP update)
   const LearnerConfig& config() const;

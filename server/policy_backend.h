@@ -65,6 +65,7 @@ class PolicyBackend {
   // controllers (Actions.scripted: the scripted warm start); the backend
   // learns from the actions the workers report applying.
   virtual bool ScriptedActing() const { return false; }
+  virtual float ScriptAppliedShare() const { return 1.f; }
 
   virtual bool SupportsOverlap() const { return false; }
   virtual void SetUpdateDoneCallback(std::function<void()> /*callback*/) {}

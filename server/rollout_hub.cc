@@ -395,9 +395,9 @@ bool RolloutHub::ValidateInboxLocked(Worker& w, const v1::WorkerStep& step) {
       return reject(grpc::StatusCode::INVALID_ARGUMENT,
                     absl::StrCat("envs[", i, "] was sent an action but reports no outcome"));
     }
-    if (state == SlotState::kInFlight && (e.applied_action_size() > 0) != w.scripted_sent) {
+    if (state == SlotState::kInFlight && (e.scripted_action_size() > 0) != w.scripted_sent) {
       return reject(grpc::StatusCode::INVALID_ARGUMENT,
-                    absl::StrCat("envs[", i, "].applied_action: ", w.scripted_sent
+                    absl::StrCat("envs[", i, "].scripted_action: ", w.scripted_sent
                                                                      ? "scripted actions were asked for but none reported"
                                                                      : "reported but no scripted actions were asked for"));
     }
@@ -417,6 +417,7 @@ void RolloutHub::FlushPendingLocked() {
   const int dim = backend_->action_dim();
   const int64_t version = backend_->policy_version();
   const bool scripted = backend_->ScriptedActing();
+  const float script_share = scripted ? backend_->ScriptAppliedShare() : 0.f;
   for (auto& [id, w] : workers_) {
     if (w->dropped || !w->attached || w->awaiting_report || w->inbox.has_value() ||
         w->pending.empty()) {
@@ -426,6 +427,7 @@ void RolloutHub::FlushPendingLocked() {
     v1::Actions* act = msg.mutable_actions();
     act->set_policy_version(version);
     act->set_scripted(scripted);
+    act->set_script_applied_share(script_share);
     for (auto& [sid, a] : w->pending) {
       act->add_slot_ids(sid);
       for (float v : a) act->mutable_actions()->add_values(v);

@@ -730,12 +730,18 @@ int RunServer(const ServerFlags& flags) {
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 1000);
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PING_STRIKES, 0);
+  // gRPC binds with SO_REUSEPORT by default: a second server on a port in use
+  // would start, and the kernel would share new connections between the two
+  // (workers of one run joining the other). A port in use is an error.
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   if (flags.serve_checkpoint.empty()) builder.RegisterService(&learner_service);
   builder.RegisterService(&admin_service);
   builder.RegisterService(&affordance_service);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || bound_port == 0) {
-    return Fail(kExitBadInput, absl::UnavailableError(absl::StrCat("cannot listen on '", cfg.listen, "'")));
+    return Fail(kExitBadInput, absl::UnavailableError(absl::StrCat(
+                                   "cannot listen on '", cfg.listen,
+                                   "' (in use by another server? choose another with --set server.listen=HOST:PORT)")));
   }
   // Per-service health (grpc.health.v1): "" and each service by its full
   // name. Serve-only mode has no Learner service: NOT_SERVING, so a probe for

@@ -80,7 +80,7 @@ absl::Status ValidateEnvStep(const v1::EnvStep& s, const StepLimits& limits, int
   const auto& c = s.contacts_in_part();
   if (!s.has_outcome()) {
     if (s.done() || s.timeout() || s.success() || s.reward() != 0.0f || c.values_size() != 0 ||
-        s.applied_action_size() != 0) {
+        s.scripted_action_size() != 0 || s.script_applied()) {
       return Bad(index, "carries outcome fields but has_outcome is false");
     }
     return absl::OkStatus();
@@ -90,14 +90,17 @@ absl::Status ValidateEnvStep(const v1::EnvStep& s, const StepLimits& limits, int
                                    limits.max_abs_reward, "|"));
   }
   if (s.timeout() && !s.done()) return Bad(index, "timeout is set but done is not");
-  if (s.applied_action_size() != 0) {
-    if (s.applied_action_size() != limits.action_dim) {
-      return Bad(index, absl::StrCat("applied_action has ", s.applied_action_size(), " values, expected ",
+  if (s.script_applied() && s.scripted_action_size() == 0) {
+    return Bad(index, "script_applied is set but scripted_action is empty");
+  }
+  if (s.scripted_action_size() != 0) {
+    if (s.scripted_action_size() != limits.action_dim) {
+      return Bad(index, absl::StrCat("scripted_action has ", s.scripted_action_size(), " values, expected ",
                                      limits.action_dim));
     }
-    for (int i = 0; i < s.applied_action_size(); ++i) {
-      if (!(std::fabs(s.applied_action(i)) <= 1.0f)) {
-        return Bad(index, absl::StrCat("applied_action[", i, "] = ", s.applied_action(i), " is not in [-1, 1]"));
+    for (int i = 0; i < s.scripted_action_size(); ++i) {
+      if (!(std::fabs(s.scripted_action(i)) <= 1.0f)) {
+        return Bad(index, absl::StrCat("scripted_action[", i, "] = ", s.scripted_action(i), " is not in [-1, 1]"));
       }
     }
   }

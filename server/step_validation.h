@@ -16,7 +16,7 @@ struct StepLimits {
   float max_abs_coordinate_m = 100.0f;  // poses and contacts
   float max_abs_reward = 1e4f;
   int max_episode_step = 100000;
-  int action_dim = 11;  // the wire's action width (EnvStep.applied_action)
+  int action_dim = 11;  // the wire's action width (EnvStep.scripted_action)
 };
 
 absl::Status ValidateEnvStep(const v1::EnvStep& step, const StepLimits& limits,

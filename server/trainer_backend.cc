@@ -91,10 +91,10 @@ absl::Status LockedTrainerBackend::Process(const std::vector<SlotReport>& report
       s.timeout = e.timeout();
       s.success = e.success();
       s.from_demo = e.episode_from_demo();
-      if (e.applied_action_size() > 0) {  // validated: the wire's action width
-        s.has_applied_action = true;
-        for (int i = 0; i < e.applied_action_size() && i < static_cast<int>(s.applied_action.size()); ++i)
-          s.applied_action[i] = e.applied_action(i);
+      if (e.scripted_action_size() > 0) {  // validated: the wire's action width
+        s.has_scripted_action = true;
+        for (int i = 0; i < e.scripted_action_size() && i < static_cast<int>(s.scripted_action.size()); ++i)
+          s.scripted_action[i] = e.scripted_action(i);
       }
       if (e.done()) {
         s.has_terminal = true;

@@ -36,6 +36,10 @@ class LockedTrainerBackend final : public PolicyBackend {
     std::lock_guard<std::mutex> lock(*mu_);
     return trainer_->ScriptedActing();
   }
+  float ScriptAppliedShare() const override {
+    std::lock_guard<std::mutex> lock(*mu_);
+    return trainer_->ScriptAppliedShare();
+  }
 
  private:
   learner::Trainer* trainer_;

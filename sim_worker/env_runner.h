@@ -15,6 +15,12 @@
 
 namespace e2eaff::sim {
 
+// Actions.scripted / script_applied_share (the scripted warm start).
+struct ScriptedSteps {
+  bool report = false;
+  float applied_share = 1.f;
+};
+
 class EnvRunner {
  public:
   virtual ~EnvRunner() = default;
@@ -27,11 +33,13 @@ class EnvRunner {
   virtual absl::Status ResetAll(std::vector<v1::EnvStep>* reports) = 0;
   // Applies actions[i] (action_dim floats) to slot_ids[i] and advances those
   // environments one control step; resets the slots in reset_ids. Reports
-  // exactly the stepped and reset slots. With `scripted`, each stepped slot
-  // applies its scripted controller's action instead (end-effector mode
-  // only, else InvalidArgument) and reports it in EnvStep.applied_action.
+  // exactly the stepped and reset slots. With script.report, each stepped
+  // slot also runs its scripted controller (end-effector mode only, else
+  // InvalidArgument), reports its action in EnvStep.scripted_action and, on a
+  // share script.applied_share of the steps (a per-slot seeded draw),
+  // applies it instead of the sent one (EnvStep.script_applied).
   virtual absl::Status Step(const std::vector<int>& slot_ids, const std::vector<float>& actions,
-                            const std::vector<int>& reset_ids, bool scripted,
+                            const std::vector<int>& reset_ids, const ScriptedSteps& script,
                             std::vector<v1::EnvStep>* reports) = 0;
 };
 

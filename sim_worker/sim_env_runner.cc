@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <random>
 #include <utility>
 
 #include <nlohmann/json.hpp>
@@ -89,6 +90,9 @@ class SimEnvRunner final : public EnvRunner {
     slot_order_.clear();
     recorders_.clear();
     scripts_.clear();
+    script_rng_.clear();
+    slot_seed_.clear();
+    for (const auto& slot : a.slots()) slot_seed_[slot.slot_id()] = slot.seed();
     if (a.slots_size() == 0) return absl::OkStatus();
     auto configs = TaskConfigs(a);
     if (!configs.ok()) return configs.status();
@@ -154,11 +158,13 @@ class SimEnvRunner final : public EnvRunner {
   }
 
   absl::Status Step(const std::vector<int>& slot_ids, const std::vector<float>& actions,
-                    const std::vector<int>& reset_ids, bool scripted,
+                    const std::vector<int>& reset_ids, const ScriptedSteps& script,
                     std::vector<v1::EnvStep>* reports) override {
+    const bool scripted = script.report;
     reports->clear();
     if (groups_.empty()) return absl::FailedPreconditionError("no environments are configured");
-    std::vector<std::vector<float>> applied(scripted ? slot_ids.size() : 0);
+    std::vector<std::vector<float>> labels(scripted ? slot_ids.size() : 0);
+    std::vector<uint8_t> applied(slot_ids.size(), 0);
     // Per group: the envs to step, their actions and their position in the request.
     std::vector<std::vector<int>> envs(groups_.size()), order(groups_.size());
     std::vector<std::vector<double>> act(groups_.size());
@@ -175,10 +181,14 @@ class SimEnvRunner final : public EnvRunner {
       if (scripted) {
         auto a = ScriptedAction(slot_ids[k], groups_[g]->env(i));
         if (!a.ok()) return a.status();
-        act[g].insert(act[g].end(), a->begin(), a->end());
-        applied[k].assign(a->begin(), a->end());
-        applied[k].resize(kJointActionDim, 0.f);
-        continue;
+        labels[k].assign(a->begin(), a->end());
+        labels[k].resize(kJointActionDim, 0.f);
+        std::uniform_real_distribution<float> u(0.f, 1.f);
+        if (u(script_rng_[slot_ids[k]]) < script.applied_share) {
+          applied[k] = 1;
+          act[g].insert(act[g].end(), a->begin(), a->end());
+          continue;
+        }
       }
       for (int d = 0; d < dim; ++d) act[g].push_back(actions[k * kJointActionDim + d]);
     }
@@ -191,7 +201,8 @@ class SimEnvRunner final : public EnvRunner {
         const int k = order[g][j];
         stepped[k] = ToReport(slot_ids[k], results[j], groups_[g]->env(envs[g][j]));
         if (scripted) {
-          for (float v : applied[k]) stepped[k].add_applied_action(v);
+          for (float v : labels[k]) stepped[k].add_scripted_action(v);
+          stepped[k].set_script_applied(applied[k] != 0);
         }
         if (results[j].done) scripts_.erase(slot_ids[k]);  // the next episode starts the script afresh
         if (Recording()) Record(slot_ids[order[g][j]], std::move(results[j]), groups_[g]->env(envs[g][j]));
@@ -228,6 +239,7 @@ class SimEnvRunner final : public EnvRunner {
       it = scripts_.emplace(slot_id, MakeScriptedController(DefaultScript(env.config().task.task))).first;
       it->second->Reset();
     }
+    if (!script_rng_.count(slot_id)) script_rng_.emplace(slot_id, std::mt19937_64(SplitMix64(slot_seed_[slot_id] ^ 0x5C12)));
     return it->second->Act(env);
   }
 
@@ -336,6 +348,8 @@ class SimEnvRunner final : public EnvRunner {
   std::map<int, EpisodeRecorder> recorders_;  // by slot (recording only)
   std::map<int, int> episodes_;               // episodes written per slot
   std::map<int, std::unique_ptr<Controller>> scripts_;  // by slot, for scripted steps
+  std::map<int, std::mt19937_64> script_rng_;           // by slot: which scripted steps apply the script
+  std::map<int, uint64_t> slot_seed_;
   int written_ = 0;
   std::vector<std::unique_ptr<Stepper>> groups_;                              // one per task
   std::map<std::string, std::shared_ptr<const assets::TaskObject>> objects_;  // by hash/link

@@ -143,7 +143,7 @@ absl::Status WorkerClient::Session(v1::Learner::Stub& stub) {
       std::vector<int> ids(act.slot_ids().begin(), act.slot_ids().end());
       std::vector<float> values(act.actions().values().begin(), act.actions().values().end());
       std::vector<int> resets(act.reset_slot_ids().begin(), act.reset_slot_ids().end());
-      if (auto st = runner_->Step(ids, values, resets, act.scripted(), &reports); !st.ok()) return st;
+      if (auto st = runner_->Step(ids, values, resets, {act.scripted(), act.script_applied_share()}, &reports); !st.ok()) return st;
       step->set_policy_version(act.policy_version());
     } else {
       return absl::InvalidArgumentError("server message without content");

@@ -59,10 +59,11 @@ int WorkerStepTarget(const uint8_t* data, size_t size) {
     CheckObservation(e.obs(), limits, what + ".obs");
     if (!e.has_outcome()) continue;
     FuzzCheck(FiniteWithin(e.reward(), limits.max_abs_reward), what + ": reward out of bounds");
-    FuzzCheck(e.applied_action_size() == 0 || e.applied_action_size() == limits.action_dim,
-              what + ": applied_action width");
-    for (float v : e.applied_action()) FuzzCheck(FiniteWithin(v, 1.0f), what + ": applied_action value");
+    FuzzCheck(e.scripted_action_size() == 0 || e.scripted_action_size() == limits.action_dim,
+              what + ": scripted_action width");
+    for (float v : e.scripted_action()) FuzzCheck(FiniteWithin(v, 1.0f), what + ": scripted_action value");
     FuzzCheck(std::isfinite(e.part_displacement()), what + ": part_displacement");
+    FuzzCheck(!e.script_applied() || e.scripted_action_size() > 0, what + ": script_applied without a label");
     if (e.done()) CheckObservation(e.terminal(), limits, what + ".terminal");
     if (c.values_size() != 0) {
       FuzzCheck(c.shape_size() == 2 && c.shape(1) == 3 && c.shape(0) <= limits.max_contacts &&

@@ -40,6 +40,8 @@ class ServerHarness {
   std::vector<nlohmann::json> Metrics() const;  // metrics.jsonl rows
 
   int port() const { return port_; }
+  // Listen on another harness's port (before StartServer): a port in use.
+  void UsePortOf(const ServerHarness& other) { port_ = other.port_; }
   std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
   const std::string& run_dir() const { return run_dir_; }
   std::string server_log() const;

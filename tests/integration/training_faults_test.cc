@@ -4,7 +4,9 @@
 #include <signal.h>
 
 #include <chrono>
+#include <map>
 #include <set>
+#include <thread>
 #include <filesystem>
 #include <sys/wait.h>
 
@@ -253,6 +255,62 @@ TEST_F(TrainingFaults, StratifiedOpenDoorRunReportsEpisodeDiagnostics) {
   ASSERT_NE(status, -1) << bad.server_log();
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << bad.server_log();
   EXPECT_NE(bad.server_log().find("catalogue.select must be"), std::string::npos) << bad.server_log();
+}
+
+// The scripted warm start through real processes: for the first
+// warm_start_iterations the worker applies its script (the rows count the
+// scripted samples, the progress line says so), then the policy acts.
+TEST_F(TrainingFaults, ScriptedWarmStartThenPolicyActs) {
+  ServerHarness h("warm_start");
+  auto cfg = TinyRunConfig(catalogue_);
+  cfg["task"] = "pull_drawer";
+  cfg["sim"] = {{"control", {{"mode", "end_effector"}}}};
+  cfg["learner"]["variant"] = {{"warm_start_iterations", 2}, {"warm_start_epochs", 2}};
+  cfg["server"]["schedule"] = "sync";  // every row then holds exactly one iteration's samples
+  ASSERT_TRUE(h.StartServer(cfg, {}));
+  ASSERT_TRUE(h.StartWorker());
+  ASSERT_TRUE(h.WaitForIteration(4, seconds(120))) << h.server_log();
+  std::map<int64_t, int64_t> scripted;  // by iteration
+  for (const auto& r : h.Metrics()) {
+    if (!r.contains("scripted_samples")) continue;
+    scripted[r.value("iteration", int64_t{0})] = r["scripted_samples"].get<int64_t>();
+    if (r.value("iteration", 0) <= 2) EXPECT_EQ(r["scripted_samples"], r["samples"]) << r.dump();
+    if (r.value("iteration", 0) >= 4) EXPECT_EQ(r["scripted_samples"], 0) << r.dump();
+  }
+  EXPECT_TRUE(scripted.count(1) && scripted.count(4)) << h.server_log();
+  EXPECT_NE(h.server_log().find("scripted warm start (bc loss"), std::string::npos) << h.server_log();
+}
+
+// Start-up refusals: a port another server holds (gRPC's SO_REUSEPORT would
+// otherwise let both listen and share the workers), and a warm start whose
+// control mode has no scripts.
+TEST_F(TrainingFaults, PortInUseAndWarmStartInJointModeFailAtStart) {
+  ServerHarness owner("port_owner");
+  ASSERT_TRUE(owner.StartServer(TinyRunConfig(catalogue_), {}));
+  v1::StatusResponse st;
+  bool up = false;
+  for (int i = 0; i < 300 && !(up = owner.Status(&st)); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_TRUE(up) << owner.server_log();
+  ServerHarness second("port_second");
+  second.UsePortOf(owner);
+  ASSERT_TRUE(second.StartServer(TinyRunConfig(catalogue_), {}));
+  int status = second.server().Wait(seconds(60));
+  ASSERT_NE(status, -1) << "a second server listened on a port in use\n" << second.server_log();
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << second.server_log();
+  EXPECT_NE(second.server_log().find("in use by another server"), std::string::npos) << second.server_log();
+  EXPECT_TRUE(owner.server().Running());
+
+  ServerHarness joint("warm_start_joint");
+  auto cfg = TinyRunConfig(catalogue_);
+  cfg["sim"] = {{"control", {{"mode", "joint"}}}};
+  cfg["learner"]["variant"] = {{"warm_start_iterations", 2}};
+  ASSERT_TRUE(joint.StartServer(cfg, {}));
+  status = joint.server().Wait(seconds(60));
+  ASSERT_NE(status, -1) << joint.server_log();
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << joint.server_log();
+  EXPECT_NE(joint.server_log().find("warm_start_iterations > 0 needs sim.control.mode=end_effector"),
+            std::string::npos)
+      << joint.server_log();
 }
 
 TEST_F(TrainingFaults, BadSimSectionFailsAtStartNamingTheField) {

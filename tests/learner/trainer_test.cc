@@ -207,8 +207,8 @@ struct Driver {
     EnvStep& s = msg[slot];
     const std::array<float, 11>& a = scripted_now ? *script : given;
     envs[slot].Step(a, &s);
-    s.has_applied_action = scripted_now;
-    s.applied_action = a;
+    s.has_scripted_action = scripted_now;
+    s.scripted_action = a;
   }
   // One tick: all non-waiting envs act; runs Update when ready.
   absl::Status Tick(Trainer& tr) {
@@ -756,17 +756,28 @@ TEST(Trainer, ScriptedWarmStartClonesTheAppliedActionsAndResumes) {
   ASSERT_EQ(d.log.size(), prefix + resumed.log.size());
   EXPECT_EQ(0, std::memcmp(d.log.data() + prefix, resumed.log.data(), resumed.log.size() * sizeof(float)));
 
+  // DAgger's schedule: the share of scripted steps that apply the script.
+  EXPECT_EQ(tr->ScriptAppliedShare(), 1.f);  // warm_start_dagger off
+  LearnerConfig cd = c;
+  cd.variant.warm_start_dagger = true;
+  auto dagger = MakeTrainer(cd);
+  EXPECT_EQ(dagger->ScriptAppliedShare(), 1.f);
+  Driver dd;
+  dd.script = d.script;
+  dd.AddEnv(0, 0);
+  ASSERT_TRUE(dd.RunIterations(*dagger, 2).ok());
+  EXPECT_FLOAT_EQ(dagger->ScriptAppliedShare(), 0.75f);
   // After the warm start the policy's own actions are recorded and PPO runs.
   ASSERT_TRUE(d.RunIterations(*tr, 1).ok());
   EXPECT_EQ(d.updates.back().scripted_samples, 0);
   // An applied action outside [-1, 1] is refused, naming the field.
   StepBatch bad;
   bad.envs.push_back(d.msg[0]);
-  bad.envs[0].has_applied_action = true;
-  bad.envs[0].applied_action[3] = std::nanf("");
+  bad.envs[0].has_scripted_action = true;
+  bad.envs[0].scripted_action[3] = std::nanf("");
   auto r = tr->Act(bad);
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.status().message().find("applied_action[3]"), std::string::npos) << r.status();
+  EXPECT_NE(r.status().message().find("scripted_action[3]"), std::string::npos) << r.status();
 }
 
 }  // namespace

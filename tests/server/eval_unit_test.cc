@@ -32,7 +32,7 @@ TEST(StepValidation, AppliedActionAndDiagnosticsAreChecked) {
   const StepLimits limits;
   v1::EnvStep ok = OutcomeStep();
   ASSERT_TRUE(ValidateEnvStep(ok, limits, 0).ok()) << ValidateEnvStep(ok, limits, 0);
-  for (int i = 0; i < limits.action_dim; ++i) ok.add_applied_action(i == 2 ? -1.f : 0.25f);
+  for (int i = 0; i < limits.action_dim; ++i) ok.add_scripted_action(i == 2 ? -1.f : 0.25f);
   EXPECT_TRUE(ValidateEnvStep(ok, limits, 0).ok()) << ValidateEnvStep(ok, limits, 0);
   auto expect_bad = [&](v1::EnvStep e, const std::string& what) {
     const absl::Status st = ValidateEnvStep(e, limits, 3);
@@ -40,19 +40,22 @@ TEST(StepValidation, AppliedActionAndDiagnosticsAreChecked) {
     EXPECT_NE(st.message().find(what), std::string::npos) << st;
   };
   v1::EnvStep short_action = ok;
-  short_action.mutable_applied_action()->RemoveLast();
-  expect_bad(short_action, "applied_action has 10 values");
+  short_action.mutable_scripted_action()->RemoveLast();
+  expect_bad(short_action, "scripted_action has 10 values");
   v1::EnvStep big = ok;
-  big.set_applied_action(4, 1.5f);
-  expect_bad(big, "applied_action[4]");
+  big.set_scripted_action(4, 1.5f);
+  expect_bad(big, "scripted_action[4]");
   v1::EnvStep nan_action = ok;
-  nan_action.set_applied_action(0, std::nanf(""));
-  expect_bad(nan_action, "applied_action[0]");
+  nan_action.set_scripted_action(0, std::nanf(""));
+  expect_bad(nan_action, "scripted_action[0]");
   v1::EnvStep first = OutcomeStep();
   first.set_has_outcome(false);
   first.set_reward(0.f);
-  first.add_applied_action(0.f);
+  first.add_scripted_action(0.f);
   expect_bad(first, "has_outcome is false");
+  v1::EnvStep unlabelled = OutcomeStep();
+  unlabelled.set_script_applied(true);
+  expect_bad(unlabelled, "script_applied is set but scripted_action is empty");
   v1::EnvStep term = OutcomeStep();
   term.mutable_reward_terms()->set_q_term(std::nanf(""));
   expect_bad(term, "reward_terms.q_term");

@@ -930,9 +930,9 @@ TEST(EnvRunner, RecordsFinishedEpisodesUpToTheLimit) {
   std::vector<v1::EnvStep> reports;
   ASSERT_TRUE(runner->ResetAll(&reports).ok());
   const std::vector<float> act(2 * kJointActionDim, 0.0f);
-  ASSERT_TRUE(runner->Step({1, 2}, act, {}, false, &reports).ok());
-  ASSERT_TRUE(runner->Step({1}, std::vector<float>(kJointActionDim, 0.0f), {2}, false, &reports).ok());  // slot 2 reset
-  for (int k = 0; k < 7; ++k) ASSERT_TRUE(runner->Step({1, 2}, act, {}, false, &reports).ok());
+  ASSERT_TRUE(runner->Step({1, 2}, act, {}, {}, &reports).ok());
+  ASSERT_TRUE(runner->Step({1}, std::vector<float>(kJointActionDim, 0.0f), {2}, {}, &reports).ok());  // slot 2 reset
+  for (int k = 0; k < 7; ++k) ASSERT_TRUE(runner->Step({1, 2}, act, {}, {}, &reports).ok());
   std::vector<std::string> files;
   for (const auto& e : std::filesystem::directory_iterator(dir)) files.push_back(e.path().string());
   ASSERT_EQ(files.size(), 3u);  // slot 1: 3 episodes in 9 steps, slot 2: 2 in 7; the limit stops at 3
@@ -984,7 +984,7 @@ TEST(EnvRunner, MultiTaskAssignmentRunsEachSlotsTask) {
   EXPECT_NEAR(reports[2].obs().joint_q(), 0.0, 0.02);
   // Full-size actions for all three (the drawer's end-effector mode reads fewer).
   std::vector<float> actions(3 * kJointActionDim, 0.0f);
-  ASSERT_TRUE(runner->Step({3, 5, 7}, actions, {}, false, &reports).ok());
+  ASSERT_TRUE(runner->Step({3, 5, 7}, actions, {}, {}, &reports).ok());
   ASSERT_EQ(reports.size(), 3u);
   EXPECT_EQ(reports[0].slot_id(), 3);
   EXPECT_EQ(reports[1].slot_id(), 5);
@@ -995,7 +995,7 @@ TEST(EnvRunner, MultiTaskAssignmentRunsEachSlotsTask) {
   const absl::Status bad = runner->Configure(a, dirs);
   EXPECT_FALSE(bad.ok());
   EXPECT_NE(bad.message().find("slots[1].task"), std::string::npos) << bad;
-  EXPECT_FALSE(runner->Step({3}, std::vector<float>(kJointActionDim, 0.0f), {}, false, &reports).ok());
+  EXPECT_FALSE(runner->Step({3}, std::vector<float>(kJointActionDim, 0.0f), {}, {}, &reports).ok());
   a.mutable_slots(1)->set_task(v1::TASK_PUSH_DRAWER);
   a.mutable_task_env_configs(0)->set_env_config_json(R"({"task": 3})");
   const absl::Status bad_spec = runner->Configure(a, dirs);
@@ -1036,27 +1036,39 @@ TEST(EnvRunner, ScriptedStepsApplyAndReportTheScriptsActions) {
   bool success = false, any_nonzero = false;
   float max_q = 0;
   for (int k = 0; k < 200 && !success; ++k) {
-    ASSERT_TRUE(runner->Step({4}, zeros, {}, true, &reports).ok());
+    ASSERT_TRUE(runner->Step({4}, zeros, {}, {true, 1.f}, &reports).ok());
     ASSERT_EQ(reports.size(), 1u);
     const v1::EnvStep& e = reports[0];
-    ASSERT_EQ(e.applied_action_size(), kJointActionDim);
+    ASSERT_EQ(e.scripted_action_size(), kJointActionDim);
+    EXPECT_TRUE(e.script_applied());
     for (int i = 0; i < kJointActionDim; ++i) {
-      EXPECT_LE(std::fabs(e.applied_action(i)), 1.0f);
-      any_nonzero |= e.applied_action(i) != 0.0f;
+      EXPECT_LE(std::fabs(e.scripted_action(i)), 1.0f);
+      any_nonzero |= e.scripted_action(i) != 0.0f;
     }
     success = e.success();
     max_q = std::max(max_q, e.obs().joint_q());
   }
   EXPECT_TRUE(any_nonzero);
   EXPECT_TRUE(success) << "the scripted pull should open the drawer; max q " << max_q;
-  // Unscripted steps report no applied action.
-  ASSERT_TRUE(runner->Step({4}, zeros, {}, false, &reports).ok());
-  EXPECT_EQ(reports[0].applied_action_size(), 0);
+  // Unscripted steps report no scripted action.
+  ASSERT_TRUE(runner->Step({4}, zeros, {}, {}, &reports).ok());
+  EXPECT_EQ(reports[0].scripted_action_size(), 0);
+  // Share 0 (DAgger's end): the sent action is applied, the script labels it.
+  ASSERT_TRUE(runner->Step({}, {}, {4}, {}, &reports).ok());
+  bool labelled = false;
+  for (int k = 0; k < 40; ++k) {
+    ASSERT_TRUE(runner->Step({4}, zeros, {}, {true, 0.f}, &reports).ok());
+    EXPECT_FALSE(reports[0].script_applied());
+    ASSERT_EQ(reports[0].scripted_action_size(), kJointActionDim);
+    for (float v : reports[0].scripted_action()) labelled |= v != 0.0f;
+    EXPECT_LT(reports[0].obs().joint_q(), 0.02f) << "zero actions should not open the drawer";
+  }
+  EXPECT_TRUE(labelled);
 
   a.set_env_config_json(R"({"control": {"mode": "joint"}})");
   ASSERT_TRUE(runner->Configure(a, dirs).ok());
   ASSERT_TRUE(runner->ResetAll(&reports).ok());
-  const absl::Status joint = runner->Step({4}, zeros, {}, true, &reports);
+  const absl::Status joint = runner->Step({4}, zeros, {}, {true, 1.f}, &reports);
   EXPECT_EQ(joint.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(joint.message().find("end_effector"), std::string::npos) << joint;
 }
