@@ -125,13 +125,18 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
         torch::Tensor old_ls = per_sample_old_std ? sel(b.old_log_std) : b.old_log_std.to(device);
         PolicyOut out = policy.Evaluate(cloud, state);
         torch::Tensor logp = GaussianLogProb(act, out.mean, out.log_std);
+        // A scripted sample's action is the script's label, not what the
+        // behaviour policy sampled: its ratio would be meaningless (and may
+        // overflow, and an inf in the unselected branch of the torch::where
+        // below turns its zero gradient into NaN). It gets ratio 1.
+        const torch::Tensor sc = has_bc ? sel(b.scripted) > 0.5 : torch::Tensor();
+        if (has_bc) logp = torch::where(sc, old_logp, logp);
         torch::Tensor ratio = torch::exp(logp - old_logp);
         torch::Tensor clipped = torch::min(ratio * adv, torch::clamp(ratio, 1 - config.clip, 1 + config.clip) * adv);
         const torch::Tensor w = behaviour_w.defined() ? sel(behaviour_w) : torch::Tensor();
         torch::Tensor per_sample = -(w.defined() ? w * clipped : clipped);
         torch::Tensor rl_mb;  // defined when the batch has scripted samples: 1 = a PPO sample
         if (has_bc) {
-          const torch::Tensor sc = sel(b.scripted) > 0.5;
           rl_mb = sel(rl);
           const torch::Tensor se = (out.mean - act).pow(2).sum(-1);
           per_sample = torch::where(sc, bc_coef * se, per_sample);
@@ -156,7 +161,7 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
           auto masked_mean = [&](const torch::Tensor& v) {
             if (!rl_mb.defined()) return v.mean().item<double>();
             const double n = rl_mb.sum().item<double>();
-            return n > 0 ? (v * rl_mb).sum().item<double>() / n : 0.0;
+            return n > 0 ? torch::where(rl_mb > 0.5, v, torch::zeros_like(v)).sum().item<double>() / n : 0.0;
           };
           kl += masked_mean(k_t) * share;
           if (ep == 0 && k == 0 && has_lag) {
@@ -182,7 +187,14 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
         else if (kl < config.kl_low && kl > 0.0) *lr = std::min(config.lr_max, *lr * config.lr_factor);
         for (auto& g : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(*lr);
       }
-      torch::nn::utils::clip_grad_norm_(policy.parameters(), config.max_grad_norm);
+      const double grad_norm = torch::nn::utils::clip_grad_norm_(policy.parameters(), config.max_grad_norm);
+      if (!std::isfinite(grad_norm)) {
+        // A non-finite gradient would poison every parameter through Adam's
+        // moments: the step is skipped and counted instead.
+        optimizer.zero_grad();
+        stats.nonfinite_steps++;
+        continue;
+      }
       optimizer.step();
       stats.policy_loss += surr_sum;
       stats.value_loss += v_sum;

@@ -10,7 +10,8 @@
 // value_coef, minus entropy x entropy_coef; adaptive-KL lr (KL of the old vs
 // new Gaussian, mean over samples, computed before the step:
 // KL > kl_high -> lr / factor, KL < kl_low -> lr * factor, clamped to
-// [lr_min, lr_max]); grad-norm clipping; one Adam step. Advantages are
+// [lr_min, lr_max]); grad-norm clipping; one Adam step (skipped, and
+// counted in nonfinite_steps, when the gradient norm is not finite). Advantages are
 // normalised over the whole batch first. The ratio and the KL are taken
 // against the stored behaviour policy (old_logp, old_mean, old_log_std) of
 // each sample; with lag_correction = "decoupled", samples of policy_lag > 0
@@ -57,7 +58,8 @@ struct PpoStats {
   // (1 / 1 when no sample was lagged).
   double behaviour_weight_min = 1, behaviour_weight_max = 1;
   int64_t scripted_samples = 0;
-  double bc_loss = 0;  // squared error of the scripted samples' mean, averaged over the minibatch steps
+  double bc_loss = 0;
+  int nonfinite_steps = 0;  // minibatch steps skipped: the gradient was not finite  // squared error of the scripted samples' mean, averaged over the minibatch steps
 };
 
 void ComputeGae(const torch::Tensor& rewards, const torch::Tensor& values, const torch::Tensor& dones,

@@ -190,6 +190,7 @@ struct UpdateStats {
   // (summed over action entries), averaged over the update's minibatch steps.
   int64_t scripted_samples = 0;
   double bc_loss = 0;
+  int nonfinite_steps = 0;  // PPO minibatch steps skipped for a non-finite gradient
 };
 
 // One cloud of a batched affordance query (Trainer::QueryMaps); the pointers

@@ -117,6 +117,7 @@ void Trainer::Impl::Run(PendingUpdate& u) {
     us.behaviour_weight_max = ps.behaviour_weight_max;
     us.scripted_samples = ps.scripted_samples;
     us.bc_loss = ps.bc_loss;
+    us.nonfinite_steps = ps.nonfinite_steps;
     if (u.train_cp) {
       auto t1 = Clock::now();
       const double cpu1 = ThreadCpuSeconds();

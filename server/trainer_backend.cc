@@ -45,7 +45,8 @@ nlohmann::json StatsToJson(const learner::UpdateStats& s) {
                         {"behaviour_weight_min", s.behaviour_weight_min},
                         {"behaviour_weight_max", s.behaviour_weight_max},
                         {"scripted_samples", s.scripted_samples},
-                        {"bc_loss", s.bc_loss}};
+                        {"bc_loss", s.bc_loss},
+                        {"nonfinite_steps", s.nonfinite_steps}};
 }
 
 void ToReleased(const learner::ActResult& r, std::vector<ReleasedAction>* released) {

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <string>
 #include <random>
@@ -206,6 +207,58 @@ TEST(Ppo, DecoupledLagCorrectionClipsAroundTheProximalPolicy) {
   std::map<std::string, PpoStats> same = {{"behaviour", run("behaviour", 0.f)}, {"decoupled", run("decoupled", 0.f)}};
   EXPECT_EQ(same["behaviour"].policy_loss, same["decoupled"].policy_loss);
   EXPECT_EQ(same["behaviour"].clip_fraction, same["decoupled"].clip_fraction);
+}
+
+// Scripted (behaviour-cloning) samples: a label far from the behaviour
+// sample (whose PPO ratio would overflow) still gives a finite update, the
+// scripted samples pull the mean toward their labels, and a non-finite
+// gradient skips the step instead of poisoning the parameters.
+TEST(Ppo, ScriptedSamplesCloneAndNonFiniteStepsAreSkipped) {
+  torch::manual_seed(3);
+  const int64_t M = 16, A = 2;
+  auto policy = std::make_shared<MlpPolicy>(3, A);
+  RolloutBatch b;
+  b.state = torch::randn({M, 3});
+  b.cloud = torch::zeros({M, 0, 6});
+  b.actions = torch::full({M, A}, 0.5f);  // the labels
+  {
+    torch::NoGradGuard ng;
+    PolicyOut o = policy->Evaluate(b.cloud, b.state);
+    b.old_mean = o.mean.clone();
+    b.old_log_std = o.log_std.clone();
+  }
+  b.old_logp = torch::full({M}, -500.f);  // the sampled action was very unlikely: exp(logp - old) = inf
+  b.returns = torch::randn({M});
+  b.advantages = torch::randn({M});
+  b.scripted = torch::ones({M});
+  PpoConfig cfg;
+  cfg.minibatches = 1;
+  cfg.epochs = 40;
+  cfg.micro_batch = 0;
+  torch::optim::Adam opt(policy->parameters(), torch::optim::AdamOptions(1e-2));
+  double lr = 1e-2;
+  std::mt19937_64 rng(1);
+  auto error = [&] {
+    torch::NoGradGuard ng;
+    return (policy->Evaluate(b.cloud, b.state).mean - 0.5).pow(2).sum(-1).mean().item<double>();
+  };
+  const double before = error();
+  PpoStats st = PpoUpdate(cfg, *policy, opt, b, &lr, rng, torch::kCPU);
+  EXPECT_EQ(st.nonfinite_steps, 0);
+  EXPECT_EQ(st.scripted_samples, M);
+  EXPECT_TRUE(std::isfinite(st.bc_loss));
+  EXPECT_EQ(lr, 1e-2);  // scripted samples do not steer the adaptive lr
+  EXPECT_LT(error(), 0.1 * before);
+  for (const auto& p : policy->parameters()) EXPECT_TRUE(torch::isfinite(p).all().item<bool>());
+
+  std::vector<torch::Tensor> saved;
+  for (const auto& p : policy->parameters()) saved.push_back(p.detach().clone());
+  b.returns[3] = std::numeric_limits<float>::quiet_NaN();
+  cfg.epochs = 1;
+  st = PpoUpdate(cfg, *policy, opt, b, &lr, rng, torch::kCPU);
+  EXPECT_EQ(st.nonfinite_steps, 1);
+  size_t k = 0;
+  for (const auto& p : policy->parameters()) EXPECT_TRUE(torch::equal(p, saved[k++]));
 }
 
 }  // namespace
