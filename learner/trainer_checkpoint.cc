@@ -98,6 +98,9 @@ absl::StatusOr<nlohmann::json> Trainer::Impl::CheckCheckpoint(const Sections& se
   nlohmann::json fc = nlohmann::json::parse(sec.at("config"), nullptr, false);
   nlohmann::json meta = nlohmann::json::parse(sec.at("meta"), nullptr, false);
   if (fc.is_discarded() || meta.is_discarded()) return absl::DataLossError(absl::StrCat(path, ": bad JSON section"));
+  // Through the parser, so that a key added after the file was written
+  // compares at its default (a file from before the option existed loads).
+  if (auto parsed = LearnerConfig::FromJson(fc); parsed.ok()) fc = parsed->ToJson();
   nlohmann::json mine = cfg.ToJson();
   for (nlohmann::json* j : {&fc, &mine}) {
     for (const char* k : {"threads", "update_threads", "device", "checkpoint"}) j->erase(k);

@@ -756,6 +756,20 @@ TEST(Trainer, ScriptedWarmStartClonesTheAppliedActionsAndResumes) {
   ASSERT_EQ(d.log.size(), prefix + resumed.log.size());
   EXPECT_EQ(0, std::memcmp(d.log.data() + prefix, resumed.log.data(), resumed.log.size() * sizeof(float)));
 
+  // A file written before a configuration key existed (here: its config
+  // section without warm_start_dagger) loads, the key at its default.
+  {
+    auto sec = ReadCheckpointFile(path);
+    ASSERT_TRUE(sec.ok()) << sec.status();
+    nlohmann::json fc = nlohmann::json::parse((*sec)["config"]);
+    ASSERT_TRUE(fc["variant"].contains("warm_start_dagger"));
+    fc["variant"].erase("warm_start_dagger");
+    (*sec)["config"] = fc.dump();
+    const std::string older = Tmp("warm_start") + "/older.e2ck";
+    ASSERT_TRUE(WriteCheckpointFile(older, *sec).ok());
+    auto o = MakeTrainer(c);
+    EXPECT_TRUE(o->Load(older).ok()) << o->Load(older);
+  }
   // DAgger's schedule: the share of scripted steps that apply the script.
   EXPECT_EQ(tr->ScriptAppliedShare(), 1.f);  // warm_start_dagger off
   LearnerConfig cd = c;
