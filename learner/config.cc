@@ -164,6 +164,7 @@ absl::Status ParseObs(const json& j, ObservationConfig* c) {
   E2_RETURN_IF_ERROR(r.Num("sim_state_dims", &c->sim_state_dims, 43, 43));
   E2_RETURN_IF_ERROR(r.Num("clip", &c->clip, 0, kBig, true));
   E2_RETURN_IF_ERROR(r.Num("mp_window", &c->mp_window, 0, 1));
+  E2_RETURN_IF_ERROR(r.Bool("previous_actions", &c->previous_actions));
   return r.Finish();
 }
 
@@ -353,7 +354,7 @@ json LearnerConfig::ToJson() const {
   const auto& cb = contact_buffer;
   const auto& ct = cp_training;
   const auto& v = variant;
-  return json{
+  json out = json{
       {"task", task},
       {"seed", seed},
       {"threads", threads},
@@ -386,6 +387,8 @@ json LearnerConfig::ToJson() const {
       {"variant", VariantJson(v)},
       {"checkpoint", {{"keep_last", checkpoint.keep_last}, {"every_iterations", checkpoint.every_iterations}}},
   };
+  if (!o.previous_actions) out["observation"]["previous_actions"] = false;  // only when off: older files compare equal
+  return out;
 }
 
 }  // namespace e2eaff::learner

@@ -58,6 +58,11 @@ struct ObservationConfig {
   int sim_state_dims = 43;
   float clip = 5.f;             // observations clipped to +-clip
   float mp_window = 0.1f;       // MP = mean of points with aff >= max - window
+  // State dims 33..41 hold the previous action (method.md §4). false zeroes
+  // them in the policy's input (beyond the method): a policy cloned from a
+  // script otherwise learns to repeat its previous action (the "copycat"
+  // shortcut of behaviour cloning from histories) and drifts on its own.
+  bool previous_actions = true;
 };
 
 struct PpoConfig {

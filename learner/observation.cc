@@ -114,6 +114,8 @@ Eigen::Vector3f AssembleObservation(const ObservationConfig& config, const Prepa
   }
   const Eigen::Vector3f mp = ComputeMp(config, obj, map, world);
   for (int d = 0; d < config.sim_state_dims; ++d) state[d] = Clip(env.state[d], c);
+  if (!config.previous_actions)
+    for (int d = kPreviousActionFirstDim; d < kPreviousActionFirstDim + kPreviousActionDims; ++d) state[d] = 0.f;
   const Eigen::Vector3f a = root - mp, b = mp - env.hand_tip;
   for (int d = 0; d < 3; ++d) {
     state[43 + d] = sw.mpo ? Clip(a[d], c) : 0.f;

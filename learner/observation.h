@@ -11,7 +11,8 @@
 //   cloud[P*6], P = object_points + 2*finger_points, per point
 //     (x, y, z) = world position - robot root, target mask, affordance
 //     (map value x mask, or 0 when the channel is off), finger flag;
-//   state[state_dim (+ one-hot)]: dims 0..42 from the simulator, 43..45 =
+//   state[state_dim (+ one-hot)]: dims 0..42 from the simulator (33..41, the
+//     previous action, zeroed when !previous_actions), 43..45 =
 //     root - MP, 46..48 = MP - hand tip (zeros when MPO is off), then the
 //     task one-hot (multi-task); every value clipped to +-clip.
 // It returns the max point MP (world frame): the mean world position of the
@@ -47,6 +48,10 @@ struct EnvState {
   Eigen::Vector3f hand_tip = Eigen::Vector3f::Zero();       // world (§3)
   std::array<float, 43> state{};                       // dims 0..42 of §4
 };
+
+// State dims of the previous action (method.md §4; ObservationConfig::previous_actions).
+constexpr int kPreviousActionFirstDim = 33;
+constexpr int kPreviousActionDims = 9;
 
 struct PreparedObject {
   geometry::Points points;          // object_points, mixed frames as LabeledCloud

@@ -129,6 +129,16 @@ TEST(Observation, MatchesHandComputation) {
   AssembleObservation(oc, po, map, f1, f2, env, sw, cloud.data(), state.data());
   EXPECT_EQ(cloud[2 * 6 + 4], 0.f);
   for (int d = 43; d < 49; ++d) EXPECT_EQ(state[d], 0.f);
+  // previous_actions off: dims 33..41 zeroed, the others as before.
+  oc.previous_actions = false;
+  AssembleObservation(oc, po, map, f1, f2, env, sw, cloud.data(), state.data());
+  for (int d = 0; d < 43; ++d)
+    EXPECT_NEAR(state[d], d >= 33 && d <= 41 ? 0.f : std::min(5.f, 0.1f * d), 1e-6) << d;
+  auto parsed = LearnerConfig::FromJson(nlohmann::json::parse(R"({"observation": {"previous_actions": false}})"));
+  ASSERT_TRUE(parsed.ok()) << parsed.status();
+  EXPECT_FALSE(parsed->observation.previous_actions);
+  EXPECT_EQ(parsed->ToJson()["observation"]["previous_actions"], false);
+  EXPECT_FALSE(LearnerConfig().ToJson()["observation"].contains("previous_actions"));
 }
 
 TEST(ContactBuffer, EvictionRules) {
