@@ -162,6 +162,7 @@ absl::StatusOr<TaskConfig> TaskConfig::FromJson(const json& j, const std::string
   f.Bool("stage_flag", &c.stage_flag);
   f.Str("shaping", &c.shaping, {"paper", "grasp_gated"});
   f.Num("grasp_bonus", &c.grasp_bonus, -kBig, kBig);
+  f.Str("warm_start_script", &c.warm_start_script, {"default", "push", "grasp_pull", "grasp_pull_feedback", "hook_pull"});
   if (absl::Status s = f.Finish(); !s.ok()) return s;
   return c;
 }
@@ -276,7 +277,8 @@ json EnvConfig::ToJson() const {
                {"q_weight", t.q_weight}, {"reward_offset", t.reward_offset},
                {"grip_weight", t.grip_weight}, {"mpr_weight", t.mpr_weight},
                {"mpr_threshold", t.mpr_threshold}, {"stage_flag", t.stage_flag},
-               {"shaping", t.shaping}, {"grasp_bonus", t.grasp_bonus}};
+               {"shaping", t.shaping}, {"grasp_bonus", t.grasp_bonus},
+               {"warm_start_script", t.warm_start_script}};
   const ControlConfig& c = control;
   j["control"] = {{"mode", c.mode == ControlMode::kJoint ? "joint" : "end_effector"},
                   {"control_dt_s", c.control_dt_s}, {"action_scale", c.action_scale},

@@ -52,6 +52,11 @@ struct TaskConfig {
   // farther than dist_threshold from the handle (closed ones within it).
   std::string shaping = "paper";
   double grasp_bonus = 0.5;
+  // The script the scripted warm start runs (learner.variant.
+  // warm_start_iterations; sim_worker/controllers.h): "default" = the task's
+  // (push for the close tasks, grasp_pull for the open ones), or
+  // push | grasp_pull | grasp_pull_feedback | hook_pull.
+  std::string warm_start_script = "default";
 
   static TaskConfig Defaults(Task task);
   // `j` must hold "task" (a name); other keys override that task's defaults.

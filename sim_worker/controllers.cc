@@ -200,6 +200,49 @@ Vector3d HandleAt(const Env& env, double q) {
   return env.object_in_world() * env.object().PartInObject(q) * h_part;
 }
 
+// The grasp-and-pull's hand frame, pad offset and base behaviour at the
+// handle (shared by the phased script and the state-feedback one); writes
+// the horizontal approach direction.
+EeGoal GraspGoalAt(const Env& env, const Vector3d& handle, const Vector3d& n, const Vector3d& bar, const Matrix3d& R,
+                 Vector3d* approach_out) {
+  const bool door = env.object().joint_kind == assets::JointKind::kRevolute;
+  const Vector3d up = Vector3d::UnitZ();
+  EeGoal g;
+  // Fingers close across the bar: finger axis ⟂ bar and ⟂ approach.
+  // The approach is pitched down (45° at drawers, 20° at doors): with
+  // a horizontal hand at the handle height (0.45 m above the root,
+  // about shoulder height) joint 6 runs into its upper limit; at doors
+  // less pitch keeps the pads on the vertical bar's sides. At doors the
+  // approach is also yawed 45° toward the free edge: the pads then
+  // close diagonally across the bar, so that the pull along the arc
+  // presses the far pad against the bar's back (normal force) instead
+  // of relying on pad friction alone (2 × 20 N × μ 0.5 = 20 N, less
+  // than a narrow door's 4–6 N·m of spring + friction needs). The base
+  // centres on the handle, not on the off-side pre-grasp point.
+  // Measured (bench/sim/script_sweep): drawers best at 45° pitch,
+  // doors at 15–30° pitch and −40…−50° yaw.
+  const double pitch = (door ? 20.0 : 45.0) * 3.14159265358979 / 180.0;
+  Vector3d approach = n;  // the horizontal direction the hand comes from
+  if (door) {
+    const Vector3d hinge = env.object_in_world() * env.object().joint_in_object.translation();
+    Vector3d u = hinge - handle;
+    u -= u.dot(n) * n + u.dot(bar) * bar;
+    const double yaw = -45.0 * 3.14159265358979 / 180.0;
+    if (u.norm() > 1e-6) approach = std::cos(yaw) * n + std::sin(yaw) * u.normalized();
+  }
+  const Vector3d z = -std::cos(pitch) * approach - std::sin(pitch) * up;
+  Vector3d y = z.cross(bar);
+  if (y.norm() < 1e-6) y = up;
+  g.rot = FrameFromZY(z, y, R.col(1));
+  g.elbow_pref = -0.5;
+  g.elbow_gain = 1.0;
+  g.base_max_mps = 0.3;
+  g.offset = 0.085;  // pad centre
+  g.base_y = handle.y();
+  *approach_out = approach;
+  return g;
+}
+
 class ScriptedController : public Controller {
  public:
   explicit ScriptedController(Script s) : script_(s) {}
@@ -247,37 +290,8 @@ class ScriptedController : public Controller {
         return EeAction(env, g);
       }
       case Script::kGraspPull: {
-        // Fingers close across the bar: finger axis ⟂ bar and ⟂ approach.
-        // The approach is pitched down (45° at drawers, 20° at doors): with
-        // a horizontal hand at the handle height (0.45 m above the root,
-        // about shoulder height) joint 6 runs into its upper limit; at doors
-        // less pitch keeps the pads on the vertical bar's sides. At doors the
-        // approach is also yawed 45° toward the free edge: the pads then
-        // close diagonally across the bar, so that the pull along the arc
-        // presses the far pad against the bar's back (normal force) instead
-        // of relying on pad friction alone (2 × 20 N × μ 0.5 = 20 N, less
-        // than a narrow door's 4–6 N·m of spring + friction needs). The base
-        // centres on the handle, not on the off-side pre-grasp point.
-        // Measured (bench/sim/script_sweep): drawers best at 45° pitch,
-        // doors at 15–30° pitch and −40…−50° yaw.
-        const double pitch = (door ? 20.0 : 45.0) * 3.14159265358979 / 180.0;
-        Vector3d approach = n;  // the horizontal direction the hand comes from
-        if (door) {
-          const Vector3d hinge = env.object_in_world() * env.object().joint_in_object.translation();
-          Vector3d u = hinge - handle;
-          u -= u.dot(n) * n + u.dot(bar) * bar;
-          const double yaw = -45.0 * 3.14159265358979 / 180.0;
-          if (u.norm() > 1e-6) approach = std::cos(yaw) * n + std::sin(yaw) * u.normalized();
-        }
-        const Vector3d z = -std::cos(pitch) * approach - std::sin(pitch) * up;
-        Vector3d y = z.cross(bar);
-        if (y.norm() < 1e-6) y = up;
-        g.rot = FrameFromZY(z, y, R.col(1));
-        g.elbow_pref = -0.5;
-        g.elbow_gain = 1.0;
-        g.base_max_mps = 0.3;
-        g.offset = 0.085;  // pad centre
-        g.base_y = handle.y();
+        Vector3d approach;
+        g = GraspGoalAt(env, handle, n, bar, R, &approach);
         const double ang = Eigen::AngleAxisd(g.rot * R.transpose()).angle();
         if (phase_ == 0) {  // in front of the handle, fingers open
           g.point = handle + 0.15 * approach;
@@ -308,6 +322,8 @@ class ScriptedController : public Controller {
         g.gain = 2.0;
         return EeAction(env, g);
       }
+      case Script::kGraspPullFeedback:  // made by MakeScriptedController as its own class
+        break;
       case Script::kHookPull: {
         // Hand points down, tilted 30° so the palm and wrist stay in front
         // of the panels (and other handles) above; the closed fingertips
@@ -380,6 +396,87 @@ class ScriptedController : public Controller {
   HandleGeometry geom_;
 };
 
+// Grasp-and-pull as state feedback (Script::kGraspPullFeedback): the
+// phased script's goals, but the phase is read from the state at every step
+// instead of being remembered, so that its action is a function of what a
+// policy observes (behaviour-cloning labels on any state, DAgger). Rules, in
+// order (e = pad centre − handle, w = finger opening, b = the bar's width
+// across the fingers):
+//   closed on the bar (w ≤ b + 6 mm) and |e| < 3 cm  → pull along the path;
+//   pads straddle the bar (depth < 1 cm, across < 1.2 cm, along < 2 cm) or
+//   fingers already closing (w < open − 5 mm) with |e| < 2 cm  → close;
+//   near the approach line (lateral < 4 cm, 1 cm behind to 20 cm in front,
+//   hand turned within 0.25 rad)  → go in with open fingers (a narrower
+//   corridor chatters: going in drifts sideways by 2–4 cm before the
+//   handle's pull corrects it);
+//   otherwise  → the pre-grasp point 15 cm in front, fingers open.
+class FeedbackGraspPull : public Controller {
+ public:
+  std::vector<double> Act(const Env& env) override {
+    const Observation& o = env.observation();
+    const bool door = env.object().joint_kind == assets::JointKind::kRevolute;
+    const Vector3d n = PartFrontNormal(env);
+    const Vector3d handle = env.handle_in_world();
+    const Vector3d bar = HandleBarAxis(env);
+    const Matrix3d R = o.hand.rotation.toRotationMatrix();
+    Vector3d approach;
+    EeGoal g = GraspGoalAt(env, handle, n, bar, R, &approach);
+    const Vector3d e = o.hand.position + g.offset * R.col(2) - handle;
+    const double ang = Eigen::AngleAxisd(g.rot * R.transpose()).angle();
+    const double opening = o.robot_q[9] + o.robot_q[10];
+    const double bar_width = BarWidthAlong(env, g.rot.col(1));
+    const double pull_to = std::min(door ? 0.6 : 0.2, env.object().q_open_limit);
+    const double q_pull = std::max(o.q, std::min(o.q + (door ? 0.6 : 0.15), pull_to));
+    phase_ = 0;
+    if (opening <= bar_width + 0.006 && e.norm() < 0.03) {
+      phase_ = 3;
+      g.point = HandleAt(env, q_pull);
+      g.gripper = -1.0;
+      g.gain = 2.0;
+      return EeAction(env, g);
+    }
+    const bool straddle = std::abs(e.dot(n)) < 0.01 && std::abs(e.dot(g.rot.col(1))) < 0.012 &&
+                          std::abs(e.dot(bar)) < 0.02;
+    if (straddle || (opening < kOpen - 0.005 && e.norm() < 0.02)) {
+      phase_ = 2;
+      g.point = handle;
+      g.gripper = -1.0;
+      g.gain = 5.0;
+      return EeAction(env, g);
+    }
+    const double depth = e.dot(approach);
+    const double lateral = (e - depth * approach).norm();
+    g.gripper = 1.0;
+    if (lateral < 0.04 && depth > -0.01 && depth < 0.2 && ang < 0.25) {
+      phase_ = 1;
+      g.point = handle;
+      g.gain = 6.0;
+      g.max_speed = 0.4;
+      return EeAction(env, g);
+    }
+    g.point = handle + 0.15 * approach;
+    return EeAction(env, g);
+  }
+  int phase() const override { return phase_; }
+
+ private:
+  static constexpr double kOpen = 0.08;  // both fingers fully open, m
+  // Width of the handle bar's box across direction y (world), m; 2 cm when
+  // the handle point is in no box.
+  static double BarWidthAlong(const Env& env, const Vector3d& y) {
+    const assets::TaskObject& obj = env.object();
+    const Eigen::Isometry3d part = env.observation().part.ToIsometry();
+    const Vector3d y_part = part.linear().transpose() * y;
+    for (const auto& b : obj.target.boxes) {
+      const Vector3d local = b.box_in_frame.inverse() * obj.handle_in_part;
+      if ((local.cwiseAbs().array() <= b.half_extents_m.array() + 1e-6).all())
+        return 2.0 * (b.box_in_frame.linear().transpose() * y_part).cwiseAbs().dot(b.half_extents_m);
+    }
+    return 0.02;
+  }
+  int phase_ = 0;
+};
+
 }  // namespace
 
 std::unique_ptr<Controller> MakeRandomController(uint64_t seed, double scale) {
@@ -389,6 +486,7 @@ std::unique_ptr<Controller> MakeRamController(const Eigen::Vector3d& target, dou
   return std::make_unique<RamController>(target, gripper);
 }
 std::unique_ptr<Controller> MakeScriptedController(Script s) {
+  if (s == Script::kGraspPullFeedback) return std::make_unique<FeedbackGraspPull>();
   return std::make_unique<ScriptedController>(s);
 }
 Script DefaultScript(Task t) { return IsCloseTask(t) ? Script::kPush : Script::kGraspPull; }
@@ -397,7 +495,9 @@ absl::StatusOr<Script> ParseScript(const std::string& name) {
   if (name == "push") return Script::kPush;
   if (name == "grasp_pull") return Script::kGraspPull;
   if (name == "hook_pull") return Script::kHookPull;
-  return absl::InvalidArgumentError("script: must be push, grasp_pull or hook_pull; got '" + name + "'");
+  if (name == "grasp_pull_feedback") return Script::kGraspPullFeedback;
+  return absl::InvalidArgumentError("script: must be push, grasp_pull, grasp_pull_feedback or hook_pull; got '" +
+                                    name + "'");
 }
 
 Eigen::Vector3d PartFrontNormal(const Env& env) {

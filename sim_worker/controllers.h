@@ -33,7 +33,9 @@ class Controller {
   virtual int phase() const { return 0; }
 };
 
-enum class Script { kPush, kGraspPull, kHookPull };
+// kGraspPullFeedback: the grasp-and-pull with its phase read from the state
+// at every step (no memory): the labeller for behaviour cloning and DAgger.
+enum class Script { kPush, kGraspPull, kHookPull, kGraspPullFeedback };
 
 // Uniform actions in [−scale, scale], seeded (same seed → same actions).
 std::unique_ptr<Controller> MakeRandomController(uint64_t seed, double scale = 1.0);

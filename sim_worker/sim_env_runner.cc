@@ -236,7 +236,14 @@ class SimEnvRunner final : public EnvRunner {
     }
     auto it = scripts_.find(slot_id);
     if (it == scripts_.end()) {
-      it = scripts_.emplace(slot_id, MakeScriptedController(DefaultScript(env.config().task.task))).first;
+      const std::string& name = env.config().task.warm_start_script;
+      Script script = DefaultScript(env.config().task.task);
+      if (name != "default") {
+        auto parsed = ParseScript(name);  // the config parser allows only script names
+        if (!parsed.ok()) return parsed.status();
+        script = *parsed;
+      }
+      it = scripts_.emplace(slot_id, MakeScriptedController(script)).first;
       it->second->Reset();
     }
     if (!script_rng_.count(slot_id)) script_rng_.emplace(slot_id, std::mt19937_64(SplitMix64(slot_seed_[slot_id] ^ 0x5C12)));

@@ -6,7 +6,7 @@
 // penetration of the row.
 //
 //   build/bench/sim/script_sweep [--seeds N] [--length L] [--out DIR]
-//                                [--only push|grasp_pull|hook_pull]
+//                                [--only push|grasp_pull|grasp_pull_feedback|hook_pull]
 //                                [--builtin] [--slip]
 //                                [--trace SCRIPT SUB SEED]
 //
@@ -121,6 +121,8 @@ int main(int argc, char** argv) {
   const std::vector<Case> cases = {
       {"hook_pull", sim::Task::kPullDrawer, drawers}, {"grasp_pull", sim::Task::kPullDrawer, drawers},
       {"grasp_pull", sim::Task::kOpenDoor, doors},    {"hook_pull", sim::Task::kOpenDoor, doors},
+      {"grasp_pull_feedback", sim::Task::kPullDrawer, drawers},
+      {"grasp_pull_feedback", sim::Task::kOpenDoor, doors},
       {"push", sim::Task::kPushDrawer, drawers},
       {"push", sim::Task::kCloseDoor, doors}};
   std::printf("%-10s %-12s %4s  max_q per seed 1..%d  (* = success)\n", "script", "task", "sub", seeds);
