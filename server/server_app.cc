@@ -424,6 +424,10 @@ int RunServer(const ServerFlags& flags) {
       std::cerr << "[server] evaluation: sim.reset.demo_start_share set to 0 (episodes start from the method's reset)\n";
       (*resolved)["reset"]["demo_start_share"] = 0.0;
     }
+    if (eval_mode && (*resolved)["reset"].value("stagger_first_episode", false)) {
+      std::cerr << "[server] evaluation: sim.reset.stagger_first_episode set to false (full-length episodes)\n";
+      (*resolved)["reset"]["stagger_first_episode"] = false;
+    }
     env_configs[t] = std::move(*resolved);
   }
   // The scripted warm start needs the scripts' control mode.

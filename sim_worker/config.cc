@@ -249,6 +249,7 @@ absl::StatusOr<EnvConfig> EnvConfig::FromJson(const json& j) {
     f.Num("demo_start_share", &c.reset.demo_start_share, 0, 1);
     f.Int("demo_tail_steps", &c.reset.demo_tail_steps, 0, 1000000);
     f.Int("demo_window_steps", &c.reset.demo_window_steps, 0, 1000000);
+    f.Bool("stagger_first_episode", &c.reset.stagger_first_episode);
     top.Merge(f.Finish());
   }
   if (const json* s = top.Section("contacts")) {
@@ -315,7 +316,8 @@ json EnvConfig::ToJson() const {
                     {"offset_y_m", placement.offset_y_m}, {"offset_z_m", placement.offset_z_m}};
   j["reset"] = {{"pose_noise", reset.pose_noise}, {"finger_noise_m", reset.finger_noise_m},
                 {"demo_start_share", reset.demo_start_share}, {"demo_tail_steps", reset.demo_tail_steps},
-                {"demo_window_steps", reset.demo_window_steps}};
+                {"demo_window_steps", reset.demo_window_steps},
+                {"stagger_first_episode", reset.stagger_first_episode}};
   j["contacts"] = {{"only_while_moving", contacts.only_while_moving},
                    {"moving_qdot_threshold", contacts.moving_qdot_threshold}};
   return j;

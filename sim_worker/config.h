@@ -158,6 +158,13 @@ struct ResetConfig {
   // > 0: draw only from the last demo_window_steps of that range (the
   // grasp-and-pull end of the demonstration); 0 = the whole range.
   int demo_window_steps = 0;
+  // The first episode after an assignment of each environment starts at a
+  // seeded uniform step in [0, episode_length) (so it is shorter): the
+  // environments then no longer all reset together, and each iteration's
+  // batch holds every phase of an episode instead of the same 16 steps of
+  // all of them (beyond the method; the behaviour-cloning warm start fits
+  // one phase per iteration and forgets the others without it).
+  bool stagger_first_episode = false;
 };
 
 struct ContactConfig {

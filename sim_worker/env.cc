@@ -1166,6 +1166,12 @@ absl::Status Env::Step(const double* action, int size, StepResult* out) {
 
 const Observation& Env::observation() const { return impl_->obs; }
 int Env::step_count() const { return impl_->step; }
+absl::Status Env::SetStepCount(int step) {
+  if (step < 0 || step >= impl_->cfg.task.episode_length)
+    return absl::InvalidArgumentError(absl::StrCat("step count ", step, " outside [0, ", impl_->cfg.task.episode_length, ")"));
+  impl_->step = step;
+  return absl::OkStatus();
+}
 const EnvConfig& Env::config() const { return impl_->cfg; }
 const assets::TaskObject& Env::object() const { return *impl_->object; }
 const assets::RobotModel& Env::robot() const { return impl_->robot; }

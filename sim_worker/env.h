@@ -129,6 +129,10 @@ class Env {
 
   const Observation& observation() const;
   int step_count() const;
+  // Starts the running episode's step counter at `step` (0 <= step <
+  // episode_length, else InvalidArgument): the episode then ends after
+  // episode_length - step more steps (ResetConfig::stagger_first_episode).
+  absl::Status SetStepCount(int step);
   const EnvConfig& config() const;
   const assets::TaskObject& object() const;
   const assets::RobotModel& robot() const;

@@ -134,7 +134,13 @@ class SimEnvRunner final : public EnvRunner {
       for (size_t k = 0; k < members[g].size(); ++k) {
         const v1::EnvironmentSlot& slot = a.slots(members[g][k]);
         slot_to_env[slot.slot_id()] = {g, static_cast<int>(k)};
-        groups[g]->env(static_cast<int>(k)).Reset(slot.seed());
+        Env& env = groups[g]->env(static_cast<int>(k));
+        env.Reset(slot.seed());
+        if (configs->at(t).reset.stagger_first_episode) {
+          const int length = configs->at(t).task.episode_length;
+          const int offset = static_cast<int>(SplitMix64(slot.seed() ^ 0x57A6) % static_cast<uint64_t>(length));
+          if (auto st = env.SetStepCount(offset); !st.ok()) return st;
+        }
         if (Recording()) recorders_[slot.slot_id()].Begin(groups[g]->env(static_cast<int>(k)), slot.seed());
       }
     }

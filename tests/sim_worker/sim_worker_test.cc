@@ -1073,5 +1073,47 @@ TEST(EnvRunner, ScriptedStepsApplyAndReportTheScriptsActions) {
   EXPECT_NE(joint.message().find("end_effector"), std::string::npos) << joint;
 }
 
+// reset.stagger_first_episode: each slot's first episode starts at its own
+// seeded step, so the slots no longer end their episodes together; later
+// episodes have the full length.
+TEST(EnvRunner, StaggeredFirstEpisodesEndAtDifferentSteps) {
+  auto drawer = Generated(Subcategory::kDrawerNoDoor, 1);
+  ASSERT_TRUE(drawer);
+  const std::map<std::string, std::string> dirs = {{drawer->content_hash, drawer->asset_dir}};
+  v1::Assignment a;
+  a.set_assignment_version(1);
+  a.set_task(v1::TASK_PULL_DRAWER);
+  a.set_env_config_json(R"({"task": {"episode_length": 12}, "reset": {"stagger_first_episode": true}})");
+  std::vector<int> ids;
+  for (int id = 0; id < 6; ++id) {
+    auto* s = a.add_slots();
+    s->set_slot_id(id);
+    s->set_object_id(drawer->id);
+    s->set_asset_hash(drawer->content_hash);
+    s->set_target_link(drawer->target_link);
+    s->set_seed(1000 + 17 * id);
+    ids.push_back(id);
+  }
+  auto runner = MakeSimEnvRunner(1);
+  ASSERT_TRUE(runner->Configure(a, dirs).ok());
+  std::vector<v1::EnvStep> reports;
+  ASSERT_TRUE(runner->ResetAll(&reports).ok());
+  const std::vector<float> zeros(ids.size() * kJointActionDim, 0.0f);
+  std::map<int, std::vector<int>> done_at;  // slot -> steps at which an episode ended
+  for (int t = 1; t <= 30; ++t) {
+    ASSERT_TRUE(runner->Step(ids, zeros, {}, {}, &reports).ok());
+    for (const auto& e : reports)
+      if (e.done()) done_at[e.slot_id()].push_back(t);
+  }
+  std::set<int> first;
+  for (int id : ids) {
+    ASSERT_GE(done_at[id].size(), 2u) << id;
+    EXPECT_LE(done_at[id][0], 12) << id;
+    EXPECT_EQ(done_at[id][1] - done_at[id][0], 12) << id;
+    first.insert(done_at[id][0]);
+  }
+  EXPECT_GE(first.size(), 3u) << "first episodes should end at different steps";
+}
+
 }  // namespace
 }  // namespace e2eaff::sim
