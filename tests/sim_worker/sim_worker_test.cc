@@ -907,22 +907,31 @@ TEST(Episode, WritesJsonWithPosesPerStep) {
 // --record-episodes: each finished episode of a slot becomes one episode JSON
 // (poses, terms, flags) that the renderer reads; a reset episode is not
 // written; the limit holds.
+// An assignment of `task` with one slot per id, all on `obj`, seeds
+// seed_base + id * seed_step.
+v1::Assignment OneObjectAssignment(v1::Task task, const assets::TaskObject& obj, const std::string& env_json,
+                                   const std::vector<int>& ids, uint64_t seed_base, uint64_t seed_step = 1) {
+  v1::Assignment a;
+  a.set_assignment_version(1);
+  a.set_task(task);
+  a.set_env_config_json(env_json);
+  for (int id : ids) {
+    auto* s = a.add_slots();
+    s->set_slot_id(id);
+    s->set_object_id(obj.id);
+    s->set_asset_hash(obj.content_hash);
+    s->set_target_link(obj.target_link);
+    s->set_seed(seed_base + seed_step * id);
+  }
+  return a;
+}
+
 TEST(EnvRunner, RecordsFinishedEpisodesUpToTheLimit) {
   auto door = Generated(Subcategory::kOneDoorLeft, 1);
   ASSERT_TRUE(door);
   const std::map<std::string, std::string> dirs = {{door->content_hash, door->asset_dir}};
-  v1::Assignment a;
-  a.set_assignment_version(1);
-  a.set_task(v1::TASK_OPEN_DOOR);
-  a.set_env_config_json(R"({"control": {"mode": "end_effector"}, "task": {"episode_length": 3}})");
-  for (int id : {1, 2}) {
-    auto* s = a.add_slots();
-    s->set_slot_id(id);
-    s->set_object_id(door->id);
-    s->set_asset_hash(door->content_hash);
-    s->set_target_link(door->target_link);
-    s->set_seed(10 + id);
-  }
+  v1::Assignment a = OneObjectAssignment(
+      v1::TASK_OPEN_DOOR, *door, R"({"control": {"mode": "end_effector"}, "task": {"episode_length": 3}})", {1, 2}, 10);
   const std::string dir = ::testing::TempDir() + "/recorded_episodes";
   std::filesystem::remove_all(dir);
   auto runner = MakeSimEnvRunner(1, EpisodeRecording{dir, 3});
@@ -1017,17 +1026,9 @@ TEST(EnvRunner, ScriptedStepsApplyAndReportTheScriptsActions) {
   auto drawer = Generated(Subcategory::kDrawerNoDoor, 1);
   ASSERT_TRUE(drawer);
   const std::map<std::string, std::string> dirs = {{drawer->content_hash, drawer->asset_dir}};
-  v1::Assignment a;
-  a.set_assignment_version(1);
-  a.set_task(v1::TASK_PULL_DRAWER);
-  a.set_env_config_json(
-      R"({"control": {"mode": "end_effector"}, "placement": {"handle_height_m": 0.72, "reach_m": 0.55}})");
-  auto* s = a.add_slots();
-  s->set_slot_id(4);
-  s->set_object_id(drawer->id);
-  s->set_asset_hash(drawer->content_hash);
-  s->set_target_link(drawer->target_link);
-  s->set_seed(21);
+  v1::Assignment a = OneObjectAssignment(
+      v1::TASK_PULL_DRAWER, *drawer,
+      R"({"control": {"mode": "end_effector"}, "placement": {"handle_height_m": 0.72, "reach_m": 0.55}})", {4}, 17);
   auto runner = MakeSimEnvRunner(1);
   ASSERT_TRUE(runner->Configure(a, dirs).ok());
   std::vector<v1::EnvStep> reports;
@@ -1080,20 +1081,10 @@ TEST(EnvRunner, StaggeredFirstEpisodesEndAtDifferentSteps) {
   auto drawer = Generated(Subcategory::kDrawerNoDoor, 1);
   ASSERT_TRUE(drawer);
   const std::map<std::string, std::string> dirs = {{drawer->content_hash, drawer->asset_dir}};
-  v1::Assignment a;
-  a.set_assignment_version(1);
-  a.set_task(v1::TASK_PULL_DRAWER);
-  a.set_env_config_json(R"({"task": {"episode_length": 12}, "reset": {"stagger_first_episode": true}})");
-  std::vector<int> ids;
-  for (int id = 0; id < 6; ++id) {
-    auto* s = a.add_slots();
-    s->set_slot_id(id);
-    s->set_object_id(drawer->id);
-    s->set_asset_hash(drawer->content_hash);
-    s->set_target_link(drawer->target_link);
-    s->set_seed(1000 + 17 * id);
-    ids.push_back(id);
-  }
+  const std::vector<int> ids = {0, 1, 2, 3, 4, 5};
+  v1::Assignment a = OneObjectAssignment(
+      v1::TASK_PULL_DRAWER, *drawer, R"({"task": {"episode_length": 12}, "reset": {"stagger_first_episode": true}})",
+      ids, 1000, 17);
   auto runner = MakeSimEnvRunner(1);
   ASSERT_TRUE(runner->Configure(a, dirs).ok());
   std::vector<v1::EnvStep> reports;
