@@ -340,9 +340,10 @@ absl::StatusOr<ActResult> Trainer::Impl::Act(const StepBatch& batch, ActMode mod
         s.reward.push_back(r);
         s.done.push_back(e.done ? 1.f : 0.f);
         s.scripted.push_back(e.has_scripted_action ? 1.f : 0.f);
-        if (e.has_scripted_action)  // the open row's action is what the worker applied
+        // A scripted sample's action is the script's label (applied or not);
+        // its row keeps the policy's mean, log_std and logp, which PPO does not use for it.
+        if (e.has_scripted_action)
           std::copy(e.scripted_action.begin(), e.scripted_action.begin() + A, s.action.begin() + s.count * A);
-        // (the row keeps the policy's mean, log_std and logp: PPO never reads them for a scripted sample)
         s.count++;
         env_steps++;
       }

@@ -1,5 +1,6 @@
 // Checkpoints: Save / Load / LoadPolicy and the sections they read and write.
 #include <filesystem>
+#include <functional>
 #include <sstream>
 
 #include "absl/strings/str_cat.h"
@@ -179,41 +180,46 @@ absl::Status Trainer::Impl::Deserialize(const Sections& sec, const std::string& 
       ns[id] = std::move(s);
     }
   }
-  if (sec.count("slot_policies")) {
-    BinaryReader r(sec.at("slot_policies"), path + " slot_policies");
+  // Per-slot sections added after "slots": a count, then per slot its id
+  // and fields; an absent section leaves the defaults.
+  auto per_slot = [&](const char* name, const std::function<absl::Status(BinaryReader&, SlotRecord&, int32_t)>& read)
+      -> absl::Status {
+    if (!sec.count(name)) return absl::OkStatus();
+    BinaryReader r(sec.at(name), absl::StrCat(path, " ", name));
     uint64_t n = 0;
-    absl::Status st = r.Pod(&n);
-    if (!st.ok()) return st;
+    if (absl::Status st = r.Pod(&n); !st.ok()) return st;
     for (uint64_t i = 0; i < n; ++i) {
-      int32_t id;
-      uint8_t dormant = 0;
-      std::vector<float> ls, version;
-      for (absl::Status x : {r.Pod(&id), r.Pod(&dormant), r.Vec(&ls), r.Vec(&version)})
-        if (!x.ok()) return x;
+      int32_t id = 0;
+      if (absl::Status st = r.Pod(&id); !st.ok()) return st;
       auto it = ns.find(id);
-      if (it == ns.end() || ls.size() != it->second.action.size() || version.size() * A != ls.size())
-        return absl::DataLossError(absl::StrCat(path, ": slot_policies of slot ", id, " do not match its slot"));
-      it->second.dormant = dormant != 0;
-      it->second.log_std = std::move(ls);
-      it->second.version.assign(version.begin(), version.end());
+      if (it == ns.end()) return absl::DataLossError(absl::StrCat(path, ": ", name, " names unknown slot ", id));
+      if (absl::Status st = read(r, it->second, id); !st.ok()) return st;
     }
-  }
-  if (sec.count("slot_scripted")) {
-    BinaryReader r(sec.at("slot_scripted"), path + " slot_scripted");
-    uint64_t n = 0;
-    absl::Status st = r.Pod(&n);
-    if (!st.ok()) return st;
-    for (uint64_t i = 0; i < n; ++i) {
-      int32_t id;
-      std::vector<float> scripted;
-      for (absl::Status x : {r.Pod(&id), r.Vec(&scripted)})
-        if (!x.ok()) return x;
-      auto it = ns.find(id);
-      if (it == ns.end() || scripted.size() != static_cast<size_t>(it->second.count))
-        return absl::DataLossError(absl::StrCat(path, ": slot_scripted of slot ", id, " does not match its slot"));
-      it->second.scripted = std::move(scripted);
-    }
-  }
+    return absl::OkStatus();
+  };
+  absl::Status st = per_slot("slot_policies", [&](BinaryReader& r, SlotRecord& s, int32_t id) -> absl::Status {
+    uint8_t dormant = 0;
+    std::vector<float> ls, version;
+    for (absl::Status x : {r.Pod(&dormant), r.Vec(&ls), r.Vec(&version)})
+      if (!x.ok()) return x;
+    if (ls.size() != s.action.size() || version.size() * A != ls.size())
+      return absl::DataLossError(absl::StrCat(path, ": slot_policies of slot ", id, " do not match its slot"));
+    s.dormant = dormant != 0;
+    s.log_std = std::move(ls);
+    s.version.assign(version.begin(), version.end());
+    return absl::OkStatus();
+  });
+  if (!st.ok()) return st;
+  // Added with the scripted warm start.
+  st = per_slot("slot_scripted", [&](BinaryReader& r, SlotRecord& s, int32_t id) -> absl::Status {
+    std::vector<float> scripted;
+    if (absl::Status x = r.Vec(&scripted); !x.ok()) return x;
+    if (scripted.size() != static_cast<size_t>(s.count))
+      return absl::DataLossError(absl::StrCat(path, ": slot_scripted of slot ", id, " does not match its slot"));
+    s.scripted = std::move(scripted);
+    return absl::OkStatus();
+  });
+  if (!st.ok()) return st;
   for (auto& [id, s] : ns) s.scripted.resize(s.count, 0.f);  // older files: no scripted samples
   const bool old_format = !sec.count("slot_policies");
   // Torch state into fresh modules; commit only when everything loaded.

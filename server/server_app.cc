@@ -430,20 +430,6 @@ int RunServer(const ServerFlags& flags) {
     }
     env_configs[t] = std::move(*resolved);
   }
-  // The scripted warm start needs the scripts' control mode.
-  const nlohmann::json* variant = cfg.learner.is_object() && cfg.learner.contains("variant") ? &cfg.learner["variant"]
-                                                                                            : nullptr;
-  if (!eval_mode && variant != nullptr && variant->is_object() && variant->contains("warm_start_iterations") &&
-      (*variant)["warm_start_iterations"].is_number() && (*variant)["warm_start_iterations"].get<double>() > 0) {
-    for (const auto& [t, env] : env_configs) {
-      if (env["control"].value("mode", std::string()) != "end_effector") {
-        return Fail(kExitBadInput,
-                    absl::InvalidArgumentError(
-                        "learner.variant.warm_start_iterations > 0 needs sim.control.mode=end_effector (the scripted "
-                        "controllers act in that mode)"));
-      }
-    }
-  }
   const nlohmann::json* env_config_json = &env_configs.at(cfg.task);
   std::string token;
   if (!flags.token_file.empty()) {
@@ -474,6 +460,17 @@ int RunServer(const ServerFlags& flags) {
   auto lcfg = learner::LearnerConfig::FromJson(learner_json);
   if (!lcfg.ok()) {
     return Fail(kExitBadInput, absl::InvalidArgumentError(absl::StrCat("learner: ", lcfg.status().message())));
+  }
+  // The scripted warm start needs the scripts' control mode.
+  if (!eval_mode && lcfg->variant.warm_start_iterations > 0) {
+    for (const auto& [t, env] : env_configs) {
+      if (env["control"].value("mode", std::string()) != "end_effector") {
+        return Fail(kExitBadInput,
+                    absl::InvalidArgumentError(
+                        "learner.variant.warm_start_iterations > 0 needs sim.control.mode=end_effector (the scripted "
+                        "controllers act in that mode)"));
+      }
+    }
   }
   if (cfg.tasks.size() > 1 && (!lcfg->variant.multi_task || lcfg->CpEnabled())) {
     // One policy over several tasks needs the task id in its state, and the

@@ -91,8 +91,7 @@ class SimEnvRunner final : public EnvRunner {
     recorders_.clear();
     scripts_.clear();
     script_rng_.clear();
-    slot_seed_.clear();
-    for (const auto& slot : a.slots()) slot_seed_[slot.slot_id()] = slot.seed();
+    for (const auto& slot : a.slots()) script_rng_.emplace(slot.slot_id(), std::mt19937_64(SplitMix64(slot.seed() ^ 0x5C12)));
     if (a.slots_size() == 0) return absl::OkStatus();
     auto configs = TaskConfigs(a);
     if (!configs.ok()) return configs.status();
@@ -252,7 +251,6 @@ class SimEnvRunner final : public EnvRunner {
       it = scripts_.emplace(slot_id, MakeScriptedController(script)).first;
       it->second->Reset();
     }
-    if (!script_rng_.count(slot_id)) script_rng_.emplace(slot_id, std::mt19937_64(SplitMix64(slot_seed_[slot_id] ^ 0x5C12)));
     return it->second->Act(env);
   }
 
@@ -362,7 +360,6 @@ class SimEnvRunner final : public EnvRunner {
   std::map<int, int> episodes_;               // episodes written per slot
   std::map<int, std::unique_ptr<Controller>> scripts_;  // by slot, for scripted steps
   std::map<int, std::mt19937_64> script_rng_;           // by slot: which scripted steps apply the script
-  std::map<int, uint64_t> slot_seed_;
   int written_ = 0;
   std::vector<std::unique_ptr<Stepper>> groups_;                              // one per task
   std::map<std::string, std::shared_ptr<const assets::TaskObject>> objects_;  // by hash/link
