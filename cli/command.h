@@ -24,6 +24,7 @@ void RegisterEvalCommand(CLI::App& app, Action* action);        // eval
 void RegisterExperimentCommand(CLI::App& app, Action* action);  // experiment run|table|figures
 void RegisterQueryCommand(CLI::App& app, Action* action);   // query-affordance
 void RegisterPlotCommand(CLI::App& app, Action* action);    // plot
+void RegisterExportCommand(CLI::App& app, Action* action);  // export-policy
 // Adds `render` to the `dataset` subcommand.
 void RegisterDatasetRenderCommand(CLI::App& dataset, Action* action);
 

@@ -53,9 +53,17 @@ int RunEval(const EvalFlags& f) {
     o.checkpoint = f.checkpoint;
     o.policy = f.policy;
     o.config = f.config;
+    o.run_dir = f.run_dir.empty() ? (fs::temp_directory_path() / absl::StrCat("e2eaff-eval-", getpid())).string()
+                                  : f.run_dir;
     if (o.config.empty() && !f.checkpoint.empty()) {
-      // <run dir>/checkpoints/ckpt-N.e2ck -> <run dir>/config.json
-      o.config = (fs::path(f.checkpoint).parent_path().parent_path() / "config.json").string();
+      auto embedded = ExtractEmbeddedRunFiles(f.checkpoint, (fs::path(o.run_dir) / "exported_run").string());
+      if (!embedded.ok()) {
+        std::cerr << "e2eaffctl eval: " << embedded.status().message() << "\n";
+        return kExitUsage;
+      }
+      // A policy-only export's own copy, else <run dir>/checkpoints/ckpt-N.e2ck -> <run dir>/config.json.
+      o.config = !embedded->empty() ? *embedded
+                                    : (fs::path(f.checkpoint).parent_path().parent_path() / "config.json").string();
     }
     if (o.config.empty() || !fs::exists(o.config)) {
       std::cerr << "e2eaffctl eval: no run configuration '" << o.config
@@ -99,8 +107,6 @@ int RunEval(const EvalFlags& f) {
     if (multi_task) o.overrides.insert(o.overrides.begin(), "task=" + eval_task);
     o.overrides.insert(o.overrides.end(), f.overrides.begin(), f.overrides.end());
     o.timeout_s = f.timeout_s;
-    o.run_dir = f.run_dir.empty() ? (fs::temp_directory_path() / absl::StrCat("e2eaff-eval-", getpid())).string()
-                                  : f.run_dir;
     std::cerr << "[eval] " << (f.checkpoint.empty() ? "policy:" + f.policy : f.checkpoint) << " on the " << f.split
               << " split: " << f.rounds << " rounds x " << f.replicas << " replicas, " << f.workers
               << " local workers, task " << eval_task << " (server log " << o.run_dir << "/server.log)\n";
@@ -132,14 +138,15 @@ int RunEval(const EvalFlags& f) {
 void RegisterEvalCommand(CLI::App& app, Action* action) {
   static EvalFlags f;
   CLI::App* cmd = app.add_subcommand("eval", "evaluate a checkpoint: per-object success, AR and MP (method.md §10)");
-  cmd->add_option("--checkpoint", f.checkpoint, "checkpoint file (ckpt-N.e2ck of a training run)");
-  cmd->add_option("--policy", f.policy, "a scripted policy instead of a checkpoint: zero");
+  cmd->add_option("--checkpoint", f.checkpoint,
+                  "checkpoint file: ckpt-N.e2ck of a training run, or a policy-only export (export-policy)");
+  cmd->add_option("--policy", f.policy, "a scripted policy instead of a checkpoint: zero, or script (the workers' scripted controller, sim.task.warm_start_script; needs --config)");
   cmd->add_option("--task", f.task, "expected task (checked against the run configuration); of a multi-task run: the task to evaluate");
   cmd->add_option("--split", f.split, "train or test")->check(CLI::IsMember({"train", "test"}))->capture_default_str();
   cmd->add_option("--rounds", f.rounds, "rounds of full resets")->check(CLI::Range(1, 1000))->capture_default_str();
   cmd->add_option("--replicas", f.replicas, "replicas per object")->check(CLI::Range(1, 1024))->capture_default_str();
   cmd->add_option("--workers", f.workers, "local sim_workers")->check(CLI::Range(1, 64))->capture_default_str();
-  cmd->add_option("--config", f.config, "run configuration (default: <run dir>/config.json beside the checkpoint)");
+  cmd->add_option("--config", f.config, "run configuration (default: the export's embedded copy, else <run dir>/config.json beside the checkpoint)");
   cmd->add_option("--run-dir", f.run_dir, "directory for the evaluation server's log and outputs");
   cmd->add_option("--seed", f.seed, "evaluation seed (0: from the configuration)");
   cmd->add_option("--set", f.overrides, "override a config value of the evaluation server: path=value");

@@ -19,6 +19,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "e2eaff/v1/admin.grpc.pb.h"
+#include "learner/checkpoint_file.h"
 #include "platform/exit_status.h"
 #include "rpc/credentials.h"
 
@@ -216,6 +217,24 @@ absl::StatusOr<std::string> RecordedSimOverride(const std::string& config_path, 
     return absl::InvalidArgumentError(absl::StrCat(file.string(), ": not a JSON object (the run's recorded environment spec)"));
   }
   return "sim=" + spec.dump();
+}
+
+absl::StatusOr<std::string> ExtractEmbeddedRunFiles(const std::string& checkpoint, const std::string& dir) {
+  auto sec = learner::ReadCheckpointFile(checkpoint);
+  if (!sec.ok()) return sec.status();
+  const std::map<std::string, std::string> files = learner::EmbeddedRunFiles(*sec);
+  if (!files.count("config.json")) return std::string();
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) return absl::InternalError(absl::StrCat("cannot create ", dir, ": ", ec.message()));
+  for (const auto& [name, text] : files) {
+    std::ofstream out(fs::path(dir) / name, std::ios::binary);
+    out << text;
+    if (!out) return absl::InternalError(absl::StrCat("cannot write ", (fs::path(dir) / name).string()));
+  }
+  std::cerr << "[eval] run configuration and environment specs embedded in " << checkpoint << " (written to " << dir
+            << ")\n";
+  return (fs::path(dir) / "config.json").string();
 }
 
 absl::StatusOr<server::EvalResult> RunLocalEvaluation(const LocalEvalOptions& o) {

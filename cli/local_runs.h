@@ -30,6 +30,12 @@ std::string SiblingBinary(const std::string& folder, const std::string& name);
 absl::StatusOr<std::string> RecordedSimOverride(const std::string& config_path, const std::string& task,
                                                 const std::string& run_task);
 
+// A policy-only export's embedded run files (learner/checkpoint_file.h,
+// EmbeddedRunFiles) written into `dir` (created); returns the path of the
+// written config.json, or "" when the checkpoint embeds none (a training
+// checkpoint). An unreadable checkpoint is an error naming it.
+absl::StatusOr<std::string> ExtractEmbeddedRunFiles(const std::string& checkpoint, const std::string& dir);
+
 struct LocalEvalOptions {
   std::string server_binary;     // default: SiblingBinary("server", "e2eaff-server")
   std::string config;            // run configuration (the training run's config.json)

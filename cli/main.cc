@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   e2eaff::cli::RegisterExperimentCommand(app, &action);
   e2eaff::cli::RegisterQueryCommand(app, &action);
   e2eaff::cli::RegisterPlotCommand(app, &action);
+  e2eaff::cli::RegisterExportCommand(app, &action);
   e2eaff::cli::RegisterDatasetRenderCommand(*app.get_subcommand("dataset"), &action);
   try {
     app.parse(argc, argv);

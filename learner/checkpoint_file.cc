@@ -156,4 +156,21 @@ absl::Status PruneCheckpoints(const std::string& dir, int keep_last) {
   return absl::OkStatus();
 }
 
+std::map<std::string, std::string> EmbeddedRunFiles(const Sections& sections) {
+  std::map<std::string, std::string> files;
+  for (const auto& [name, data] : sections) {
+    // Names become file names: only [a-z0-9_] (task names), never a path.
+    const bool safe = std::all_of(name.begin(), name.end(), [](char c) {
+      return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
+    });
+    const bool env = safe && (name == kEnvConfigSection || name.rfind(std::string(kEnvConfigSection) + "_", 0) == 0);
+    if (name == kRunConfigSection) {
+      files["config.json"] = data;
+    } else if (env) {
+      files[name + ".json"] = data;
+    }
+  }
+  return files;
+}
+
 }  // namespace e2eaff::learner

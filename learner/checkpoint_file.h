@@ -39,6 +39,16 @@ std::vector<std::string> ListCheckpoints(const std::string& dir);
 // Deletes all but the newest keep_last checkpoint files in dir.
 absl::Status PruneCheckpoints(const std::string& dir, int keep_last);
 
+// Run files embedded in a policy-only export (policy_export.h): the run's
+// config.json as section "run_config" and its environment specs as
+// "env_config" (the run's task) and "env_config_<task>" (the other tasks of
+// a multi-task run); each section's name with ".json" appended is the file
+// name a training run writes beside checkpoints/. EmbeddedRunFiles returns
+// file name -> text, empty when the file embeds none (a training checkpoint).
+inline constexpr char kRunConfigSection[] = "run_config";
+inline constexpr char kEnvConfigSection[] = "env_config";
+std::map<std::string, std::string> EmbeddedRunFiles(const Sections& sections);
+
 class BinaryWriter {
  public:
   template <typename T>

@@ -246,6 +246,12 @@ absl::Status ParseVariant(const json& j, VariantConfig* c) {
   E2_RETURN_IF_ERROR(r.Num("warm_start_epochs", &c->warm_start_epochs, 0, 1 << 16));
   E2_RETURN_IF_ERROR(r.Num("bc_coef", &c->bc_coef, 0, kBig));
   E2_RETURN_IF_ERROR(r.Bool("warm_start_dagger", &c->warm_start_dagger));
+  E2_RETURN_IF_ERROR(r.Num("handoff_lr", &c->handoff_lr, 0, 1.0));
+  E2_RETURN_IF_ERROR(r.Num("bc_aux_coef", &c->bc_aux_coef, 0, kBig));
+  if (c->bc_aux_coef > 0 && c->warm_start_iterations == 0) {
+    return absl::InvalidArgumentError(
+        "variant.bc_aux_coef: needs warm_start_iterations > 0 (its labels come from the warm start's scripts)");
+  }
   return r.Finish();
 }
 
@@ -337,6 +343,8 @@ json VariantJson(const VariantConfig& v) {
     j["warm_start_epochs"] = v.warm_start_epochs;
     j["bc_coef"] = v.bc_coef;
     j["warm_start_dagger"] = v.warm_start_dagger;
+    j["handoff_lr"] = v.handoff_lr;
+    j["bc_aux_coef"] = v.bc_aux_coef;
   }
   return j;
 }

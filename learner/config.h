@@ -146,10 +146,22 @@ struct VariantConfig {
   // warm_start_dagger: the share of steps on which the script's action is
   // applied falls linearly from 1 (iteration 0) to 1/N (the last), the others
   // apply the policy's and are labelled by the script (DAgger); false: 1.
+  // handoff_lr > 0: PPO's first update after the warm start starts from a
+  // fresh Adam state at this lr (the KL rule adapts it from there); 0 keeps
+  // the warm start's optimiser and lr. Adam's second moments from behaviour
+  // cloning are far smaller than the surrogate's gradients (which scale as
+  // 1/std), so the first PPO steps on the old state are many times lr.
   int warm_start_iterations = 0;
   int warm_start_epochs = 0;
   float bc_coef = 1.f;
   bool warm_start_dagger = false;
+  double handoff_lr = 0.0;
+  // bc_aux_coef > 0 (with a warm start): after it the workers keep running
+  // their script on the policy's states without applying it (labels only),
+  // and PPO's loss adds bc_aux_coef * |mean(s) - a_scripted|^2 on those
+  // samples, so that reinforcement learning improves on the cloned skill
+  // instead of unlearning it (DAPG-style; a constant weight).
+  float bc_aux_coef = 0.f;
 };
 
 struct CheckpointConfig {

@@ -40,7 +40,7 @@ torch::Tensor GaussianLogProb(const torch::Tensor& a, const torch::Tensor& mean,
 
 PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Adam& optimizer, RolloutBatch b,
                    double* lr, std::mt19937_64& rng, const torch::Device& device, float bc_coef,
-                   int epochs_override) {
+                   int epochs_override, float bc_aux_coef) {
   PpoStats stats;
   for (torch::Tensor* t : {&b.cloud, &b.state, &b.actions, &b.old_logp, &b.old_mean, &b.old_log_std, &b.returns,
                            &b.advantages})
@@ -53,6 +53,9 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
   const bool has_bc = b.scripted.defined() && b.scripted.numel() == M && (b.scripted > 0.5).any().item<bool>();
   torch::Tensor rl = has_bc ? (b.scripted <= 0.5).to(torch::kFloat) : torch::Tensor();
   if (has_bc) stats.scripted_samples = (b.scripted > 0.5).sum().item<int64_t>();
+  const bool has_aux = bc_aux_coef > 0 && b.labelled.defined() && b.labelled.numel() == M &&
+                       b.labels.defined() && b.labels.size(0) == M && (b.labelled > 0.5).any().item<bool>();
+  if (has_aux) stats.labelled_samples = (b.labelled > 0.5).sum().item<int64_t>();
   if (config.normalize_advantages && M > 1) {
     if (!has_bc) {
       b.advantages = (b.advantages - b.advantages.mean()) / (b.advantages.std() + 1e-8);
@@ -64,8 +67,8 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
     }
   }
   const int epochs = epochs_override > 0 ? epochs_override : config.epochs;
-  double bc_sum = 0;
-  int bc_steps = 0;
+  double bc_sum = 0, aux_sum = 0;
+  int bc_steps = 0, aux_steps = 0;
   const int64_t mb = std::max<int64_t>(1, M / config.minibatches);
   std::vector<int64_t> perm(M);
   policy.train();
@@ -112,8 +115,8 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
       // weighted by the micro-batch's share of the minibatch.
       const int64_t micro = config.micro_batch > 0 ? std::min<int64_t>(config.micro_batch, len) : len;
       optimizer.zero_grad();
-      double kl = 0, surr_sum = 0, v_sum = 0, ent = 0, clipfrac = 0, bc = 0;
-      bool mb_bc = false;
+      double kl = 0, surr_sum = 0, v_sum = 0, ent = 0, clipfrac = 0, bc = 0, aux = 0;
+      bool mb_bc = false, mb_aux = false;
       for (int64_t m0 = 0; m0 < len; m0 += micro) {
         const int64_t n = std::min(micro, len - m0);
         const double share = static_cast<double>(n) / len;
@@ -144,6 +147,16 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
           if (nsc > 0) {
             bc += (se.detach() * sc).sum().item<double>() / nsc * share;
             mb_bc = true;
+          }
+        }
+        if (has_aux) {
+          const torch::Tensor lm = sel(b.labelled);
+          const torch::Tensor se = (out.mean - sel(b.labels)).pow(2).sum(-1);
+          per_sample = per_sample + bc_aux_coef * lm * se;
+          const double nl = lm.sum().item<double>();
+          if (nl > 0) {
+            aux += (se.detach() * lm).sum().item<double>() / nl * share;
+            mb_aux = true;
           }
         }
         torch::Tensor surr = per_sample.mean();
@@ -203,6 +216,7 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
       stats.clip_fraction += clipfrac;
       stats.minibatch_steps++;
       if (mb_bc) bc_sum += bc, bc_steps++;
+      if (mb_aux) aux_sum += aux, aux_steps++;
     }
   }
   if (stats.minibatch_steps > 0) {
@@ -211,6 +225,7 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
   }
   stats.lr = *lr;
   stats.bc_loss = bc_steps ? bc_sum / bc_steps : 0;
+  stats.bc_aux_loss = aux_steps ? aux_sum / aux_steps : 0;
   return stats;
 }
 

@@ -45,6 +45,10 @@ struct RolloutBatch {
   // bc_coef * sum_a (mean - action)^2 instead of the clipped surrogate; the
   // adaptive lr and the clip fraction count only the other samples).
   torch::Tensor scripted;
+  // Optional [M] and [M,A]: 1 = a PPO sample that also has a scripted label
+  // (the auxiliary behaviour-cloning term bc_aux_coef * sum_a (mean - label)^2
+  // is added to its loss).
+  torch::Tensor labelled, labels;
 };
 
 struct PpoStats {
@@ -58,8 +62,10 @@ struct PpoStats {
   // (1 / 1 when no sample was lagged).
   double behaviour_weight_min = 1, behaviour_weight_max = 1;
   int64_t scripted_samples = 0;
-  double bc_loss = 0;
-  int nonfinite_steps = 0;  // minibatch steps skipped: the gradient was not finite  // squared error of the scripted samples' mean, averaged over the minibatch steps
+  double bc_loss = 0;  // squared error of the scripted samples' mean, averaged over the minibatch steps
+  int64_t labelled_samples = 0;
+  double bc_aux_loss = 0;  // the same for the labelled samples (before bc_aux_coef)
+  int nonfinite_steps = 0;  // minibatch steps skipped: the gradient was not finite
 };
 
 void ComputeGae(const torch::Tensor& rewards, const torch::Tensor& values, const torch::Tensor& dones,
@@ -68,10 +74,11 @@ void ComputeGae(const torch::Tensor& rewards, const torch::Tensor& values, const
 
 torch::Tensor GaussianLogProb(const torch::Tensor& a, const torch::Tensor& mean, const torch::Tensor& log_std);
 
-// bc_coef weights the scripted samples' loss; epochs_override > 0 replaces
-// config.epochs (the warm start's passes).
+// bc_coef weights the scripted samples' loss, bc_aux_coef the labelled
+// samples' auxiliary term; epochs_override > 0 replaces config.epochs (the
+// warm start's passes).
 PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Adam& optimizer, RolloutBatch batch,
                    double* lr, std::mt19937_64& rng, const torch::Device& device, float bc_coef = 1.f,
-                   int epochs_override = 0);
+                   int epochs_override = 0, float bc_aux_coef = 0.f);
 
 }  // namespace e2eaff::learner

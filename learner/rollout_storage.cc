@@ -7,7 +7,7 @@ namespace e2eaff::learner {
 void SlotRecord::ClearSegment() {
   count = 0;
   waiting = false;
-  for (auto* v : {&cloud, &state, &action, &mean, &log_std, &logp, &value, &reward, &done, &scripted}) v->clear();
+  for (auto* v : {&cloud, &state, &action, &mean, &log_std, &logp, &value, &reward, &done, &scripted, &labelled, &label}) v->clear();
   version.clear();
 }
 
@@ -42,7 +42,8 @@ GatheredRollout GatherRollout(const std::map<int32_t, SlotRecord>& slots, int ho
   g.action.resize(M * A);
   g.mean.resize(M * A);
   g.log_std.resize(M * A);
-  for (auto* v : {&g.logp, &g.value, &g.reward, &g.done, &g.scripted}) v->resize(M);
+  g.label.resize(M * A);
+  for (auto* v : {&g.logp, &g.value, &g.reward, &g.done, &g.scripted, &g.labelled}) v->resize(M);
   g.version.resize(M);
   g.next_cloud.resize(E * cloud_row);
   g.next_state.resize(E * S);
@@ -60,6 +61,10 @@ GatheredRollout GatherRollout(const std::map<int32_t, SlotRecord>& slots, int ho
     CopyRows(s.reward, 0, H, 1, &g.reward, e * H);
     CopyRows(s.done, 0, H, 1, &g.done, e * H);
     if (s.scripted.size() >= static_cast<size_t>(H)) CopyRows(s.scripted, 0, H, 1, &g.scripted, e * H);
+    if (s.labelled.size() >= static_cast<size_t>(H) && s.label.size() >= static_cast<size_t>(H * A)) {
+      CopyRows(s.labelled, 0, H, 1, &g.labelled, e * H);
+      CopyRows(s.label, 0, H, A, &g.label, e * H);
+    }
     CopyRows(s.version, 0, H, 1, &g.version, e * H);
     for (int64_t t = 0; t < H; ++t) g.reward_sum += s.reward[t];
   }

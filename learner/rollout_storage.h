@@ -6,7 +6,7 @@
 // it collects, one opened transition whose outcome has not arrived yet:
 //   observation rows  cloud/state   count (+1: the pending or s_H row)
 //   opened rows       action/mean/log_std/logp/value/version   count (+1 pending)
-//   closed rows       reward/done/scripted   count
+//   closed rows       reward/done/scripted/labelled   count (label: count × A)
 // `version` is the policy version (Trainer::policy_version()) that sampled
 // each opened action: with the overlapped schedule a segment may mix two
 // versions, and PPO's ratio (and its KL) is taken against the policy that
@@ -35,6 +35,10 @@ struct SlotRecord {
   std::vector<int64_t> version;
   std::vector<float> reward, done;
   std::vector<float> scripted;  // closed rows: 1 = the action was the worker's script (BC sample)
+  // Closed rows: 1 = the policy acted and the worker's script labelled the
+  // state (label: its action, A per row; zeros when unlabelled): PPO plus
+  // the auxiliary behaviour-cloning term (VariantConfig::bc_aux_coef).
+  std::vector<float> labelled, label;
 
   int OpenRows(int action_dim) const { return static_cast<int>(action.size() / action_dim); }
   bool PendingOpen(int action_dim) const { return OpenRows(action_dim) > count; }
@@ -49,7 +53,8 @@ struct SlotRecord {
 struct GatheredRollout {
   std::vector<int32_t> slot_ids;  // E
   int64_t envs = 0, horizon = 0;
-  std::vector<float> cloud, state, action, mean, log_std, logp, value, reward, done, scripted;
+  std::vector<float> cloud, state, action, mean, log_std, logp, value, reward, done, scripted, labelled;
+  std::vector<float> label;       // [E*H][A]
   std::vector<int64_t> version;   // [E*H]
   std::vector<float> next_cloud, next_state;  // [E] rows of s_H
   double reward_sum = 0;

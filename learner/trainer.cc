@@ -339,10 +339,19 @@ absl::StatusOr<ActResult> Trainer::Impl::Act(const StepBatch& batch, ActMode mod
           r += cfg.ppo.gamma * (term_row[i] >= 0 ? val[term_row[i]] : s.value.back());
         s.reward.push_back(r);
         s.done.push_back(e.done ? 1.f : 0.f);
-        s.scripted.push_back(e.has_scripted_action ? 1.f : 0.f);
-        // A scripted sample's action is the script's label (applied or not);
-        // its row keeps the policy's mean, log_std and logp, which PPO does not use for it.
-        if (e.has_scripted_action)
+        // During the warm start a scripted sample's action is the script's
+        // label (applied or not); its row keeps the policy's mean, log_std
+        // and logp, which PPO does not use for it. After it (bc_aux_coef) the
+        // policy acted and the label is kept beside its action.
+        const bool aux = e.has_scripted_action && !e.script_applied && iteration >= cfg.variant.warm_start_iterations;
+        s.scripted.push_back(e.has_scripted_action && !aux ? 1.f : 0.f);
+        s.labelled.push_back(aux ? 1.f : 0.f);
+        if (aux) {
+          s.label.insert(s.label.end(), e.scripted_action.begin(), e.scripted_action.begin() + A);
+        } else {
+          s.label.insert(s.label.end(), A, 0.f);
+        }
+        if (e.has_scripted_action && !aux)
           std::copy(e.scripted_action.begin(), e.scripted_action.begin() + A, s.action.begin() + s.count * A);
         s.count++;
         env_steps++;
@@ -545,9 +554,13 @@ absl::StatusOr<double> Trainer::TrainCpRounds(int rounds, bool ignore_gate) {
 std::vector<float> Trainer::ObjectSuccessRates() const { return impl_->SuccessRates(); }
 int64_t Trainer::iteration() const { return impl_->iteration; }
 int64_t Trainer::policy_version() const { return impl_->iteration; }
-bool Trainer::ScriptedActing() const { return impl_->iteration < impl_->cfg.variant.warm_start_iterations; }
+bool Trainer::ScriptedActing() const {
+  const VariantConfig& v = impl_->cfg.variant;
+  return impl_->iteration < v.warm_start_iterations || (v.warm_start_iterations > 0 && v.bc_aux_coef > 0);
+}
 float Trainer::ScriptAppliedShare() const {
   const auto& v = impl_->cfg.variant;
+  if (v.warm_start_iterations > 0 && impl_->iteration >= v.warm_start_iterations) return 0.f;  // labels only
   if (!v.warm_start_dagger || v.warm_start_iterations <= 0) return 1.f;
   return std::max(0.f, 1.f - static_cast<float>(impl_->iteration) / v.warm_start_iterations);
 }

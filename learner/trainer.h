@@ -58,7 +58,10 @@
 // has_scripted_action is set closes its transition with that action as its
 // label (and marks it scripted); the update trains scripted samples by behaviour cloning
 // (bc_coef * squared error of the mean, no surrogate, no KL-adaptive lr step)
-// and the others by PPO, the critic on all of them.
+// and the others by PPO, the critic on all of them. After the warm start,
+// with variant.bc_aux_coef > 0, the workers keep labelling without applying
+// (ScriptedActing() stays true, ScriptAppliedShare() is 0): such a step keeps
+// the policy's action and its label; PPO adds bc_aux_coef * squared error.
 // Variants: config.variant (no_cp: no affordance channel, MPO or MPR, no CP
 // training; two_stage: stage 1 = no_cp features while buffers fill, at
 // two_stage_rl_iterations the CP trains two_stage_cp_rounds rounds, then the
@@ -140,6 +143,10 @@ struct EnvStep {
   // the transition records it as its action, a behaviour-cloning label.
   bool has_scripted_action = false;
   std::array<float, 11> scripted_action{};
+  // Whether the worker applied it. After the warm start (variant.bc_aux_coef)
+  // an unapplied label is kept beside the policy's own action: PPO trains
+  // that sample, with the auxiliary behaviour-cloning term.
+  bool script_applied = true;
   EnvState terminal;  // pre-reset state when done (used for MPR and bootstrap)
   std::vector<Eigen::Vector3f> contacts_in_part;  // this step's contacts
 };
@@ -190,6 +197,8 @@ struct UpdateStats {
   // (summed over action entries), averaged over the update's minibatch steps.
   int64_t scripted_samples = 0;
   double bc_loss = 0;
+  int64_t labelled_samples = 0;  // PPO samples with an auxiliary BC label (variant.bc_aux_coef)
+  double bc_aux_loss = 0;
   int nonfinite_steps = 0;  // PPO minibatch steps skipped for a non-finite gradient
 };
 
@@ -274,13 +283,14 @@ class Trainer {
   std::vector<BufferFill> ObjectBufferFill() const;  // per object contact-buffer records
   int64_t iteration() const;
   int64_t policy_version() const;  // == iteration()
-  // True while iteration() < variant.warm_start_iterations: the actions Act
-  // returns are to be replaced by the workers' scripted ones (the server
-  // sends Actions.scripted), whose reports carry the applied action.
+  // True while iteration() < variant.warm_start_iterations (and after it
+  // with variant.bc_aux_coef > 0): the server sends Actions.scripted, the
+  // workers run their scripts and report their actions; they apply them on
+  // a share ScriptAppliedShare() of the steps, replacing Act's.
   bool ScriptedActing() const;
   // The share of scripted steps that apply the script (Actions.
   // script_applied_share): 1, or with variant.warm_start_dagger
-  // 1 - iteration() / warm_start_iterations.
+  // 1 - iteration() / warm_start_iterations; 0 after the warm start.
   float ScriptAppliedShare() const;
   int64_t env_steps() const;       // recorded transitions so far
   int64_t model_version() const;   // CP version (bumped per CP update)

@@ -1,4 +1,5 @@
 // Checkpoints: Save / Load / LoadPolicy and the sections they read and write.
+#include <algorithm>
 #include <filesystem>
 #include <functional>
 #include <sstream>
@@ -84,6 +85,15 @@ absl::StatusOr<Sections> Trainer::Impl::Serialize() const {
     xw.Vec(s.scripted);
   }
   sec["slot_scripted"] = xw.data();
+  // Added with the auxiliary behaviour-cloning term; absent = no labels.
+  BinaryWriter lw;
+  lw.Pod<uint64_t>(slots.size());
+  for (const auto& [id, s] : slots) {
+    lw.Pod(id);
+    lw.Vec(s.labelled);
+    lw.Vec(s.label);
+  }
+  sec["slot_labels"] = lw.data();
   return sec;
 }
 
@@ -103,6 +113,22 @@ absl::StatusOr<nlohmann::json> Trainer::Impl::CheckCheckpoint(const Sections& se
   // compares at its default (a file from before the option existed loads).
   if (auto parsed = LearnerConfig::FromJson(fc); parsed.ok()) fc = parsed->ToJson();
   nlohmann::json mine = cfg.ToJson();
+  // Forking a warm start: up to its end, the settings of what follows it
+  // (handoff_lr, bc_aux_coef) and its length have had no effect (without
+  // DAgger, whose share depends on the length), so a run resumed from such a
+  // file with other values equals an uninterrupted run with those values.
+  if (meta.is_object() && fc.contains("variant") && fc["variant"].is_object() && mine["variant"].is_object()) {
+    nlohmann::json& theirs = fc["variant"];
+    const nlohmann::json& own = mine["variant"];
+    const int64_t at = meta.value("iteration", int64_t{0});
+    const int64_t n_theirs = theirs.value("warm_start_iterations", int64_t{0});
+    const int64_t n_own = own.value("warm_start_iterations", int64_t{0});
+    if (n_theirs > 0 && n_own > 0 && at <= std::min(n_theirs, n_own) && !theirs.value("warm_start_dagger", false) &&
+        !own.value("warm_start_dagger", false)) {
+      for (const char* k : {"warm_start_iterations", "handoff_lr", "bc_aux_coef"})
+        if (own.contains(k)) theirs[k] = own[k];
+    }
+  }
   for (nlohmann::json* j : {&fc, &mine}) {
     for (const char* k : {"threads", "update_threads", "device", "checkpoint"}) j->erase(k);
     if (j->contains("ppo") && (*j)["ppo"].is_object()) {
@@ -122,6 +148,12 @@ absl::StatusOr<nlohmann::json> Trainer::Impl::CheckCheckpoint(const Sections& se
 
 absl::Status Trainer::Impl::Deserialize(const Sections& sec, const std::string& path) {
   if (pending) return absl::FailedPreconditionError(absl::StrCat(path, ": cannot load while an update is in flight"));
+  const nlohmann::json head = sec.count("meta") ? nlohmann::json::parse(sec.at("meta"), nullptr, false) : nlohmann::json();
+  if (head.is_object() && head.value("policy_only", false)) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        path, ": a policy-only export (networks and configuration, no optimiser or rollout state): it can be "
+              "evaluated or served, not resumed; resume from the training run's checkpoints/"));
+  }
   auto checked = CheckCheckpoint(sec, path, {"config", "meta", "torch", "buffers", "maps", "slots"}, {});
   if (!checked.ok()) return checked.status();
   nlohmann::json& meta = *checked;
@@ -220,7 +252,22 @@ absl::Status Trainer::Impl::Deserialize(const Sections& sec, const std::string& 
     return absl::OkStatus();
   });
   if (!st.ok()) return st;
-  for (auto& [id, s] : ns) s.scripted.resize(s.count, 0.f);  // older files: no scripted samples
+  st = per_slot("slot_labels", [&](BinaryReader& r, SlotRecord& s, int32_t id) -> absl::Status {
+    std::vector<float> labelled, label;
+    for (absl::Status x : {r.Vec(&labelled), r.Vec(&label)})
+      if (!x.ok()) return x;
+    if (labelled.size() != static_cast<size_t>(s.count) || label.size() != labelled.size() * A)
+      return absl::DataLossError(absl::StrCat(path, ": slot_labels of slot ", id, " do not match its slot"));
+    s.labelled = std::move(labelled);
+    s.label = std::move(label);
+    return absl::OkStatus();
+  });
+  if (!st.ok()) return st;
+  for (auto& [id, s] : ns) {  // older files: no scripted samples, no labels
+    s.scripted.resize(s.count, 0.f);
+    s.labelled.resize(s.count, 0.f);
+    s.label.resize(static_cast<size_t>(s.count) * A, 0.f);
+  }
   const bool old_format = !sec.count("slot_policies");
   // Torch state into fresh modules; commit only when everything loaded.
   ContactPredictor ncp(cfg.contact_predictor);

@@ -102,8 +102,19 @@ void Trainer::Impl::Run(PendingUpdate& u) {
     bool any_scripted = false;
     for (float v : g.scripted) any_scripted |= v > 0.5f;
     if (any_scripted) rb.scripted = FromVec(g.scripted, {M});
+    if (cfg.variant.bc_aux_coef > 0) {
+      rb.labelled = FromVec(g.labelled, {M});
+      rb.labels = FromVec(g.label, {M, A});
+    }
+    if (cfg.variant.handoff_lr > 0 && cfg.variant.warm_start_iterations > 0 &&
+        u.iteration == cfg.variant.warm_start_iterations) {
+      // PPO's first update: a fresh optimiser (see VariantConfig::handoff_lr).
+      ac_opt = std::make_unique<torch::optim::Adam>(ac->parameters(),
+                                                    torch::optim::AdamOptions(cfg.variant.handoff_lr));
+      ppo_lr = cfg.variant.handoff_lr;
+    }
     PpoStats ps = PpoUpdate(cfg.ppo, *ac, *ac_opt, rb, &ppo_lr, learn_rng, device, cfg.variant.bc_coef,
-                            any_scripted ? cfg.variant.warm_start_epochs : 0);
+                            any_scripted ? cfg.variant.warm_start_epochs : 0, cfg.variant.bc_aux_coef);
     us.ppo_seconds = Seconds(t0);
     us.ppo_cpu_seconds = ThreadCpuSeconds() - cpu0;
     us.samples = M;
@@ -117,6 +128,8 @@ void Trainer::Impl::Run(PendingUpdate& u) {
     us.behaviour_weight_max = ps.behaviour_weight_max;
     us.scripted_samples = ps.scripted_samples;
     us.bc_loss = ps.bc_loss;
+    us.labelled_samples = ps.labelled_samples;
+    us.bc_aux_loss = ps.bc_aux_loss;
     us.nonfinite_steps = ps.nonfinite_steps;
     if (u.train_cp) {
       auto t1 = Clock::now();

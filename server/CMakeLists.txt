@@ -32,6 +32,7 @@ e2eaff_library(e2eaff_server
   SOURCES
     admin_service.cc
     evaluation_backend.cc
+    export_mode.cc
     affordance_service.cc
     asset_store.cc
     learner_service.cc

@@ -27,7 +27,7 @@ absl::Status TrainerEvalPolicy::Act(const std::vector<SlotReport>& reports,
 }
 
 namespace {
-class ZeroPolicy final : public EvalPolicy {
+class ZeroPolicy : public EvalPolicy {
  public:
   explicit ZeroPolicy(int dim) : dim_(dim) {}
   int action_dim() const override { return dim_; }
@@ -40,11 +40,21 @@ class ZeroPolicy final : public EvalPolicy {
  private:
   int dim_;
 };
+
+// The workers' scripted controllers act (Actions.scripted, applied on every
+// step); the zero actions sent beside them are never applied.
+class WorkerScriptPolicy final : public ZeroPolicy {
+ public:
+  using ZeroPolicy::ZeroPolicy;
+  bool workers_script() const override { return true; }
+  std::string name() const override { return "policy:script"; }
+};
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<EvalPolicy>> MakeScriptedEvalPolicy(const std::string& name, int action_dim) {
   if (name == "zero") return std::unique_ptr<EvalPolicy>(new ZeroPolicy(action_dim));
-  return absl::InvalidArgumentError(absl::StrCat("scripted policy '", name, "' is unknown; expected zero"));
+  if (name == "script") return std::unique_ptr<EvalPolicy>(new WorkerScriptPolicy(action_dim));
+  return absl::InvalidArgumentError(absl::StrCat("scripted policy '", name, "' is unknown; expected zero or script"));
 }
 
 EvaluationBackend::EvaluationBackend(EvalPolicy* policy, std::vector<int> slot_objects,

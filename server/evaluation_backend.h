@@ -44,6 +44,9 @@ class EvalPolicy {
   virtual int action_dim() const = 0;
   virtual absl::Status Act(const std::vector<SlotReport>& reports, std::vector<std::vector<float>>* actions) = 0;
   virtual std::string name() const = 0;
+  // True when the workers' own scripted controllers act instead (the hub
+  // sends Actions.scripted; Act's actions are not applied).
+  virtual bool workers_script() const { return false; }
 };
 
 // Deterministic mean actions of the trainer (Trainer::Act(kEvaluate)) under `mu`.
@@ -62,7 +65,9 @@ class TrainerEvalPolicy final : public EvalPolicy {
 };
 
 // Scripted policies for tests and baselines: "zero" (all-zero actions: the
-// robot holds its start pose). Returns InvalidArgument for other names.
+// robot holds its start pose) and "script" (the workers' scripted controller
+// of sim.task.warm_start_script acts: the scripts' AR and MP on a split).
+// Returns InvalidArgument for other names.
 absl::StatusOr<std::unique_ptr<EvalPolicy>> MakeScriptedEvalPolicy(const std::string& name, int action_dim);
 
 class EvaluationBackend final : public PolicyBackend {
@@ -78,6 +83,8 @@ class EvaluationBackend final : public PolicyBackend {
   absl::StatusOr<nlohmann::json> Update(std::vector<ReleasedAction>* released) override;
   void DropSlots(const std::vector<int>& slot_ids) override;
   int64_t policy_version() const override { return policy_version_; }
+  bool ScriptedActing() const override { return policy_->workers_script(); }
+  float ScriptAppliedShare() const override { return 1.f; }
 
   bool complete() const;
   // Per-object counts so far (complete ones once complete() is true).

@@ -61,6 +61,8 @@ std::string FormatProgressLine(const nlohmann::json& row) {
   // The scripted warm start: the workers' scripts acted, the actor cloned them.
   if (Num(row, "scripted_samples") > 0) {
     absl::StrAppendFormat(&episodes, " | scripted warm start (bc loss %.3g)", Num(row, "bc_loss"));
+  } else if (Num(row, "labelled_samples") > 0) {
+    absl::StrAppendFormat(&episodes, " | bc aux loss %.3g", Num(row, "bc_aux_loss"));
   }
   return absl::StrFormat(
       "it %d | steps %s | %.0f steps/s | success %.3f | reward %.3f | cp loss %.4g | "

@@ -359,15 +359,23 @@ int RunServer(const ServerFlags& flags) {
   const bool serve_mode = !flags.serve_checkpoint.empty();
   std::string config_path = flags.config_path;
   nlohmann::json serve_ckpt_learner;
+  // A policy-only export carries its run's config.json (and env specs).
+  std::map<std::string, std::string> embedded;
+  if (const std::string& ck = serve_mode ? flags.serve_checkpoint : flags.evaluate_checkpoint; !ck.empty()) {
+    if (auto sec = learner::ReadCheckpointFile(ck); sec.ok()) embedded = learner::EmbeddedRunFiles(*sec);
+  }
   if (serve_mode) {
     auto ck = CheckpointLearnerConfig(flags.serve_checkpoint);
     if (!ck.ok()) return Fail(kExitBadInput, ck.status());
     serve_ckpt_learner = std::move(*ck);
-    if (config_path.empty()) {
+    if (config_path.empty() && embedded.count("config.json")) {
+      std::cerr << "[server] --serve: run configuration embedded in " << flags.serve_checkpoint << "\n";
+    } else if (config_path.empty()) {
       // The checkpoint holds the learner configuration but not the catalogue
       // and clouds its objects' maps were computed on: those come from the
       // run's config.json, which a training server writes beside
-      // checkpoints/ (RUN/checkpoints/ckpt-N.e2ck -> RUN/config.json).
+      // checkpoints/ (RUN/checkpoints/ckpt-N.e2ck -> RUN/config.json), or
+      // from a policy-only export's embedded copy.
       const fs::path beside = fs::path(flags.serve_checkpoint).parent_path().parent_path() / "config.json";
       if (!fs::exists(beside)) {
         return Fail(kExitBadInput,
@@ -385,6 +393,19 @@ int RunServer(const ServerFlags& flags) {
     auto read = ReadJsonFile(config_path);
     if (!read.ok()) return Fail(kExitBadInput, read.status());
     doc = *read;
+  } else if (embedded.count("config.json")) {
+    doc = nlohmann::json::parse(embedded.at("config.json"), nullptr, false);
+    if (!doc.is_object()) {
+      return Fail(kExitBadInput, absl::DataLossError("the checkpoint's embedded run configuration is not a JSON object"));
+    }
+    // An evaluation runs the physics the policy was trained in (the
+    // embedded env spec of the run's task; --set sim.* still applies after).
+    if (!flags.evaluate_checkpoint.empty() && embedded.count("env_config.json") && !doc.contains("tasks")) {
+      nlohmann::json env = nlohmann::json::parse(embedded.at("env_config.json"), nullptr, false);
+      if (!env.is_object()) return Fail(kExitBadInput, absl::DataLossError("the embedded env_config is not a JSON object"));
+      doc["sim"] = env;
+    }
+    std::cerr << "[server] run configuration embedded in the checkpoint\n";
   }
   for (const auto& o : flags.overrides) {
     if (auto st = ApplyOverride(doc, o); !st.ok()) return Fail(kExitBadInput, st);
@@ -461,14 +482,15 @@ int RunServer(const ServerFlags& flags) {
   if (!lcfg.ok()) {
     return Fail(kExitBadInput, absl::InvalidArgumentError(absl::StrCat("learner: ", lcfg.status().message())));
   }
-  // The scripted warm start needs the scripts' control mode.
-  if (!eval_mode && lcfg->variant.warm_start_iterations > 0) {
+  // The scripted warm start and the scripted evaluation policy need the
+  // scripts' control mode.
+  if ((!eval_mode && lcfg->variant.warm_start_iterations > 0) || flags.evaluate_policy == "script") {
     for (const auto& [t, env] : env_configs) {
       if (env["control"].value("mode", std::string()) != "end_effector") {
         return Fail(kExitBadInput,
                     absl::InvalidArgumentError(
-                        "learner.variant.warm_start_iterations > 0 needs sim.control.mode=end_effector (the scripted "
-                        "controllers act in that mode)"));
+                        "learner.variant.warm_start_iterations > 0 and --evaluate-policy script need "
+                        "sim.control.mode=end_effector (the scripted controllers act in that mode)"));
       }
     }
   }

@@ -42,10 +42,18 @@ struct ServerFlags {
   uint64_t eval_seed = 0;  // 0: derived from the config's seed
   bool eval_exit = false;
   std::vector<std::string> overrides;  // "path=value"
+  // Export mode: write the policy-only export of export_checkpoint to
+  // export_out (config_path: the run's config.json, default beside
+  // checkpoints/) and exit; see RunPolicyExport.
+  std::string export_checkpoint;
+  std::string export_out;
   std::string worker_binary;  // default: sim_worker beside this executable
   std::string self_path;      // argv[0]
 };
 
 int RunServer(const ServerFlags& flags);
+// --export-policy: learner/policy_export.h with the run's config.json and
+// env_config*.json embedded. Exit 0, or 2 with a message naming the problem.
+int RunPolicyExport(const ServerFlags& flags);
 
 }  // namespace e2eaff::server

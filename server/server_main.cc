@@ -31,15 +31,19 @@ int main(int argc, char** argv) {
   app.add_option("--serve", f.serve_checkpoint, "serve affordance queries from CHECKPOINT, no training");
   app.add_option("--evaluate", f.evaluate_checkpoint,
                  "evaluation mode: evaluate CHECKPOINT's deterministic policy on the workers (docs/EVALUATION.md)");
-  app.add_option("--evaluate-policy", f.evaluate_policy, "evaluation mode with a scripted policy instead: zero");
+  app.add_option("--evaluate-policy", f.evaluate_policy, "evaluation mode with a scripted policy instead: zero, or script (the workers' sim.task.warm_start_script)");
   app.add_option("--split", f.eval_split, "evaluation split: train or test")->capture_default_str();
   app.add_option("--rounds", f.eval_rounds, "evaluation rounds of full resets")->capture_default_str();
   app.add_option("--replicas", f.eval_replicas, "evaluation replicas per object")->capture_default_str();
   app.add_option("--eval-seed", f.eval_seed, "evaluation seed (0: from the config's seed)");
   app.add_flag("--exit-after-eval", f.eval_exit, "exit when the evaluation finished instead of waiting for Shutdown");
+  app.add_option("--export-policy", f.export_checkpoint,
+                 "write a policy-only export of CHECKPOINT (networks + the run's configuration) to --out and exit");
+  app.add_option("--out", f.export_out, "output file of --export-policy");
   app.add_option("--set", f.overrides, "override a config value: path=value (repeatable)");
   app.set_version_flag("--version", std::string("e2eaff-server ") + E2EAFF_VERSION + "\n" +
                                         e2eaff::platform::OpenblasCoreReport());
   CLI11_PARSE(app, argc, argv);
+  if (!f.export_checkpoint.empty()) return e2eaff::server::RunPolicyExport(f);
   return e2eaff::server::RunServer(f);
 }

@@ -46,6 +46,8 @@ nlohmann::json StatsToJson(const learner::UpdateStats& s) {
                         {"behaviour_weight_max", s.behaviour_weight_max},
                         {"scripted_samples", s.scripted_samples},
                         {"bc_loss", s.bc_loss},
+                        {"labelled_samples", s.labelled_samples},
+                        {"bc_aux_loss", s.bc_aux_loss},
                         {"nonfinite_steps", s.nonfinite_steps}};
 }
 
@@ -94,6 +96,7 @@ absl::Status LockedTrainerBackend::Process(const std::vector<SlotReport>& report
       s.from_demo = e.episode_from_demo();
       if (e.scripted_action_size() > 0) {  // validated: the wire's action width
         s.has_scripted_action = true;
+        s.script_applied = e.script_applied();
         for (int i = 0; i < e.scripted_action_size() && i < static_cast<int>(s.scripted_action.size()); ++i)
           s.scripted_action[i] = e.scripted_action(i);
       }

@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
 """Episode diagnostics of training runs side by side (not a test).
 
-    python3 bench/server/episode_table.py RUN_DIR... [--windows N] [--markdown]
+    python3 bench/server/episode_table.py RUN_DIR... [--windows N | --every K]
+                                          [--from ITERATION] [--markdown]
 
-For each run (RUN_DIR/metrics.jsonl), the rows split into N windows of
-equal iteration count; per window, weighted by episodes: the env steps at
+For each run (RUN_DIR/metrics.jsonl; with --from, only the rows after that
+iteration), the rows split into N windows of equal iteration count (or
+windows of K iterations); per window, weighted by episodes: the env steps at
 its end, the training success EMA, episodes that began from the method's
 reset and their shares successful at some / the final step, grasping, moving
 the part; episodes that began from a demonstration state
@@ -49,6 +51,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("runs", nargs="+")
     ap.add_argument("--windows", type=int, default=4)
+    ap.add_argument("--every", type=int, default=0, help="windows of this many iterations instead of --windows")
+    ap.add_argument("--from", dest="start", type=int, default=0, help="only rows after this iteration")
     ap.add_argument("--markdown", action="store_true")
     a = ap.parse_args()
     cols = ["env_steps", "success_ema", "episodes", "success_any", "success_final", "grasp", "moved",
@@ -57,10 +61,10 @@ def main():
         print("| run | " + " | ".join(cols) + " |")
         print("|---" * (len(cols) + 1) + "|")
     for run in a.runs:
-        rows = load(run)
+        rows = [r for r in load(run) if r.get("iteration", 0) > a.start]
         if not rows:
             sys.exit(f"{run}: no rows")
-        n = max(1, len(rows) // a.windows)
+        n = a.every if a.every > 0 else max(1, len(rows) // a.windows)
         for k in range(0, len(rows) - n + 1, n):
             w = window(rows[k:k + n])
             cells = [f"{w[c]:.3f}" if isinstance(w[c], float) else str(w[c]) for c in cols]

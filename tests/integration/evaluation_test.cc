@@ -132,6 +132,89 @@ TEST_F(Evaluation, CliEvalReportsPerObjectRatesAsTableAndJson) {
   EXPECT_NE(ReadFile(dir + "/err2.txt").find("nope.e2ck"), std::string::npos) << ReadFile(dir + "/err2.txt");
 }
 
+// A policy-only export (e2eaffctl export-policy) of a trained checkpoint is a
+// fraction of its size, evaluates alone (no run directory beside it: the run's
+// configuration and environment spec travel inside) with exactly the counts of
+// its source checkpoint under the same evaluation seed, and cannot resume a run.
+TEST_F(Evaluation, PolicyExportEvaluatesAloneLikeItsCheckpoint) {
+  ServerHarness h("export_train");
+  nlohmann::json cfg = EvalConfig(catalogue_);
+  cfg["server"]["max_iterations"] = 2;
+  cfg["sim"]["task"]["start_q"] = 0.05;  // some episodes succeed, some not: counts that can differ
+  ASSERT_TRUE(h.StartServer(cfg, {"--spawn-workers", "1"}));
+  const int status = h.server().Wait(std::chrono::seconds(240));
+  ASSERT_TRUE(status != -1 && WIFEXITED(status) && WEXITSTATUS(status) == 0) << h.server_log();
+  const std::string ckpt = h.run_dir() + "/checkpoints/ckpt-0000000002.e2ck";
+  ASSERT_TRUE(fs::exists(ckpt)) << h.server_log();
+  const std::string dir = fs::temp_directory_path() / ("e2eaff-export-" + std::to_string(getpid()));
+  fs::create_directories(dir + "/results");
+  const std::string ctl = BinaryPath("cli/e2eaffctl");
+  const std::string exported = dir + "/results/push_drawer-rlafford-s7.e2ck";
+  ASSERT_EQ(RunCommand(ctl + " export-policy --checkpoint " + ckpt + " --out " + exported + " 2> " + dir + "/export.txt"), 0)
+      << ReadFile(dir + "/export.txt");
+  EXPECT_NE(ReadFile(dir + "/export.txt").find("iteration 2"), std::string::npos) << ReadFile(dir + "/export.txt");
+  EXPECT_LT(fs::file_size(exported), fs::file_size(ckpt));  // (tiny networks: the rollout storage dominates less)
+  // The same evaluation of both files: the source with its run's config.json
+  // beside it, the export with nothing beside it.
+  auto eval = [&](const std::string& file, const std::string& name) {
+    const std::string cmd = ctl + " eval --checkpoint " + file + " --split test --rounds 1 --replicas 2 --workers 1 --seed 11" +
+                            " --run-dir " + dir + "/" + name + " --out " + dir + "/" + name + ".json > /dev/null 2> " +
+                            dir + "/" + name + ".txt";
+    EXPECT_EQ(RunCommand(cmd), 0) << ReadFile(dir + "/" + name + ".txt") << ReadFile(dir + "/" + name + "/server.log");
+    return ReadJson(dir + "/" + name + ".json");
+  };
+  const nlohmann::json a = eval(ckpt, "source");
+  const nlohmann::json b = eval(exported, "export");
+  ASSERT_FALSE(a.is_discarded() || b.is_discarded());
+  EXPECT_NE(ReadFile(dir + "/export.txt").find("embedded"), std::string::npos) << ReadFile(dir + "/export.txt");
+  ASSERT_EQ(a["objects"].size(), b["objects"].size());
+  for (size_t i = 0; i < a["objects"].size(); ++i) {
+    EXPECT_EQ(a["objects"][i]["object_id"], b["objects"][i]["object_id"]);
+    EXPECT_EQ(a["objects"][i]["successes"], b["objects"][i]["successes"]) << i;
+  }
+  EXPECT_EQ(a["AR"], b["AR"]);
+  // The export's embedded physics were used, not this build's defaults.
+  const nlohmann::json env = ReadJson(dir + "/export/eval_env_config.json");
+  ASSERT_FALSE(env.is_discarded()) << ReadFile(dir + "/export/server.log");
+  EXPECT_DOUBLE_EQ(env["task"]["start_q"].get<double>(), 0.05) << env.dump();
+  // Resuming a run from it is refused by name.
+  ServerHarness r("export_resume");
+  fs::create_directories(r.run_dir() + "/checkpoints");
+  fs::copy_file(exported, r.run_dir() + "/checkpoints/ckpt-0000000002.e2ck");
+  ASSERT_TRUE(r.StartServer(cfg, {"--spawn-workers", "1"}));
+  r.server().Wait(std::chrono::seconds(120));
+  EXPECT_NE(r.server_log().find("policy-only export"), std::string::npos) << r.server_log();
+  // A file that is not a checkpoint: exit 2 naming it.
+  std::ofstream(dir + "/junk.e2ck") << "junk";
+  EXPECT_EQ(RunCommand(ctl + " export-policy --checkpoint " + dir + "/junk.e2ck --out " + dir + "/x.e2ck 2> " + dir +
+                       "/junk.txt"),
+            2);
+  EXPECT_NE(ReadFile(dir + "/junk.txt").find("junk.e2ck"), std::string::npos) << ReadFile(dir + "/junk.txt");
+}
+
+// The scripted controllers evaluated like a policy (--policy script): the
+// push script closes the drawers it is started in front of.
+TEST_F(Evaluation, WorkerScriptsEvaluateAsAPolicy) {
+  const std::string dir = fs::temp_directory_path() / ("e2eaff-eval-script-" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  nlohmann::json cfg = TinyRunConfig(catalogue_);
+  cfg["sim"] = {{"control", {{"mode", "end_effector"}}}, {"task", {{"episode_length", 150}}}};  // the push script closes at ~110
+  std::ofstream(dir + "/config.json") << cfg.dump(2);
+  const std::string ctl = BinaryPath("cli/e2eaffctl");
+  const std::string cmd = ctl + " eval --policy script --config " + dir + "/config.json --split train --rounds 1" +
+                          " --replicas 2 --workers 1 --run-dir " + dir + "/run --out " + dir + "/result.json > /dev/null 2> " +
+                          dir + "/stderr.txt";
+  ASSERT_EQ(RunCommand(cmd), 0) << ReadFile(dir + "/stderr.txt") << ReadFile(dir + "/run/server.log");
+  const nlohmann::json j = ReadJson(dir + "/result.json");
+  ASSERT_FALSE(j.is_discarded());
+  EXPECT_GE(j["AR"].get<double>(), 0.5) << j.dump();
+  // The zero policy in the same setting closes none: the script acted.
+  ASSERT_EQ(RunCommand(ctl + " eval --policy zero --config " + dir + "/config.json --split train --rounds 1 --replicas 2" +
+                       " --workers 1 --run-dir " + dir + "/run0 --out " + dir + "/zero.json > /dev/null 2>&1"),
+            0);
+  EXPECT_EQ(ReadJson(dir + "/zero.json")["AR"].get<double>(), 0.0);
+}
+
 // The experiment pipeline at a tiny budget: train (2 iterations) and evaluate
 // the final checkpoint on train and test for two methods; the tables and the
 // figures are well formed.

@@ -308,7 +308,7 @@ TEST_F(TrainingFaults, PortInUseAndWarmStartInJointModeFailAtStart) {
   status = joint.server().Wait(seconds(60));
   ASSERT_NE(status, -1) << joint.server_log();
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << joint.server_log();
-  EXPECT_NE(joint.server_log().find("warm_start_iterations > 0 needs sim.control.mode=end_effector"),
+  EXPECT_NE(joint.server_log().find("need sim.control.mode=end_effector"),
             std::string::npos)
       << joint.server_log();
 }

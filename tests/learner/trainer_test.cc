@@ -16,6 +16,7 @@
 #include "learner/config.h"
 #include "learner/contact_buffer.h"
 #include "learner/observation.h"
+#include "learner/policy_export.h"
 #include "learner/trainer.h"
 #include "tests/learner/toy_env.h"
 
@@ -196,10 +197,11 @@ struct Driver {
   std::map<int32_t, bool> waiting;
   std::vector<float> log;
   std::vector<UpdateStats> updates;
-  // Set: while the trainer asks for scripted actions, the "worker" applies
-  // this one instead of the trainer's and reports it (the warm start).
+  // Set: while the trainer asks for scripted actions, the "worker" reports
+  // this one and, when the trainer's applied share is above one half,
+  // applies it instead of the trainer's (the warm start; labels only after it).
   std::optional<std::array<float, 11>> script;
-  bool scripted_now = false;
+  bool scripted_now = false, apply_script = false;
 
   void AddEnv(int32_t slot, int object) {
     ToyEnv e;
@@ -215,10 +217,12 @@ struct Driver {
   void Apply(int32_t slot, const std::array<float, 11>& given) {
     for (float x : given) log.push_back(x);
     EnvStep& s = msg[slot];
-    const std::array<float, 11>& a = scripted_now ? *script : given;
+    const bool applied = scripted_now && apply_script;
+    const std::array<float, 11>& a = applied ? *script : given;
     envs[slot].Step(a, &s);
     s.has_scripted_action = scripted_now;
-    s.scripted_action = a;
+    s.scripted_action = scripted_now ? *script : a;
+    s.script_applied = applied;
   }
   // One tick: all non-waiting envs act; runs Update when ready.
   absl::Status Tick(Trainer& tr) {
@@ -228,6 +232,7 @@ struct Driver {
     auto r = tr.Act(b);
     if (!r.ok()) return r.status();
     scripted_now = script.has_value() && tr.ScriptedActing();
+    apply_script = tr.ScriptAppliedShare() > 0.5f;
     for (size_t i = 0; i < r->slot.size(); ++i) {
       log.push_back(r->total_reward[i]);
       if (r->acted[i]) Apply(r->slot[i], r->actions[i]);
@@ -269,6 +274,7 @@ struct Driver {
   }
   void Release(const ActResult& r, const Trainer& tr) {
     scripted_now = script.has_value() && tr.ScriptedActing();
+    apply_script = tr.ScriptAppliedShare() > 0.5f;
     for (size_t i = 0; i < r.slot.size(); ++i) {
       waiting[r.slot[i]] = false;
       Apply(r.slot[i], r.actions[i]);
@@ -560,6 +566,52 @@ TEST(Trainer, CheckpointExactResume) {
   EXPECT_EQ((*other)->Load(path).code(), absl::StatusCode::kFailedPrecondition);
 }
 
+// A policy-only export keeps what evaluation needs (the same deterministic
+// actions after LoadPolicy), drops the training state (it cannot resume) and
+// embeds only run-file sections whose names are file names.
+TEST(PolicyExport, KeepsTheNetworksAndRefusesToResume) {
+  LearnerConfig c = testing::TinyConfig();
+  const std::string dir = Tmp("export");
+  auto a = MakeTrainer(c);
+  Driver d;
+  d.AddEnv(3, 0);
+  d.AddEnv(4, 1);
+  ASSERT_TRUE(d.RunIterations(*a, 3).ok());
+  const std::string full = dir + "/full.e2ck", out = dir + "/policy.e2ck";
+  ASSERT_TRUE(a->Save(full).ok());
+  const Sections extra = {{kRunConfigSection, R"({"task": "push_drawer"})"},
+                          {"env_config", "{}"},
+                          {"env_config_../../escape", "{}"}};
+  auto summary = ExportPolicy(full, out, extra);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->iteration, 3);
+  EXPECT_EQ(summary->env_steps, a->env_steps());
+  EXPECT_LT(summary->bytes * 2, std::filesystem::file_size(full));
+  auto sec = ReadCheckpointFile(out);
+  ASSERT_TRUE(sec.ok());
+  for (const char* gone : {"buffers", "maps", "slots", "slot_policies", "slot_scripted", "slot_labels"}) EXPECT_EQ(sec->count(gone), 0u) << gone;
+  const auto files = EmbeddedRunFiles(*sec);
+  EXPECT_EQ(files.size(), 2u);
+  EXPECT_EQ(files.count("config.json"), 1u);
+  EXPECT_EQ(files.count("env_config.json"), 1u);
+  EXPECT_TRUE(EmbeddedRunFiles(*ReadCheckpointFile(full)).empty());
+
+  auto b = MakeTrainer(c);
+  absl::Status st = b->Load(out);
+  EXPECT_EQ(st.code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(st.message().find("policy-only export"), std::string::npos) << st;
+  ASSERT_TRUE(b->LoadPolicy(out).ok());
+  StepBatch ev;
+  for (auto& [slot, s] : d.msg) ev.envs.push_back(s);
+  auto ra = a->Act(ev, ActMode::kEvaluate), rb = b->Act(ev, ActMode::kEvaluate);
+  ASSERT_TRUE(ra.ok() && rb.ok());
+  EXPECT_EQ(ra->actions, rb->actions);
+  EXPECT_EQ(b->iteration(), 3);
+  // The export's own sections cannot be overridden.
+  EXPECT_EQ(ExportPolicy(full, dir + "/x.e2ck", {{"torch", ""}}).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ExportPolicy(dir + "/none.e2ck", dir + "/x.e2ck", {}).status().code(), absl::StatusCode::kNotFound);
+}
+
 TEST(Trainer, CorruptedAndTruncatedCheckpointsAreSkipped) {
   LearnerConfig c = testing::TinyConfig();
   c.checkpoint.keep_last = 3;
@@ -781,7 +833,7 @@ TEST(Trainer, ScriptedWarmStartClonesTheAppliedActionsAndResumes) {
     EXPECT_TRUE(o->Load(older).ok()) << o->Load(older);
   }
   // DAgger's schedule: the share of scripted steps that apply the script.
-  EXPECT_EQ(tr->ScriptAppliedShare(), 1.f);  // warm_start_dagger off
+  EXPECT_EQ(tr->ScriptAppliedShare(), 0.f);  // after the warm start: labels only, if any (bc_aux_coef)
   LearnerConfig cd = c;
   cd.variant.warm_start_dagger = true;
   auto dagger = MakeTrainer(cd);
@@ -802,6 +854,99 @@ TEST(Trainer, ScriptedWarmStartClonesTheAppliedActionsAndResumes) {
   auto r = tr->Act(bad);
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.status().message().find("scripted_action[3]"), std::string::npos) << r.status();
+}
+
+// variant.handoff_lr: PPO's first update after the warm start runs on a
+// fresh optimiser at that lr; a file from before the handoff may be resumed
+// with another value (it has had no effect yet), one from after may not.
+TEST(Trainer, HandoffLrRestartsTheOptimiserAtTheFirstPpoUpdate) {
+  LearnerConfig c = testing::TinyConfig();
+  c.ppo.lr = c.ppo.lr_max = 3e-3;
+  c.variant.warm_start_iterations = 2;
+  const double steps_bound = std::pow(c.ppo.lr_factor, c.ppo.minibatches * c.ppo.epochs);
+  auto first_ppo_lr = [&](const LearnerConfig& cfg, const std::string& save_at_2, const std::string& save_at_3) {
+    auto tr = MakeTrainer(cfg);
+    Driver d;
+    d.script = std::array<float, 11>{0.5f, -0.5f, 0.25f, 0.f, 0.75f, -0.25f, 0.5f, 0.f, -0.75f, 0.5f, 0.5f};
+    d.AddEnv(0, 0);
+    EXPECT_TRUE(d.RunIterations(*tr, 2).ok());
+    if (!save_at_2.empty()) EXPECT_TRUE(tr->Save(save_at_2).ok());
+    EXPECT_TRUE(d.RunIterations(*tr, 1).ok());
+    if (!save_at_3.empty()) EXPECT_TRUE(tr->Save(save_at_3).ok());
+    EXPECT_EQ(d.updates.back().scripted_samples, 0);
+    return d.updates.back().lr;
+  };
+  EXPECT_GE(first_ppo_lr(c, "", ""), c.ppo.lr / steps_bound);
+  LearnerConfig h = c;
+  h.variant.handoff_lr = 1e-7;
+  const std::string dir = Tmp("handoff");
+  EXPECT_LE(first_ppo_lr(h, dir + "/at2.e2ck", dir + "/at3.e2ck"), h.variant.handoff_lr * steps_bound);
+  LearnerConfig other = h;
+  other.variant.handoff_lr = 2e-7;
+  auto o = MakeTrainer(other);
+  EXPECT_TRUE(o->Load(dir + "/at2.e2ck").ok());
+  absl::Status late = o->Load(dir + "/at3.e2ck");
+  EXPECT_EQ(late.code(), absl::StatusCode::kFailedPrecondition) << late;
+}
+
+// variant.bc_aux_coef: after the warm start the workers label without
+// applying; PPO trains the policy's own actions plus the auxiliary BC term,
+// which pulls the mean toward the labels (compared with the same run
+// without it), and a run resumed mid-iteration with labels in its rollout
+// storage continues bit for bit.
+TEST(Trainer, AuxiliaryBcLabelsPullPpoTowardTheScriptAndResume) {
+  LearnerConfig c = testing::TinyConfig();
+  c.ppo.lr = c.ppo.lr_max = 3e-3;
+  c.variant.warm_start_iterations = 1;
+  const std::array<float, 11> script{0.5f, -0.5f, 0.25f, 0.f, 0.75f, -0.25f, 0.5f, 0.f, -0.75f, 0.5f, 0.5f};
+  auto run = [&](const LearnerConfig& cfg, Driver* d, std::unique_ptr<Trainer>* out) {
+    auto tr = MakeTrainer(cfg);
+    d->script = script;
+    d->AddEnv(0, 0);
+    d->AddEnv(1, 1);
+    EXPECT_TRUE(d->RunIterations(*tr, 1).ok());
+    EXPECT_EQ(tr->ScriptedActing(), cfg.variant.bc_aux_coef > 0);
+    EXPECT_EQ(tr->ScriptAppliedShare(), 0.f);
+    EXPECT_TRUE(d->RunIterations(*tr, 6).ok());
+    *out = std::move(tr);
+  };
+  auto mean_error = [&](Trainer& t, Driver& d) {
+    StepBatch b;
+    for (auto& [slot, s] : d.msg) b.envs.push_back(s);
+    auto r = t.Act(b, ActMode::kEvaluate);
+    EXPECT_TRUE(r.ok()) << r.status();
+    double err = 0;
+    for (const auto& a : r->actions)
+      for (int k = 0; k < 11; ++k) err += std::pow(a[k] - script[k], 2);
+    return err / r->actions.size();
+  };
+  LearnerConfig aux = c;
+  aux.variant.bc_aux_coef = 4.f;
+  Driver plain_d, aux_d;
+  std::unique_ptr<Trainer> plain_t, aux_t;
+  run(c, &plain_d, &plain_t);
+  run(aux, &aux_d, &aux_t);
+  ASSERT_EQ(aux_d.updates.size(), 7u);
+  for (size_t i = 1; i < aux_d.updates.size(); ++i) {
+    EXPECT_EQ(aux_d.updates[i].scripted_samples, 0) << i;
+    EXPECT_EQ(aux_d.updates[i].labelled_samples, aux_d.updates[i].samples) << i;
+    EXPECT_EQ(plain_d.updates[i].labelled_samples, 0) << i;
+  }
+  EXPECT_LT(aux_d.updates.back().bc_aux_loss, aux_d.updates[1].bc_aux_loss);
+  EXPECT_LT(mean_error(*aux_t, aux_d), 0.5 * mean_error(*plain_t, plain_d));
+
+  ASSERT_TRUE(aux_d.Tick(*aux_t).ok());  // mid-iteration: open segments hold labelled rows
+  const std::string path = Tmp("bc_aux") + "/mid.e2ck";
+  ASSERT_TRUE(aux_t->Save(path).ok());
+  Driver resumed = aux_d;
+  ASSERT_TRUE(aux_d.RunIterations(*aux_t, 2).ok());
+  auto b = MakeTrainer(aux);
+  ASSERT_TRUE(b->Load(path).ok());
+  const size_t prefix = resumed.log.size();
+  resumed.log.clear();
+  ASSERT_TRUE(resumed.RunIterations(*b, 2).ok());
+  ASSERT_EQ(aux_d.log.size(), prefix + resumed.log.size());
+  EXPECT_EQ(0, std::memcmp(aux_d.log.data() + prefix, resumed.log.data(), resumed.log.size() * sizeof(float)));
 }
 
 }  // namespace
