@@ -22,6 +22,9 @@ e2eaff_library(e2eaff_run_config
 e2eaff_library(e2eaff_step_validation
   SOURCES step_validation.cc
   DEPS e2eaff_proto absl::status absl::strings)
+e2eaff_library(e2eaff_query_validation
+  SOURCES query_validation.cc
+  DEPS e2eaff_task_names e2eaff_geometry e2eaff_proto absl::status absl::statusor absl::strings)
 
 # The fuzz configuration (E2EAFF_FUZZ) stops here: the rest needs LibTorch.
 if(E2EAFF_FUZZ)
@@ -43,7 +46,7 @@ e2eaff_library(e2eaff_server
     trainer_backend.cc
     worker_supervisor.cc
   DEPS e2eaff_eval_metrics e2eaff_episode_diagnostics e2eaff_task_names e2eaff_sim_config e2eaff_rpc e2eaff_proto e2eaff_learner e2eaff_assets e2eaff_robot_model
-       e2eaff_run_config e2eaff_step_validation
+       e2eaff_run_config e2eaff_step_validation e2eaff_query_validation
        gRPC::grpc++_reflection nlohmann_json::nlohmann_json
        absl::status absl::statusor absl::strings absl::str_format Threads::Threads)
 

@@ -153,4 +153,25 @@ for name, text in steps.items():
                           capture_output=True, cwd=ROOT).stdout
     put("worker_step", name + ".pb", data)
 put("worker_step", "garbage.pb", b"\xff\xff\xff\x0f\x1a\x05")
+
+# --- query_request -----------------------------------------------------------
+def cloud(n, v="0.1"):
+    return "points { shape: %d shape: 3 %s }" % (n, " ".join(["values: " + v] * (3 * n)))
+queries = {
+    "sixteen_points": "task: TASK_PUSH_DRAWER " + cloud(16),
+    "with_mask": cloud(16) + " " + " ".join(["target_mask: 1"] + ["target_mask: 0"] * 15) + " model_version: 3",
+    "other_task": "task: TASK_OPEN_DOOR " + cloud(16),
+    "unknown_task": "task: 99 " + cloud(16),
+    "too_few": cloud(4),
+    "nan_coordinate": cloud(16, "nan"),
+    "out_of_range": cloud(16, "1e6"),
+    "bad_mask": cloud(16) + " " + " ".join(["target_mask: 0.5"] * 16),
+    "shape_mismatch": "points { shape: 16 shape: 3 values: 1 }",
+}
+for name, text in queries.items():
+    data = subprocess.run(["protoc", "--encode=e2eaff.v1.QueryRequest", "-I", os.path.join(ROOT, "proto"),
+                           "e2eaff/v1/affordance.proto"], input=text.encode(), check=True,
+                          capture_output=True, cwd=ROOT).stdout
+    put("query_request", name + ".pb", data)
+put("query_request", "garbage.pb", b"\x12\xff\xff\xff\x0f")
 print("seed corpus written under", CORPUS)

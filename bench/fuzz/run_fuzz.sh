@@ -6,14 +6,14 @@
 # build-fuzz/fuzz-corpus/<target>/, crash inputs to build-fuzz/fuzz-artifacts/).
 #   bench/fuzz/run_fuzz.sh [RUNS]        (default 100000)
 # Environment: TARGETS (default "obj_reader ply_reader partnet_urdf run_config
-# worker_step"), MAX_SECONDS (a per-target time cap, default none),
+# worker_step query_request"), MAX_SECONDS (a per-target time cap, default none),
 # E2EAFF_JOBS (build jobs, default 2), BUILD (default build-fuzz).
 # Prints one line per target (executions, seconds, result); the last line is
 # PASS when every target ran its executions without a crash, else FAIL.
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 runs=${1:-100000}
-targets=${TARGETS:-obj_reader ply_reader partnet_urdf run_config worker_step}
+targets=${TARGETS:-obj_reader ply_reader partnet_urdf run_config worker_step query_request}
 build=${BUILD:-$root/build-fuzz}
 cd "$root"
 mkdir -p "$build"

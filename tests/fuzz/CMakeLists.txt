@@ -9,7 +9,8 @@ e2eaff_library(e2eaff_fuzz_targets
     partnet_urdf_target.cc
     run_config_target.cc
     worker_step_target.cc
-  DEPS e2eaff_geometry e2eaff_assets e2eaff_run_config e2eaff_step_validation e2eaff_proto
+    query_request_target.cc
+  DEPS e2eaff_geometry e2eaff_assets e2eaff_run_config e2eaff_step_validation e2eaff_query_validation e2eaff_proto
        absl::status absl::statusor absl::strings nlohmann_json::nlohmann_json)
 
 if(E2EAFF_FUZZ)
@@ -18,6 +19,7 @@ if(E2EAFF_FUZZ)
   e2eaff_fuzzer(fuzz_partnet_urdf ENTRY PartNetUrdfTarget DEPS e2eaff_fuzz_targets)
   e2eaff_fuzzer(fuzz_run_config ENTRY RunConfigTarget DEPS e2eaff_fuzz_targets)
   e2eaff_fuzzer(fuzz_worker_step ENTRY WorkerStepTarget DEPS e2eaff_fuzz_targets)
+  e2eaff_fuzzer(fuzz_query_request ENTRY QueryRequestTarget DEPS e2eaff_fuzz_targets)
 else()
   e2eaff_test(fuzz_corpus_test
     SOURCES fuzz_corpus_test.cc

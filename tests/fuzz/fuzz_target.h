@@ -36,6 +36,8 @@ int PartNetUrdfTarget(const uint8_t* data, size_t size);
 int RunConfigTarget(const uint8_t* data, size_t size);
 // server::ValidateEnvStep on a serialized v1::WorkerStep (worker_step_target.cc).
 int WorkerStepTarget(const uint8_t* data, size_t size);
+// server::ValidateQueryRequest on a serialized v1::QueryRequest (query_request_target.cc).
+int QueryRequestTarget(const uint8_t* data, size_t size);
 
 // Every target above, by corpus name.
 const std::vector<FuzzTarget>& AllFuzzTargets();

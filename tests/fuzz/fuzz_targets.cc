@@ -10,7 +10,7 @@ const std::vector<FuzzTarget>& AllFuzzTargets() {
   static const std::vector<FuzzTarget> kTargets = {
       {"obj_reader", &ObjReaderTarget},     {"ply_reader", &PlyReaderTarget},
       {"partnet_urdf", &PartNetUrdfTarget}, {"run_config", &RunConfigTarget},
-      {"worker_step", &WorkerStepTarget},
+      {"worker_step", &WorkerStepTarget},   {"query_request", &QueryRequestTarget},
   };
   return kTargets;
 }
