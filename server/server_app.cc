@@ -361,8 +361,14 @@ int RunServer(const ServerFlags& flags) {
   nlohmann::json serve_ckpt_learner;
   // A policy-only export carries its run's config.json (and env specs).
   std::map<std::string, std::string> embedded;
+  bool policy_only = false;
   if (const std::string& ck = serve_mode ? flags.serve_checkpoint : flags.evaluate_checkpoint; !ck.empty()) {
-    if (auto sec = learner::ReadCheckpointFile(ck); sec.ok()) embedded = learner::EmbeddedRunFiles(*sec);
+    if (auto sec = learner::ReadCheckpointFile(ck); sec.ok()) {
+      embedded = learner::EmbeddedRunFiles(*sec);
+      const nlohmann::json meta = sec->count("meta") ? nlohmann::json::parse(sec->at("meta"), nullptr, false)
+                                                     : nlohmann::json();
+      policy_only = meta.is_object() && meta.value("policy_only", false);
+    }
   }
   if (serve_mode) {
     auto ck = CheckpointLearnerConfig(flags.serve_checkpoint);
@@ -539,7 +545,11 @@ int RunServer(const ServerFlags& flags) {
     std::cerr << "[server] evaluating the scripted policy '" << flags.evaluate_policy << "' on the "
               << flags.eval_split << " split\n";
   } else if (!resume_from.empty()) {
-    if (auto st = trainer->Load(resume_from); !st.ok()) return Fail(kExitBadInput, st);
+    // A policy-only export holds the networks alone: its maps are recomputed
+    // for this run's objects (LoadPolicy); a training checkpoint loads whole.
+    if (auto st = policy_only ? trainer->LoadPolicy(resume_from) : trainer->Load(resume_from); !st.ok()) {
+      return Fail(kExitBadInput, st);
+    }
     std::cerr << "[server] serving " << resume_from << " (iteration " << trainer->iteration() << ")\n";
   } else if (fs::exists(ckpt_dir)) {
     auto loaded = trainer->LoadLatest(ckpt_dir);

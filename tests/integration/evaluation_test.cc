@@ -2,6 +2,7 @@
 // evaluation mode with real sim_worker processes (loopback gRPC, real
 // physics), Admin.Evaluate, `e2eaffctl eval` and `e2eaffctl experiment` at a
 // tiny budget (docs/EVALUATION.md).
+#include <signal.h>
 #include <sys/wait.h>
 
 #include <chrono>
@@ -177,6 +178,28 @@ TEST_F(Evaluation, PolicyExportEvaluatesAloneLikeItsCheckpoint) {
   const nlohmann::json env = ReadJson(dir + "/export/eval_env_config.json");
   ASSERT_FALSE(env.is_discarded()) << ReadFile(dir + "/export/server.log");
   EXPECT_DOUBLE_EQ(env["task"]["start_q"].get<double>(), 0.05) << env.dump();
+  // Served alone: --serve with no --config answers queries from the export.
+  {
+    const int port = FreePort();
+    Process serve;
+    ASSERT_TRUE(serve.Start({BinaryPath("server/e2eaff-server"), "--serve", exported, "--listen",
+                             "127.0.0.1:" + std::to_string(port), "--run-dir", dir + "/serve"},
+                            dir + "/serve.log"));
+    std::string mesh;
+    for (const auto& e : fs::recursive_directory_iterator(catalogue_))
+      if (e.path().extension() == ".obj" && mesh.empty()) mesh = e.path().string();
+    ASSERT_FALSE(mesh.empty());
+    bool answered = false;
+    WaitFor([&] {
+      answered = RunCommand(ctl + " query-affordance " + mesh + " --server 127.0.0.1:" + std::to_string(port) +
+                            " --out " + dir + "/q > " + dir + "/query.txt 2>&1") == 0;
+      return answered;
+    }, std::chrono::seconds(90));
+    EXPECT_TRUE(answered) << ReadFile(dir + "/query.txt") << ReadFile(dir + "/serve.log");
+    EXPECT_NE(ReadFile(dir + "/serve.log").find("embedded"), std::string::npos) << ReadFile(dir + "/serve.log");
+    serve.Signal(SIGTERM);
+    serve.Wait(std::chrono::seconds(30));
+  }
   // Resuming a run from it is refused by name.
   ServerHarness r("export_resume");
   fs::create_directories(r.run_dir() + "/checkpoints");
