@@ -248,6 +248,7 @@ absl::Status ParseVariant(const json& j, VariantConfig* c) {
   E2_RETURN_IF_ERROR(r.Bool("warm_start_dagger", &c->warm_start_dagger));
   E2_RETURN_IF_ERROR(r.Num("handoff_lr", &c->handoff_lr, 0, 1.0));
   E2_RETURN_IF_ERROR(r.Num("bc_aux_coef", &c->bc_aux_coef, 0, kBig));
+  E2_RETURN_IF_ERROR(r.Num("warm_start_final_lr", &c->warm_start_final_lr, 0, 1.0));
   if (c->bc_aux_coef > 0 && c->warm_start_iterations == 0) {
     return absl::InvalidArgumentError(
         "variant.bc_aux_coef: needs warm_start_iterations > 0 (its labels come from the warm start's scripts)");
@@ -345,6 +346,7 @@ json VariantJson(const VariantConfig& v) {
     j["warm_start_dagger"] = v.warm_start_dagger;
     j["handoff_lr"] = v.handoff_lr;
     j["bc_aux_coef"] = v.bc_aux_coef;
+    j["warm_start_final_lr"] = v.warm_start_final_lr;
   }
   return j;
 }

@@ -156,6 +156,10 @@ struct VariantConfig {
   float bc_coef = 1.f;
   bool warm_start_dagger = false;
   double handoff_lr = 0.0;
+  // warm_start_final_lr > 0: the behaviour cloning's lr falls geometrically
+  // from ppo.lr at iteration 0 to this at the warm start's last iteration
+  // (0: ppo.lr throughout); PPO then continues from it (or handoff_lr).
+  double warm_start_final_lr = 0.0;
   // bc_aux_coef > 0 (with a warm start): after it the workers keep running
   // their script on the policy's states without applying it (labels only),
   // and PPO's loss adds bc_aux_coef * |mean(s) - a_scripted|^2 on those

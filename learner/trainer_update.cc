@@ -3,6 +3,7 @@
 #include <pthread.h>
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <numeric>
 
@@ -105,6 +106,13 @@ void Trainer::Impl::Run(PendingUpdate& u) {
     if (cfg.variant.bc_aux_coef > 0) {
       rb.labelled = FromVec(g.labelled, {M});
       rb.labels = FromVec(g.label, {M, A});
+    }
+    const VariantConfig& var = cfg.variant;
+    if (var.warm_start_final_lr > 0 && u.iteration < var.warm_start_iterations) {
+      const double f = var.warm_start_iterations > 1
+                           ? static_cast<double>(u.iteration) / (var.warm_start_iterations - 1) : 1.0;
+      ppo_lr = cfg.ppo.lr * std::pow(var.warm_start_final_lr / cfg.ppo.lr, f);
+      for (auto& group : ac_opt->param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(ppo_lr);
     }
     if (cfg.variant.handoff_lr > 0 && cfg.variant.warm_start_iterations > 0 &&
         u.iteration == cfg.variant.warm_start_iterations) {

@@ -881,6 +881,20 @@ TEST(Trainer, HandoffLrRestartsTheOptimiserAtTheFirstPpoUpdate) {
   h.variant.handoff_lr = 1e-7;
   const std::string dir = Tmp("handoff");
   EXPECT_LE(first_ppo_lr(h, dir + "/at2.e2ck", dir + "/at3.e2ck"), h.variant.handoff_lr * steps_bound);
+  // warm_start_final_lr: the cloning's lr falls from ppo.lr to it by the
+  // warm start's last update (BC steps do not move the KL-adaptive lr).
+  {
+    LearnerConfig dec = c;
+    dec.variant.warm_start_final_lr = 3e-5;
+    auto t = MakeTrainer(dec);
+    Driver dd;
+    dd.script = std::array<float, 11>{0.5f, -0.5f, 0.25f, 0.f, 0.75f, -0.25f, 0.5f, 0.f, -0.75f, 0.5f, 0.5f};
+    dd.AddEnv(0, 0);
+    ASSERT_TRUE(dd.RunIterations(*t, 2).ok());
+    ASSERT_EQ(dd.updates.size(), 2u);
+    EXPECT_DOUBLE_EQ(dd.updates[0].lr, c.ppo.lr);
+    EXPECT_NEAR(dd.updates[1].lr, 3e-5, 1e-12);
+  }
   LearnerConfig other = h;
   other.variant.handoff_lr = 2e-7;
   auto o = MakeTrainer(other);
