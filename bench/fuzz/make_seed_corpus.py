@@ -147,15 +147,20 @@ steps = {
     "bad_values": (f"envs {{ slot_id: -1 obs: {obs} }} envs {{ slot_id: 3 episode_step: 1 obs: {obs} has_outcome: true "
                    f"reward: inf contacts_in_part {{ shape: 70 shape: 3 }} }} envs {{ slot_id: 4 }}"),
 }
-for name, text in steps.items():
-    data = subprocess.run(["protoc", "--encode=e2eaff.v1.WorkerStep", "-I", os.path.join(ROOT, "proto"),
-                           "e2eaff/v1/learner.proto"], input=text.encode(), check=True,
+def encode(message, proto_file, text):
+    """Binary protobuf of a text-format message, by protoc."""
+    return subprocess.run(["protoc", "--encode=e2eaff.v1." + message, "-I", os.path.join(ROOT, "proto"),
+                           "e2eaff/v1/" + proto_file], input=text.encode(), check=True,
                           capture_output=True, cwd=ROOT).stdout
-    put("worker_step", name + ".pb", data)
+
+
+for name, text in steps.items():
+    put("worker_step", name + ".pb", encode("WorkerStep", "learner.proto", text))
 put("worker_step", "garbage.pb", b"\xff\xff\xff\x0f\x1a\x05")
 
 # --- query_request -----------------------------------------------------------
 def cloud(n, v="0.1"):
+    """A text-format FloatArray of n points, every coordinate v."""
     return "points { shape: %d shape: 3 %s }" % (n, " ".join(["values: " + v] * (3 * n)))
 queries = {
     "sixteen_points": "task: TASK_PUSH_DRAWER " + cloud(16),
@@ -169,9 +174,6 @@ queries = {
     "shape_mismatch": "points { shape: 16 shape: 3 values: 1 }",
 }
 for name, text in queries.items():
-    data = subprocess.run(["protoc", "--encode=e2eaff.v1.QueryRequest", "-I", os.path.join(ROOT, "proto"),
-                           "e2eaff/v1/affordance.proto"], input=text.encode(), check=True,
-                          capture_output=True, cwd=ROOT).stdout
-    put("query_request", name + ".pb", data)
+    put("query_request", name + ".pb", encode("QueryRequest", "affordance.proto", text))
 put("query_request", "garbage.pb", b"\x12\xff\xff\xff\x0f")
 print("seed corpus written under", CORPUS)
