@@ -961,6 +961,13 @@ TEST(Trainer, AuxiliaryBcLabelsPullPpoTowardTheScriptAndResume) {
   ASSERT_TRUE(resumed.RunIterations(*b, 2).ok());
   ASSERT_EQ(aux_d.log.size(), prefix + resumed.log.size());
   EXPECT_EQ(0, std::memcmp(aux_d.log.data() + prefix, resumed.log.data(), resumed.log.size() * sizeof(float)));
+  // A file from before the labels existed (no slot_labels section) loads, unlabelled.
+  auto sec = ReadCheckpointFile(path);
+  ASSERT_TRUE(sec.ok());
+  ASSERT_EQ(sec->erase("slot_labels"), 1u);
+  ASSERT_TRUE(WriteCheckpointFile(path + ".old", *sec).ok());
+  auto old = MakeTrainer(aux);
+  EXPECT_TRUE(old->Load(path + ".old").ok());
 }
 
 }  // namespace
