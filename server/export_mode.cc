@@ -3,9 +3,7 @@
 // embedded (learner/policy_export.h), so that `e2eaffctl eval --checkpoint
 // FILE` and `e2eaff-server --serve FILE` need nothing else from the run.
 #include <filesystem>
-#include <fstream>
 #include <iostream>
-#include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -19,14 +17,6 @@ namespace e2eaff::server {
 namespace fs = std::filesystem;
 
 namespace {
-
-absl::StatusOr<std::string> ReadText(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat("cannot read ", p.string()));
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 absl::StatusOr<learner::ExportSummary> Export(const ServerFlags& flags) {
   if (flags.export_out.empty()) return absl::InvalidArgumentError("--export-policy needs --out FILE");
@@ -45,25 +35,21 @@ absl::StatusOr<learner::ExportSummary> Export(const ServerFlags& flags) {
   }
   learner::Sections extra;
   extra[learner::kRunConfigSection] = doc->dump(2);
-  // The environment specs the run recorded beside its configuration.
+  // The environment specs the run recorded beside its configuration
+  // (env_config.json, env_config_<task>.json), each checked to be JSON.
   const std::string env = learner::kEnvConfigSection;
   for (const auto& e : fs::directory_iterator(config.parent_path())) {
-    const std::string name = e.path().filename().string();
-    if (e.path().extension() != ".json" || (name != env + ".json" && name.rfind(env + "_", 0) != 0)) continue;
-    auto text = ReadText(e.path());
-    if (!text.ok()) return text.status();
-    extra[e.path().stem().string()] = *text;
+    const std::string stem = e.path().stem().string();
+    if (e.path().extension() != ".json" || (stem != env && stem.rfind(env + "_", 0) != 0)) continue;
+    auto spec = ReadJsonFile(e.path().string());
+    if (!spec.ok()) return spec.status();
+    extra[stem] = spec->dump(2);
   }
   if (!extra.count(env)) {
     std::cerr << "[export] " << config.parent_path().string() << " has no env_config.json: an evaluation of the "
               << "export resolves the sim section with its build's defaults\n";
   }
-  // Only what EmbeddedRunFiles gives back is kept (names that are file names).
-  learner::Sections embedded;
-  for (const auto& [name, data] : extra) {
-    if (learner::EmbeddedRunFiles({{name, data}}).size() == 1) embedded[name] = data;
-  }
-  return learner::ExportPolicy(flags.export_checkpoint, flags.export_out, embedded);
+  return learner::ExportPolicy(flags.export_checkpoint, flags.export_out, extra);
 }
 
 }  // namespace

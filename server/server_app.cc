@@ -272,15 +272,13 @@ int RunEvaluation(const ServerFlags& flags, const RunConfig& cfg, const RunObjec
 
 // ---- serve-only mode (--serve CHECKPOINT)
 
-// What a checkpoint says about the run that wrote it: its learner
-// configuration (section "config", LearnerConfig::ToJson: every field).
-// The catalogue and clouds settings are not in it (they live in the run's
-// config.json).
-absl::StatusOr<nlohmann::json> CheckpointLearnerConfig(const std::string& path) {
-  auto sec = learner::ReadCheckpointFile(path);
-  if (!sec.ok()) return absl::Status(sec.status().code(), absl::StrCat("--serve: ", sec.status().message()));
-  auto it = sec->find("config");
-  if (it == sec->end()) {
+// What a checkpoint (read into `sec`) says about the run that wrote it: its
+// learner configuration (section "config", LearnerConfig::ToJson: every
+// field). The catalogue and clouds settings are not in it (they live in the
+// run's config.json, or in a policy-only export's embedded copy).
+absl::StatusOr<nlohmann::json> CheckpointLearnerConfig(const learner::Sections& sec, const std::string& path) {
+  auto it = sec.find("config");
+  if (it == sec.end()) {
     return absl::DataLossError(absl::StrCat("--serve: ", path, ": no \"config\" section (not a training checkpoint)"));
   }
   nlohmann::json j = nlohmann::json::parse(it->second, nullptr, false);
@@ -362,16 +360,16 @@ int RunServer(const ServerFlags& flags) {
   // A policy-only export carries its run's config.json (and env specs).
   std::map<std::string, std::string> embedded;
   bool policy_only = false;
-  if (const std::string& ck = serve_mode ? flags.serve_checkpoint : flags.evaluate_checkpoint; !ck.empty()) {
-    if (auto sec = learner::ReadCheckpointFile(ck); sec.ok()) {
-      embedded = learner::EmbeddedRunFiles(*sec);
-      const nlohmann::json meta = sec->count("meta") ? nlohmann::json::parse(sec->at("meta"), nullptr, false)
-                                                     : nlohmann::json();
-      policy_only = meta.is_object() && meta.value("policy_only", false);
-    }
-  }
   if (serve_mode) {
-    auto ck = CheckpointLearnerConfig(flags.serve_checkpoint);
+    auto sec = learner::ReadCheckpointFile(flags.serve_checkpoint);
+    if (!sec.ok()) {
+      return Fail(kExitBadInput, absl::Status(sec.status().code(), absl::StrCat("--serve: ", sec.status().message())));
+    }
+    embedded = learner::EmbeddedRunFiles(*sec);
+    const nlohmann::json meta =
+        sec->count("meta") ? nlohmann::json::parse(sec->at("meta"), nullptr, false) : nlohmann::json();
+    policy_only = meta.is_object() && meta.value("policy_only", false);
+    auto ck = CheckpointLearnerConfig(*sec, flags.serve_checkpoint);
     if (!ck.ok()) return Fail(kExitBadInput, ck.status());
     serve_ckpt_learner = std::move(*ck);
     if (config_path.empty() && embedded.count("config.json")) {
@@ -380,8 +378,7 @@ int RunServer(const ServerFlags& flags) {
       // The checkpoint holds the learner configuration but not the catalogue
       // and clouds its objects' maps were computed on: those come from the
       // run's config.json, which a training server writes beside
-      // checkpoints/ (RUN/checkpoints/ckpt-N.e2ck -> RUN/config.json), or
-      // from a policy-only export's embedded copy.
+      // checkpoints/ (RUN/checkpoints/ckpt-N.e2ck -> RUN/config.json).
       const fs::path beside = fs::path(flags.serve_checkpoint).parent_path().parent_path() / "config.json";
       if (!fs::exists(beside)) {
         return Fail(kExitBadInput,
@@ -393,6 +390,11 @@ int RunServer(const ServerFlags& flags) {
       }
       config_path = beside.string();
       std::cerr << "[server] --serve: run configuration from " << config_path << "\n";
+    }
+  }
+  if (!serve_mode && config_path.empty() && !flags.evaluate_checkpoint.empty()) {
+    if (auto sec = learner::ReadCheckpointFile(flags.evaluate_checkpoint); sec.ok()) {
+      embedded = learner::EmbeddedRunFiles(*sec);  // (a bad file is reported by LoadPolicy)
     }
   }
   if (!config_path.empty()) {

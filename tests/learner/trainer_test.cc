@@ -297,6 +297,34 @@ std::unique_ptr<Trainer> MakeTrainer(const LearnerConfig& c, int objects = 2) {
   return t.ok() ? std::move(*t) : nullptr;
 }
 
+// A resumed run continues the uninterrupted one bit for bit: `at_save` is
+// the driver as it was when the checkpoint was written (copied then),
+// `uninterrupted` that driver after `iterations` more on the original
+// trainer, `loaded` a trainer that loaded the checkpoint.
+void ExpectContinuationMatches(const Driver& uninterrupted, Driver at_save, Trainer& loaded, int iterations) {
+  const size_t prefix = at_save.log.size();
+  at_save.log.clear();
+  ASSERT_TRUE(at_save.RunIterations(loaded, iterations).ok());
+  ASSERT_EQ(uninterrupted.log.size(), prefix + at_save.log.size());
+  EXPECT_EQ(0, std::memcmp(uninterrupted.log.data() + prefix, at_save.log.data(), at_save.log.size() * sizeof(float)));
+}
+
+// The workers' scripted action in the warm-start tests.
+constexpr std::array<float, 11> kScriptAction{0.5f, -0.5f, 0.25f, 0.f, 0.75f, -0.25f, 0.5f, 0.f, -0.75f, 0.5f, 0.5f};
+
+// Mean over the driver's environments of |deterministic action - target|^2.
+double MeanErrorTo(Trainer& t, const Driver& d, const std::array<float, 11>& target) {
+  StepBatch b;
+  for (const auto& [slot, s] : d.msg) b.envs.push_back(s);
+  auto r = t.Act(b, ActMode::kEvaluate);  // deterministic: the clipped mean
+  EXPECT_TRUE(r.ok()) << r.status();
+  if (!r.ok() || r->actions.empty()) return 0;
+  double err = 0;
+  for (const auto& a : r->actions)
+    for (int k = 0; k < 11; ++k) err += std::pow(a[k] - target[k], 2);
+  return err / r->actions.size();
+}
+
 TEST(Trainer, ProtocolWaitingJoiningDropping) {
   LearnerConfig c = testing::TinyConfig();
   auto tr = MakeTrainer(c);
@@ -549,12 +577,7 @@ TEST(Trainer, CheckpointExactResume) {
   absl::Status ls = b->Load(path);
   ASSERT_TRUE(ls.ok()) << ls;
   EXPECT_EQ(b->iteration(), 3);
-  Driver dc = db;
-  dc.log.clear();
-  ASSERT_TRUE(dc.RunIterations(*b, 4).ok());
-  // The continuation equals the uninterrupted run bit for bit.
-  ASSERT_EQ(da.log.size(), db.log.size() + dc.log.size());
-  EXPECT_EQ(0, std::memcmp(da.log.data() + db.log.size(), dc.log.data(), dc.log.size() * sizeof(float)));
+  ExpectContinuationMatches(da, db, *b, 4);
   EXPECT_EQ(a->ObjectSuccessRates(), b->ObjectSuccessRates());
   EXPECT_EQ(a->env_steps(), b->env_steps());
   EXPECT_EQ(*a->ObjectMap(1), *b->ObjectMap(1));
@@ -757,11 +780,7 @@ TEST(Trainer, OverlappedCheckpointResumesExactly) {
   EXPECT_EQ(da.updates.back().policy_lag_max, 1);
   auto b = MakeTrainer(c);
   ASSERT_TRUE(b->Load(path).ok());
-  Driver dc = db;
-  dc.log.clear();
-  ASSERT_TRUE(dc.RunIterations(*b, 3).ok());
-  ASSERT_EQ(da.log.size(), db.log.size() + dc.log.size());
-  EXPECT_EQ(0, std::memcmp(da.log.data() + db.log.size(), dc.log.data(), dc.log.size() * sizeof(float)));
+  ExpectContinuationMatches(da, db, *b, 3);
   EXPECT_EQ(a->env_steps(), b->env_steps());
 }
 
@@ -782,19 +801,10 @@ TEST(Trainer, ScriptedWarmStartClonesTheAppliedActionsAndResumes) {
   c.variant.warm_start_epochs = 4;
   auto tr = MakeTrainer(c);
   Driver d;
-  d.script = std::array<float, 11>{0.5f, -0.5f, 0.25f, 0.f, 0.75f, -0.25f, 0.5f, 0.f, -0.75f, 0.5f, 0.5f};
+  d.script = kScriptAction;
   d.AddEnv(0, 0);
   d.AddEnv(1, 1);
-  auto mean_error = [&](Trainer& t) {
-    StepBatch b;
-    for (auto& [slot, s] : d.msg) b.envs.push_back(s);
-    auto r = t.Act(b, ActMode::kEvaluate);  // deterministic: the clipped mean
-    EXPECT_TRUE(r.ok()) << r.status();
-    double err = 0;
-    for (const auto& a : r->actions)
-      for (int k = 0; k < 11; ++k) err += std::pow(a[k] - (*d.script)[k], 2);
-    return err / r->actions.size();
-  };
+  auto mean_error = [&](Trainer& t) { return MeanErrorTo(t, d, kScriptAction); };
   EXPECT_TRUE(tr->ScriptedActing());
   const double before = mean_error(*tr);
   ASSERT_TRUE(d.RunIterations(*tr, 3).ok());
@@ -812,11 +822,7 @@ TEST(Trainer, ScriptedWarmStartClonesTheAppliedActionsAndResumes) {
 
   auto b = MakeTrainer(c);
   ASSERT_TRUE(b->Load(path).ok());
-  const size_t prefix = resumed.log.size();
-  resumed.log.clear();
-  ASSERT_TRUE(resumed.RunIterations(*b, 5).ok());
-  ASSERT_EQ(d.log.size(), prefix + resumed.log.size());
-  EXPECT_EQ(0, std::memcmp(d.log.data() + prefix, resumed.log.data(), resumed.log.size() * sizeof(float)));
+  ExpectContinuationMatches(d, resumed, *b, 5);
 
   // A file written before a configuration key existed (here: its config
   // section without warm_start_dagger) loads, the key at its default.
@@ -867,12 +873,16 @@ TEST(Trainer, HandoffLrRestartsTheOptimiserAtTheFirstPpoUpdate) {
   auto first_ppo_lr = [&](const LearnerConfig& cfg, const std::string& save_at_2, const std::string& save_at_3) {
     auto tr = MakeTrainer(cfg);
     Driver d;
-    d.script = std::array<float, 11>{0.5f, -0.5f, 0.25f, 0.f, 0.75f, -0.25f, 0.5f, 0.f, -0.75f, 0.5f, 0.5f};
+    d.script = kScriptAction;
     d.AddEnv(0, 0);
     EXPECT_TRUE(d.RunIterations(*tr, 2).ok());
-    if (!save_at_2.empty()) EXPECT_TRUE(tr->Save(save_at_2).ok());
+    if (!save_at_2.empty()) {
+      EXPECT_TRUE(tr->Save(save_at_2).ok());
+    }
     EXPECT_TRUE(d.RunIterations(*tr, 1).ok());
-    if (!save_at_3.empty()) EXPECT_TRUE(tr->Save(save_at_3).ok());
+    if (!save_at_3.empty()) {
+      EXPECT_TRUE(tr->Save(save_at_3).ok());
+    }
     EXPECT_EQ(d.updates.back().scripted_samples, 0);
     return d.updates.back().lr;
   };
@@ -888,7 +898,7 @@ TEST(Trainer, HandoffLrRestartsTheOptimiserAtTheFirstPpoUpdate) {
     dec.variant.warm_start_final_lr = 3e-5;
     auto t = MakeTrainer(dec);
     Driver dd;
-    dd.script = std::array<float, 11>{0.5f, -0.5f, 0.25f, 0.f, 0.75f, -0.25f, 0.5f, 0.f, -0.75f, 0.5f, 0.5f};
+    dd.script = kScriptAction;
     dd.AddEnv(0, 0);
     ASSERT_TRUE(dd.RunIterations(*t, 2).ok());
     ASSERT_EQ(dd.updates.size(), 2u);
@@ -912,10 +922,9 @@ TEST(Trainer, AuxiliaryBcLabelsPullPpoTowardTheScriptAndResume) {
   LearnerConfig c = testing::TinyConfig();
   c.ppo.lr = c.ppo.lr_max = 3e-3;
   c.variant.warm_start_iterations = 1;
-  const std::array<float, 11> script{0.5f, -0.5f, 0.25f, 0.f, 0.75f, -0.25f, 0.5f, 0.f, -0.75f, 0.5f, 0.5f};
   auto run = [&](const LearnerConfig& cfg, Driver* d, std::unique_ptr<Trainer>* out) {
     auto tr = MakeTrainer(cfg);
-    d->script = script;
+    d->script = kScriptAction;
     d->AddEnv(0, 0);
     d->AddEnv(1, 1);
     EXPECT_TRUE(d->RunIterations(*tr, 1).ok());
@@ -923,16 +932,6 @@ TEST(Trainer, AuxiliaryBcLabelsPullPpoTowardTheScriptAndResume) {
     EXPECT_EQ(tr->ScriptAppliedShare(), 0.f);
     EXPECT_TRUE(d->RunIterations(*tr, 6).ok());
     *out = std::move(tr);
-  };
-  auto mean_error = [&](Trainer& t, Driver& d) {
-    StepBatch b;
-    for (auto& [slot, s] : d.msg) b.envs.push_back(s);
-    auto r = t.Act(b, ActMode::kEvaluate);
-    EXPECT_TRUE(r.ok()) << r.status();
-    double err = 0;
-    for (const auto& a : r->actions)
-      for (int k = 0; k < 11; ++k) err += std::pow(a[k] - script[k], 2);
-    return err / r->actions.size();
   };
   LearnerConfig aux = c;
   aux.variant.bc_aux_coef = 4.f;
@@ -947,7 +946,7 @@ TEST(Trainer, AuxiliaryBcLabelsPullPpoTowardTheScriptAndResume) {
     EXPECT_EQ(plain_d.updates[i].labelled_samples, 0) << i;
   }
   EXPECT_LT(aux_d.updates.back().bc_aux_loss, aux_d.updates[1].bc_aux_loss);
-  EXPECT_LT(mean_error(*aux_t, aux_d), 0.5 * mean_error(*plain_t, plain_d));
+  EXPECT_LT(MeanErrorTo(*aux_t, aux_d, kScriptAction), 0.5 * MeanErrorTo(*plain_t, plain_d, kScriptAction));
 
   ASSERT_TRUE(aux_d.Tick(*aux_t).ok());  // mid-iteration: open segments hold labelled rows
   const std::string path = Tmp("bc_aux") + "/mid.e2ck";
@@ -956,11 +955,7 @@ TEST(Trainer, AuxiliaryBcLabelsPullPpoTowardTheScriptAndResume) {
   ASSERT_TRUE(aux_d.RunIterations(*aux_t, 2).ok());
   auto b = MakeTrainer(aux);
   ASSERT_TRUE(b->Load(path).ok());
-  const size_t prefix = resumed.log.size();
-  resumed.log.clear();
-  ASSERT_TRUE(resumed.RunIterations(*b, 2).ok());
-  ASSERT_EQ(aux_d.log.size(), prefix + resumed.log.size());
-  EXPECT_EQ(0, std::memcmp(aux_d.log.data() + prefix, resumed.log.data(), resumed.log.size() * sizeof(float)));
+  ExpectContinuationMatches(aux_d, resumed, *b, 2);
   // A file from before the labels existed (no slot_labels section) loads, unlabelled.
   auto sec = ReadCheckpointFile(path);
   ASSERT_TRUE(sec.ok());
