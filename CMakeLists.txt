@@ -12,6 +12,7 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(E2EAFF_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(E2EAFF_TSAN "Build with ThreadSanitizer (bench/tsan/run_tsan.sh)" OFF)
 option(E2EAFF_BUILD_TESTS "Build the test suite" ON)
 option(E2EAFF_BUILD_BENCH "Build the benchmarks" ON)
 # The fuzz configuration: only the parsers and validators that the libFuzzer

@@ -6,6 +6,18 @@ if(E2EAFF_SANITIZE)
   add_compile_options(${E2EAFF_SAN_FLAGS})
   add_link_options(${E2EAFF_SAN_FLAGS})
 endif()
+# ThreadSanitizer (bench/tsan/run_tsan.sh): project code only; the Debian
+# libraries (gRPC, LibTorch, OpenMP) are not instrumented, so races inside
+# them are invisible and the suppressions in tests/tsan_suppressions.txt name
+# what they report at their boundary.
+if(E2EAFF_TSAN)
+  if(E2EAFF_SANITIZE)
+    message(FATAL_ERROR "E2EAFF_TSAN and E2EAFF_SANITIZE cannot be combined (ASan and TSan exclude each other)")
+  endif()
+  set(E2EAFF_TSAN_FLAGS -fsanitize=thread -fno-omit-frame-pointer -g)
+  add_compile_options(${E2EAFF_TSAN_FLAGS})
+  add_link_options(-fsanitize=thread)
+endif()
 # The fuzz configuration: every project object gets libFuzzer's coverage
 # instrumentation and ASan + UBSan (UB aborts, so the fuzzer reports it as a
 # crash); e2eaff_fuzzer() links the libFuzzer driver into each harness.

@@ -84,6 +84,11 @@ void RolloutHub::DropWorkerLocked(Worker& w, grpc::Status why) {
   }
   w.slot_ids.clear();
   w.pending.clear();
+  // A report still queued belongs to slots that are gone. Left in place it
+  // would never be taken (ProcessInboxesLocked skips dropped workers) and
+  // the training loop's waits, which wake on any inbox, would spin with the
+  // hub's mutex held: no Join, Status or stream end could take it again.
+  w.inbox.reset();
   // A handler blocked in Read (the worker owes a report) must be woken by a
   // cancel; one waiting for our answer returns drop_status by itself.
   if (w.ctx != nullptr && w.awaiting_report) w.ctx->TryCancel();

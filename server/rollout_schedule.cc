@@ -252,19 +252,23 @@ absl::Status RolloutHub::Run(const std::function<bool(const nlohmann::json&)>& o
       if (result = ProcessInboxesLocked(lock); !result.ok()) break;
       if (AssignSlotsLocked()) StartIterationClockLocked();
       ApplyDropsLocked(lock);
-      hub_cv_.wait_for(lock, std::chrono::milliseconds(50), [&] { return stop_ || update_done_signal_.load(); });
+      // The flag alone stays set after FinishUpdate: waking on it would
+      // return at once, and this loop would spin holding mu_ (no Join could
+      // ever take it). Only an update still to be committed counts.
+      hub_cv_.wait_for(lock, std::chrono::milliseconds(50),
+                       [&] { return stop_ || (update_in_flight_ && update_done_signal_.load()); });
       continue;
     }
     // Wait for reports; then give the others up to max_batch_delay to join the batch.
     hub_cv_.wait_for(lock, std::chrono::milliseconds(100), [&] {
       if (stop_ || !pending_drops_.empty() || (update_in_flight_ && update_done_signal_)) return true;
       for (auto& [id, w] : workers_) {
-        if (w->inbox.has_value()) return true;
+        if (w->inbox.has_value() && !w->dropped) return true;
       }
       return false;
     });
     bool any = false;
-    for (auto& [id, w] : workers_) any |= w->inbox.has_value();
+    for (auto& [id, w] : workers_) any |= w->inbox.has_value() && !w->dropped;
     if (!any) continue;
     const auto deadline = Clock::now() + options_.max_batch_delay;
     hub_cv_.wait_until(lock, deadline, [&] {

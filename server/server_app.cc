@@ -276,14 +276,15 @@ int RunEvaluation(const ServerFlags& flags, const RunConfig& cfg, const RunObjec
 // learner configuration (section "config", LearnerConfig::ToJson: every
 // field). The catalogue and clouds settings are not in it (they live in the
 // run's config.json, or in a policy-only export's embedded copy).
-absl::StatusOr<nlohmann::json> CheckpointLearnerConfig(const learner::Sections& sec, const std::string& path) {
+absl::StatusOr<nlohmann::json> CheckpointLearnerConfig(const learner::Sections& sec, const std::string& path,
+                                                       const std::string& flag) {
   auto it = sec.find("config");
   if (it == sec.end()) {
-    return absl::DataLossError(absl::StrCat("--serve: ", path, ": no \"config\" section (not a training checkpoint)"));
+    return absl::DataLossError(absl::StrCat(flag, ": ", path, ": no \"config\" section (not a training checkpoint)"));
   }
   nlohmann::json j = nlohmann::json::parse(it->second, nullptr, false);
   if (j.is_discarded() || !j.is_object() || !j.contains("task") || !j["task"].is_string()) {
-    return absl::DataLossError(absl::StrCat("--serve: ", path, ": its \"config\" section is not a learner configuration"));
+    return absl::DataLossError(absl::StrCat(flag, ": ", path, ": its \"config\" section is not a learner configuration"));
   }
   return j;
 }
@@ -349,6 +350,25 @@ absl::StatusOr<nlohmann::json> ResolveEnvConfig(const RunConfig& cfg, v1::Task t
   return env_cfg->ToJson();
 }
 
+// --verify-checkpoint's one JSON line: what a resume from `path` starts with.
+void PrintCheckpointState(const learner::Trainer& trainer, const RunObjects& run, const std::string& path) {
+  const std::vector<float> rates = trainer.ObjectSuccessRates();
+  const std::vector<learner::BufferFill> fill = trainer.ObjectBufferFill();
+  nlohmann::json j = {{"checkpoint", path},
+                      {"iteration", trainer.iteration()},
+                      {"env_steps", trainer.env_steps()},
+                      {"policy_version", trainer.policy_version()},
+                      {"model_version", trainer.model_version()}};
+  j["objects"] = nlohmann::json::array();
+  for (size_t i = 0; i < run.objects.size(); ++i) {
+    j["objects"].push_back({{"id", run.objects[i]->object.id},
+                            {"success_rate", i < rates.size() ? rates[i] : 0.f},
+                            {"buffer_fill", i < fill.size() ? fill[i].records : 0},
+                            {"buffer_capacity", i < fill.size() ? fill[i].capacity : 0}});
+  }
+  std::cout << j.dump() << std::endl;
+}
+
 }  // namespace
 
 int RunServer(const ServerFlags& flags) {
@@ -360,20 +380,21 @@ int RunServer(const ServerFlags& flags) {
   // A policy-only export carries its run's config.json (and env specs).
   std::map<std::string, std::string> embedded;
   bool policy_only = false;
+  const std::string serve_flag = flags.verify_only ? "--verify-checkpoint" : "--serve";
   if (serve_mode) {
     auto sec = learner::ReadCheckpointFile(flags.serve_checkpoint);
     if (!sec.ok()) {
-      return Fail(kExitBadInput, absl::Status(sec.status().code(), absl::StrCat("--serve: ", sec.status().message())));
+      return Fail(kExitBadInput, absl::Status(sec.status().code(), absl::StrCat(serve_flag, ": ", sec.status().message())));
     }
     embedded = learner::EmbeddedRunFiles(*sec);
     const nlohmann::json meta =
         sec->count("meta") ? nlohmann::json::parse(sec->at("meta"), nullptr, false) : nlohmann::json();
     policy_only = meta.is_object() && meta.value("policy_only", false);
-    auto ck = CheckpointLearnerConfig(*sec, flags.serve_checkpoint);
+    auto ck = CheckpointLearnerConfig(*sec, flags.serve_checkpoint, serve_flag);
     if (!ck.ok()) return Fail(kExitBadInput, ck.status());
     serve_ckpt_learner = std::move(*ck);
     if (config_path.empty() && embedded.count("config.json")) {
-      std::cerr << "[server] --serve: run configuration embedded in " << flags.serve_checkpoint << "\n";
+      std::cerr << "[server] " << serve_flag << ": run configuration embedded in " << flags.serve_checkpoint << "\n";
     } else if (config_path.empty()) {
       // The checkpoint holds the learner configuration but not the catalogue
       // and clouds its objects' maps were computed on: those come from the
@@ -383,13 +404,13 @@ int RunServer(const ServerFlags& flags) {
       if (!fs::exists(beside)) {
         return Fail(kExitBadInput,
                     absl::InvalidArgumentError(absl::StrCat(
-                        "--serve ", flags.serve_checkpoint, ": no run configuration: ", beside.string(),
+                        serve_flag, " ", flags.serve_checkpoint, ": no run configuration: ", beside.string(),
                         " does not exist and no --config was given. The checkpoint holds its learner "
                         "configuration but not the run's catalogue and clouds settings; give the training "
                         "run's configuration with --config RUN/config.json")));
       }
       config_path = beside.string();
-      std::cerr << "[server] --serve: run configuration from " << config_path << "\n";
+      std::cerr << "[server] " << serve_flag << ": run configuration from " << config_path << "\n";
     }
   }
   if (!serve_mode && config_path.empty() && !flags.evaluate_checkpoint.empty()) {
@@ -549,8 +570,14 @@ int RunServer(const ServerFlags& flags) {
   } else if (!resume_from.empty()) {
     // A policy-only export holds the networks alone: its maps are recomputed
     // for this run's objects (LoadPolicy); a training checkpoint loads whole.
-    if (auto st = policy_only ? trainer->LoadPolicy(resume_from) : trainer->Load(resume_from); !st.ok()) {
+    // A verification loads whole, as a resume would: an export fails it.
+    const bool whole = flags.verify_only || !policy_only;
+    if (auto st = whole ? trainer->Load(resume_from) : trainer->LoadPolicy(resume_from); !st.ok()) {
       return Fail(kExitBadInput, st);
+    }
+    if (flags.verify_only) {
+      PrintCheckpointState(*trainer, *run, resume_from);
+      return 0;
     }
     std::cerr << "[server] serving " << resume_from << " (iteration " << trainer->iteration() << ")\n";
   } else if (fs::exists(ckpt_dir)) {

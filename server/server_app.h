@@ -30,6 +30,10 @@ struct ServerFlags {
   std::string record_episodes;
   int record_limit = 16;
   std::string serve_checkpoint;  // serve-only mode
+  // Verify mode (--verify-checkpoint): load serve_checkpoint whole, as a
+  // resume would (Trainer::Load, optimiser and buffers included), print its
+  // state as one JSON line on stdout and exit 0; exit 2 naming the problem.
+  bool verify_only = false;
   // Evaluation mode (docs/EVALUATION.md): evaluate a checkpoint's
   // deterministic policy (or a scripted one: "zero") on a split with the
   // workers, answer Admin.Evaluate, write <run dir>/eval_<split>.json and

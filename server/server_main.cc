@@ -29,6 +29,11 @@ int main(int argc, char** argv) {
   app.add_option("--record-limit", f.record_limit, "most episodes each spawned worker records")
       ->check(CLI::Range(1, 100000))->capture_default_str();
   app.add_option("--serve", f.serve_checkpoint, "serve affordance queries from CHECKPOINT, no training");
+  std::string verify;
+  app.add_option("--verify-checkpoint", verify,
+                 "load CHECKPOINT whole as a resume would and print its iteration, env steps and per-object "
+                 "success rates and contact-buffer fill as one JSON line; exit 0, or 2 naming the problem")
+      ->excludes("--serve");
   app.add_option("--evaluate", f.evaluate_checkpoint,
                  "evaluation mode: evaluate CHECKPOINT's deterministic policy on the workers (docs/EVALUATION.md)");
   app.add_option("--evaluate-policy", f.evaluate_policy, "evaluation mode with a scripted policy instead: zero, or script (the workers' sim.task.warm_start_script)");
@@ -44,6 +49,10 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("e2eaff-server ") + E2EAFF_VERSION + "\n" +
                                         e2eaff::platform::OpenblasCoreReport());
   CLI11_PARSE(app, argc, argv);
+  if (!verify.empty()) {
+    f.serve_checkpoint = verify;
+    f.verify_only = true;
+  }
   if (!f.export_checkpoint.empty()) return e2eaff::server::RunPolicyExport(f);
   return e2eaff::server::RunServer(f);
 }

@@ -67,6 +67,33 @@ TEST_F(TrainingFaults, KilledWorkerIsDroppedAndTrainingContinues) {
   ExpectWholeSegments(h.Metrics(), 4);
 }
 
+// Found by the soak (bench/soak/soak.py): once every worker was gone after an
+// update had finished, the training loop's wait for an idle worker returned at
+// once on the stale "update done" flag and spun with the hub's mutex held, so
+// no worker could join again and Status hung. The only worker dies here; a
+// new one must get its environments and training must go on.
+TEST_F(TrainingFaults, OnlyWorkerKilledAndReplacedTrainingContinues) {
+  ServerHarness h("replace_only_worker");
+  ASSERT_TRUE(h.StartServer(TinyRunConfig(catalogue_)));
+  ASSERT_TRUE(h.StartWorker());
+  ASSERT_TRUE(h.WaitForIteration(3, seconds(120))) << h.server_log();
+  h.worker(0).Signal(SIGKILL);
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        v1::StatusResponse s;
+        return h.Status(&s) && s.workers_size() == 0;
+      },
+      seconds(60)))
+      << "the dead worker is never dropped\n" << h.server_log();
+  std::this_thread::sleep_for(seconds(1));  // the loop now waits with nobody assigned
+  v1::StatusResponse before;
+  ASSERT_TRUE(h.Status(&before)) << "Status does not answer with no worker\n" << h.server_log();
+  ASSERT_TRUE(h.StartWorker());
+  ASSERT_TRUE(h.WaitForIteration(before.iteration() + 2, seconds(120)))
+      << "a replacement worker does not get training going again\n" << h.server_log();
+  ExpectWholeSegments(h.Metrics(), 4);
+}
+
 TEST_F(TrainingFaults, WorkerAddedMidRunGetsEnvironments) {
   ServerHarness h("add_worker");
   ASSERT_TRUE(h.StartServer(TinyRunConfig(catalogue_)));
