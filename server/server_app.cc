@@ -587,8 +587,17 @@ int RunServer(const ServerFlags& flags) {
       // the checkpoint can continue, but the success EMAs carry over.
       trainer->RestartAllSlots();
       for (const auto& s : loaded->skipped) std::cerr << "[server] skipped checkpoint " << s << "\n";
+      // The learning state a resume starts from, in the figures Status and
+      // --verify-checkpoint report (the soak compares them).
+      const std::vector<float> rates = trainer->ObjectSuccessRates();
+      int64_t records = 0;
+      for (const learner::BufferFill& f : trainer->ObjectBufferFill()) records += f.records;
+      double mean_success = 0;
+      for (float r : rates) mean_success += r;
+      if (!rates.empty()) mean_success /= static_cast<double>(rates.size());
       std::cerr << "[server] resumed from " << loaded->path << " (iteration " << trainer->iteration()
-                << ", " << trainer->env_steps() << " env steps)\n";
+                << ", " << trainer->env_steps() << " env steps, mean training success "
+                << absl::StrFormat("%.6f", mean_success) << ", " << records << " contact-buffer records)\n";
     } else if (loaded.status().code() != absl::StatusCode::kNotFound) {
       return Fail(kExitFailure, loaded.status());
     } else {

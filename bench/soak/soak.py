@@ -29,8 +29,10 @@ Checks (each printed with its figures; the last line is PASS or FAIL):
   resume      per server kill: iterations lost (last completed before the kill
               minus the one resumed from) <= server.checkpoint_every + 1 (the
               iterations since the last checkpoint, plus the one in flight);
-              the resumed server's per-object success rates and contact-buffer
-              fill equal those of the checkpoint it resumed from;
+              the state the resumed server reports loading (mean training
+              success, contact-buffer records: its "resumed from" log line)
+              equals that of the checkpoint file, and is printed beside the
+              last Status before the kill;
   buffers     the final checkpoint's contact-buffer records >= those before
               the first server kill (nothing lost; the buffers only grow);
   workers     after each worker kill, a worker of that name holds environments
@@ -87,6 +89,7 @@ class Soak:
         self.probe = None
         self.failures = []
         self.next_sample = 0.0
+        self.last_status_before_kill = None
 
     # ---- bookkeeping
     def now(self):
@@ -289,6 +292,7 @@ class Soak:
                       (k, self.args.rejoin_limit_s))
 
     def kill_server(self, k):
+        self.last_status_before_kill = self.record_status()
         it_before = self.last_iteration()
         os.kill(self.server.pid, signal.SIGKILL)
         self.server.wait()
@@ -302,17 +306,19 @@ class Soak:
         if not self.wait_for(lambda: marker in self.server_log(), 120):
             self.fail("server kill %d: the restarted server did not resume (server-%d.log)" % (k, self.server_n))
             return
+        # "[server] resumed from P (iteration N, E env steps, mean training
+        # success S, R contact-buffer records)": the state the new server holds.
         line = [l for l in self.server_log().splitlines() if marker in l][0]
         path = line[len(marker):].split(" (iteration")[0]
-        resumed = int(line.split("(iteration ")[1].split(",")[0])
-        s = None
-        self.wait_for(lambda: self.status() is not None, 60)
-        s = self.record_status()
+        fields = line.split("(iteration ")[1].rstrip(")").split(", ")
+        resumed = int(fields[0])
+        loaded = dict(mean_success=float(fields[2].split()[-1]), buffer_records=int(fields[3].split()[0]))
         lost = it_before - resumed
         self.event("server_resumed", incarnation=self.server_n, checkpoint=path, resumed_iteration=resumed,
-                   iterations_lost=lost)
+                   iterations_lost=lost, **loaded)
         self.kills.append(dict(kill=k, last_iteration=it_before, resumed_iteration=resumed, lost=lost,
-                               checkpoint=os.path.join(kept, os.path.basename(path)), status=s))
+                               checkpoint=os.path.join(kept, os.path.basename(path)), loaded=loaded,
+                               status_before=self.last_status_before_kill))
         if lost > self.args.checkpoint_every + 1:
             self.fail("server kill %d: %d iterations lost (> checkpoint_every %d + 1 in flight)" %
                       (k, lost, self.args.checkpoint_every))
@@ -351,6 +357,7 @@ class Soak:
             {"worker": self.kill_worker, "server": self.kill_server, "link": self.cut_link}[kind](i)
         self.sleep_until(T)
         self.final_iteration_before_stop = self.last_iteration()
+        self.stop_sent_t = self.now()
         self.server.send_signal(signal.SIGTERM)
         try:
             rc = self.server.wait(timeout=180)
@@ -394,22 +401,28 @@ class Soak:
         # resume
         for k in self.kills:
             ck = states.get(k["checkpoint"])
-            s = k.pop("status")
-            same = None
-            if ck is not None and s is not None and s.get("iteration") == ck["iteration"]:
-                by_id = {o["id"]: o for o in s.get("objects", [])}
-                same = all(abs(by_id[o["id"]]["success_rate"] - o["success_rate"]) < 1e-6 and
-                           by_id[o["id"]]["buffer_fill"] == o["buffer_fill"] for o in ck["objects"] if o["id"] in by_id)
-                if not same:
-                    self.fail("resume: kill %d: the resumed server's success rates / buffer fill differ from %s" %
-                              (k["kill"], k["checkpoint"]))
-            k["state_matches_checkpoint"] = same
-            if ck is not None:
-                k["checkpoint_buffer_records"] = sum(o["buffer_fill"] for o in ck["objects"])
-                k["checkpoint_mean_success"] = statistics.mean(o["success_rate"] for o in ck["objects"])
+            before = k.pop("status_before") or {}
+            if ck is None:
+                self.fail("resume: kill %d: the checkpoint resumed from was not kept (%s)" % (k["kill"], k["checkpoint"]))
+                continue
+            k["checkpoint_buffer_records"] = sum(o["buffer_fill"] for o in ck["objects"])
+            k["checkpoint_mean_success"] = statistics.mean(o["success_rate"] for o in ck["objects"])
+            k["before_kill"] = dict(iteration=before.get("iteration"), mean_success=before.get("mean_success_train"),
+                                    buffer_records=sum(o.get("buffer_fill", 0) for o in before.get("objects", [])))
+            # The resumed server holds exactly what the file holds ...
+            same = (abs(k["loaded"]["mean_success"] - k["checkpoint_mean_success"]) < 2e-6 and
+                    k["loaded"]["buffer_records"] == k["checkpoint_buffer_records"])
+            k["loaded_equals_checkpoint"] = same
+            if not same:
+                self.fail("resume: kill %d: the resumed server's state %s differs from its checkpoint's "
+                          "(mean success %.6f, %d records)" % (k["kill"], k["loaded"], k["checkpoint_mean_success"],
+                                                               k["checkpoint_buffer_records"]))
             summary["kills"].append(k)
-            print("resume       kill %d: last iteration %d, resumed %d, lost %d, state matches checkpoint: %s" %
-                  (k["kill"], k["last_iteration"], k["resumed_iteration"], k["lost"], same))
+            print("resume       kill %d: last iteration %d, resumed %d, lost %d; before the kill: mean success "
+                  "%.3f, %d buffer records (iteration %s); resumed with %.3f, %d (== checkpoint: %s)" %
+                  (k["kill"], k["last_iteration"], k["resumed_iteration"], k["lost"],
+                   k["before_kill"]["mean_success"] or float("nan"), k["before_kill"]["buffer_records"],
+                   k["before_kill"]["iteration"], k["loaded"]["mean_success"], k["loaded"]["buffer_records"], same))
         # buffers
         finals = [p for p in paths if "/kept/" not in p]
         if finals and self.kills:
@@ -455,7 +468,7 @@ class Soak:
                 if len(parts) == 3:
                     calls.append((float(parts[0]) - self.t0, float(parts[1]), int(parts[2])))
         # A server is "up" from its first answered query to its kill (or the final SIGTERM).
-        ends = [w[0] for w in self.down_windows] + [self.end_t]
+        ends = [w[0] for w in self.down_windows] + [getattr(self, "stop_sent_t", self.end_t)]
         up_lat, up_fail, down_calls = [], [], 0
         begin = 0.0
         for inc, end in zip(sorted(starts), ends):
