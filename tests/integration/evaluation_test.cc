@@ -213,6 +213,25 @@ TEST_F(Evaluation, PolicyExportEvaluatesAloneLikeItsCheckpoint) {
                        "/junk.txt"),
             2);
   EXPECT_NE(ReadFile(dir + "/junk.txt").find("junk.e2ck"), std::string::npos) << ReadFile(dir + "/junk.txt");
+  // --verify-checkpoint: the training checkpoint loads whole and reports its
+  // state; the export and the junk file are refused, each named.
+  const std::string server = BinaryPath("server/e2eaff-server");
+  ASSERT_EQ(RunCommand(server + " --verify-checkpoint " + ckpt + " > " + dir + "/verify.json 2> " + dir + "/verify.txt"), 0)
+      << ReadFile(dir + "/verify.txt");
+  const nlohmann::json v = ReadJson(dir + "/verify.json");
+  ASSERT_FALSE(v.is_discarded()) << ReadFile(dir + "/verify.json");
+  EXPECT_EQ(v["iteration"], 2);
+  EXPECT_GT(v["env_steps"].get<int64_t>(), 0);
+  EXPECT_EQ(v["objects"].size(), 2u) << "one entry per training object (TinyRunConfig: 2)" << v.dump();
+  for (const auto& o : v["objects"]) {
+    EXPECT_GT(o["buffer_capacity"].get<int>(), 0) << o.dump();
+    EXPECT_GE(o["success_rate"].get<double>(), 0.0) << o.dump();
+  }
+  EXPECT_EQ(RunCommand(server + " --verify-checkpoint " + exported + " > /dev/null 2> " + dir + "/verify_export.txt"), 2);
+  EXPECT_NE(ReadFile(dir + "/verify_export.txt").find("policy-only export"), std::string::npos)
+      << ReadFile(dir + "/verify_export.txt");
+  EXPECT_EQ(RunCommand(server + " --verify-checkpoint " + dir + "/junk.e2ck > /dev/null 2> " + dir + "/verify_junk.txt"), 2);
+  EXPECT_NE(ReadFile(dir + "/verify_junk.txt").find("junk.e2ck"), std::string::npos) << ReadFile(dir + "/verify_junk.txt");
 }
 
 // The scripted controllers evaluated like a policy (--policy script): the
