@@ -60,8 +60,15 @@ function(e2eaff_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)
   endif()
+  # Under ThreadSanitizer every process runs 5-15x slower: the tests scale
+  # their waits and the tiny run's worker timeout by E2EAFF_TEST_TIME_SCALE.
+  set(time_scale 1)
+  if(E2EAFF_TSAN)
+    set(time_scale 10)
+  endif()
+  math(EXPR ARG_TIMEOUT "${ARG_TIMEOUT} * ${time_scale}")
   set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT}
-    ENVIRONMENT "E2EAFF_SOURCE_DIR=${CMAKE_SOURCE_DIR};E2EAFF_BINARY_DIR=${CMAKE_BINARY_DIR};OPENBLAS_NUM_THREADS=1"
+    ENVIRONMENT "E2EAFF_SOURCE_DIR=${CMAKE_SOURCE_DIR};E2EAFF_BINARY_DIR=${CMAKE_BINARY_DIR};OPENBLAS_NUM_THREADS=1;E2EAFF_TEST_TIME_SCALE=${time_scale}"
     LABELS "${ARG_LABELS}")
 endfunction()
 

@@ -249,6 +249,11 @@ absl::Status ParseVariant(const json& j, VariantConfig* c) {
   E2_RETURN_IF_ERROR(r.Num("handoff_lr", &c->handoff_lr, 0, 1.0));
   E2_RETURN_IF_ERROR(r.Num("bc_aux_coef", &c->bc_aux_coef, 0, kBig));
   E2_RETURN_IF_ERROR(r.Num("warm_start_final_lr", &c->warm_start_final_lr, 0, 1.0));
+  E2_RETURN_IF_ERROR(r.Num("warm_start_weight_ema", &c->warm_start_weight_ema, 0, 0.999999999));
+  if (c->warm_start_weight_ema > 0 && c->warm_start_iterations == 0) {
+    return absl::InvalidArgumentError(
+        "variant.warm_start_weight_ema: needs warm_start_iterations > 0 (it averages the warm start's updates)");
+  }
   if (c->bc_aux_coef > 0 && c->warm_start_iterations == 0) {
     return absl::InvalidArgumentError(
         "variant.bc_aux_coef: needs warm_start_iterations > 0 (its labels come from the warm start's scripts)");
@@ -347,6 +352,7 @@ json VariantJson(const VariantConfig& v) {
     j["handoff_lr"] = v.handoff_lr;
     j["bc_aux_coef"] = v.bc_aux_coef;
     j["warm_start_final_lr"] = v.warm_start_final_lr;
+    j["warm_start_weight_ema"] = v.warm_start_weight_ema;
   }
   return j;
 }

@@ -160,6 +160,14 @@ struct VariantConfig {
   // from ppo.lr at iteration 0 to this at the warm start's last iteration
   // (0: ppo.lr throughout); PPO then continues from it (or handoff_lr).
   double warm_start_final_lr = 0.0;
+  // warm_start_weight_ema = tau in (0, 1): the actor-critic's parameters are
+  // averaged over the warm start (after each of its updates the average
+  // moves by 1 - tau toward them; it starts at the first update's result)
+  // and the networks take the average at the warm start's last update, so
+  // PPO and an evaluation start from it rather than from the last update's
+  // parameters, which swing from one iteration to the next (Polyak
+  // averaging). 0: off.
+  double warm_start_weight_ema = 0.0;
   // bc_aux_coef > 0 (with a warm start): after it the workers keep running
   // their script on the policy's states without applying it (labels only),
   // and PPO's loss adds bc_aux_coef * |mean(s) - a_scripted|^2 on those

@@ -35,6 +35,11 @@ absl::StatusOr<Sections> Trainer::Impl::Serialize() const {
   ar.write("ac", a2);
   ar.write("cp_opt", a3);
   ar.write("ac_opt", a4);
+  if (ac_weight_ema) {  // mid warm start with variant.warm_start_weight_ema
+    torch::serialize::OutputArchive a5;
+    ac_weight_ema->save(a5);
+    ar.write("ac_weight_ema", a5);
+  }
   {
     auto gen = at::detail::getDefaultCPUGenerator();
     std::lock_guard<std::mutex> lock(gen.mutex());
@@ -289,6 +294,12 @@ absl::Status Trainer::Impl::Deserialize(const Sections& sec, const std::string& 
   auto nac_opt = std::make_unique<torch::optim::Adam>(nac->parameters(), torch::optim::AdamOptions(cfg.ppo.lr));
   ncp_opt->load(a3);
   nac_opt->load(a4);
+  ActorCritic nema{nullptr};
+  if (torch::serialize::InputArchive a5; ar.try_read("ac_weight_ema", a5)) {
+    nema = ActorCritic(cfg.actor_critic, P, S);
+    nema->load(a5);
+    nema->to(device);
+  }
   torch::Tensor gen_state;
   ar.read("torch_rng", gen_state);
   std::mt19937_64 nrng;
@@ -303,6 +314,7 @@ absl::Status Trainer::Impl::Deserialize(const Sections& sec, const std::string& 
   }
   // Commit.
   cp_learn = ncp; ac = nac; cp_opt = std::move(ncp_opt); ac_opt = std::move(nac_opt);
+  ac_weight_ema = nema;
   SyncActingSide();
   learn_rng = nlrng;
   if (old_format) {

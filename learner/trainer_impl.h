@@ -86,6 +86,9 @@ struct Trainer::Impl {
   // ---- learning side (the update's while one is in flight)
   ActorCritic ac{nullptr};
   std::unique_ptr<torch::optim::Adam> ac_opt;
+  // variant.warm_start_weight_ema: the running average of ac's values during
+  // the warm start (null before its first update and after its last).
+  ActorCritic ac_weight_ema{nullptr};
   double ppo_lr = 3e-4;
   ContactPredictor cp_learn{nullptr};
   std::unique_ptr<torch::optim::Adam> cp_opt;
@@ -125,6 +128,9 @@ struct Trainer::Impl {
   absl::Status Snapshot(bool release_at_start);
   void Run(PendingUpdate& u);  // learning side only; any thread
   absl::StatusOr<UpdateStats> Commit();
+  // variant.warm_start_weight_ema after a warm-start update; `last`: the
+  // networks take the average (learning side).
+  void AverageWarmStartWeights(bool last);
   absl::StatusOr<UpdateResult> UpdateNow();
   absl::StatusOr<ActResult> StartOverlapped();
   bool UpdateFinished() const;

@@ -123,6 +123,9 @@ void Trainer::Impl::Run(PendingUpdate& u) {
     }
     PpoStats ps = PpoUpdate(cfg.ppo, *ac, *ac_opt, rb, &ppo_lr, learn_rng, device, cfg.variant.bc_coef,
                             any_scripted ? cfg.variant.warm_start_epochs : 0, cfg.variant.bc_aux_coef);
+    if (var.warm_start_weight_ema > 0 && u.iteration < var.warm_start_iterations) {
+      AverageWarmStartWeights(u.iteration == var.warm_start_iterations - 1);
+    }
     us.ppo_seconds = Seconds(t0);
     us.ppo_cpu_seconds = ThreadCpuSeconds() - cpu0;
     us.samples = M;
@@ -218,6 +221,29 @@ absl::StatusOr<ActResult> Trainer::Impl::StartOverlapped() {
   }
   thread_cv.notify_all();
   return released;
+}
+
+void Trainer::Impl::AverageWarmStartWeights(bool last) {
+  torch::NoGradGuard no_grad;
+  if (!ac_weight_ema) {
+    ac_weight_ema = ActorCritic(cfg.actor_critic, P, S);
+    ac_weight_ema->to(device);
+    CopyValuesOf(*ac, *ac_weight_ema);
+  } else {
+    const float tau = static_cast<float>(cfg.variant.warm_start_weight_ema);
+    auto avg = ac_weight_ema->parameters();
+    auto cur = ac->parameters();
+    for (size_t i = 0; i < avg.size(); ++i) avg[i].mul_(tau).add_(cur[i], 1.f - tau);
+    auto avg_b = ac_weight_ema->buffers();
+    auto cur_b = ac->buffers();
+    for (size_t i = 0; i < avg_b.size(); ++i) avg_b[i].copy_(cur_b[i]);
+  }
+  if (last) {
+    // Adam's moments stay those of the last update's parameters: they are
+    // running gradient statistics, not tied to one point.
+    CopyValuesOf(*ac_weight_ema, *ac);
+    ac_weight_ema = nullptr;
+  }
 }
 
 void Trainer::Impl::UpdateThreadMain() {

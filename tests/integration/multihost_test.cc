@@ -115,7 +115,7 @@ class MultiHost : public ::testing::Test {
   bool Status(nlohmann::json* out) {
     CommandResult r = RunCommand(topo_.ShellPrefix(NetnsTopology::kServer) + BinaryPath("cli/e2eaffctl") +
                                      " status --json --server " + address() + " --tls-ca " + cert_ +
-                                     " --token-file " + token_ + " --timeout 3",
+                                     " --token-file " + token_ + " --timeout " + std::to_string(static_cast<int>(3 * TimeScale())),
                                  false);
     if (r.exit_code != 0) return false;
     *out = nlohmann::json::parse(r.output, nullptr, false);
@@ -135,7 +135,7 @@ class MultiHost : public ::testing::Test {
   // holds; leaves the last answer in *last.
   bool WaitForStatus(const std::function<bool(const nlohmann::json&)>& pred, std::chrono::milliseconds timeout,
                      nlohmann::json* last) {
-    const auto deadline = Clock::now() + timeout;
+    const auto deadline = Clock::now() + Scaled(timeout);
     do {
       nlohmann::json s;
       if (Status(&s)) {
@@ -164,7 +164,7 @@ class MultiHost : public ::testing::Test {
 TEST_F(MultiHost, TrainsAcrossHostsSurvivesALinkCutAndRejoins) {
   const auto t0 = Clock::now();
   auto cfg = TinyRunConfig(catalogue_);
-  cfg["server"]["worker_timeout_s"] = 3;
+  cfg["server"]["worker_timeout_s"] = 3 * TimeScale();
   ASSERT_TRUE(StartServer(cfg));
   ASSERT_TRUE(StartWorker(NetnsTopology::kHostA, "hostA-0"));
   ASSERT_TRUE(StartWorker(NetnsTopology::kHostB, "hostB-0"));

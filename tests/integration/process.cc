@@ -56,7 +56,7 @@ void Process::Signal(int sig) {
 
 int Process::Wait(std::chrono::milliseconds timeout) {
   if (pid_ <= 0) return -1;
-  auto deadline = std::chrono::steady_clock::now() + timeout;
+  auto deadline = std::chrono::steady_clock::now() + Scaled(timeout);
   while (std::chrono::steady_clock::now() < deadline) {
     int status = 0;
     pid_t r = waitpid(pid_, &status, WNOHANG);
@@ -102,8 +102,21 @@ std::string ReadFile(const std::string& path) {
   return ss.str();
 }
 
+double TimeScale() {
+  static const double scale = [] {
+    const char* v = std::getenv("E2EAFF_TEST_TIME_SCALE");
+    const double s = v ? std::atof(v) : 1.0;
+    return s >= 1.0 ? s : 1.0;
+  }();
+  return scale;
+}
+
+std::chrono::milliseconds Scaled(std::chrono::milliseconds t) {
+  return std::chrono::milliseconds(static_cast<int64_t>(static_cast<double>(t.count()) * TimeScale()));
+}
+
 bool WaitFor(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
-  auto deadline = std::chrono::steady_clock::now() + timeout;
+  auto deadline = std::chrono::steady_clock::now() + Scaled(timeout);
   while (std::chrono::steady_clock::now() < deadline) {
     if (pred()) return true;
     std::this_thread::sleep_for(std::chrono::milliseconds(50));

@@ -37,7 +37,12 @@ class Process {
 
 int FreePort();
 std::string ReadFile(const std::string& path);
-// Polls `pred` every 50 ms until true or timeout.
+// $E2EAFF_TEST_TIME_SCALE (default 1; 10 in the ThreadSanitizer build, whose
+// processes run 5-15x slower): WaitFor, Process::Wait, the harness's Status
+// deadline and the tiny run's worker timeout are multiplied by it.
+double TimeScale();
+std::chrono::milliseconds Scaled(std::chrono::milliseconds t);
+// Polls `pred` every 50 ms until true or timeout (scaled).
 bool WaitFor(const std::function<bool()>& pred, std::chrono::milliseconds timeout);
 // Path of a built executable: $E2EAFF_BINARY_DIR/<relative>.
 std::string BinaryPath(const std::string& relative);

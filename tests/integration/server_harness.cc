@@ -64,7 +64,7 @@ nlohmann::json TinyRunConfig(const std::string& catalogue_dir) {
       {"server",
        {{"checkpoint_every", 1},
         {"keep_checkpoints", 2},
-        {"worker_timeout_s", 5},
+        {"worker_timeout_s", 5 * TimeScale()},
         {"start_grace_s", 1},
         {"envs_per_worker", 8},
         {"learner_threads", 1},
@@ -131,7 +131,7 @@ bool ServerHarness::Status(v1::StatusResponse* out, const std::string& token_in)
   auto stub = v1::Admin::NewStub(channel);
   grpc::ClientContext ctx;
   rpc::AttachToken(ctx, token);
-  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  ctx.set_deadline(std::chrono::system_clock::now() + Scaled(std::chrono::seconds(2)));
   return stub->Status(&ctx, v1::StatusRequest(), out).ok();
 }
 

@@ -147,7 +147,7 @@ TEST_F(TrainingFaults, ServerRestartResumesFromCheckpointAndWorkersRejoin) {
 TEST_F(TrainingFaults, HungWorkerIsTimedOutAndTrainingContinues) {
   ServerHarness h("hung_worker");
   auto cfg = TwoWorkerConfig(catalogue_);
-  cfg["server"]["worker_timeout_s"] = 3;
+  cfg["server"]["worker_timeout_s"] = 3 * TimeScale();
   ASSERT_TRUE(h.StartServer(cfg));
   ASSERT_TRUE(h.StartWorker());
   ASSERT_TRUE(h.StartWorker());

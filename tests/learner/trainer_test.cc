@@ -913,6 +913,60 @@ TEST(Trainer, HandoffLrRestartsTheOptimiserAtTheFirstPpoUpdate) {
   EXPECT_EQ(late.code(), absl::StatusCode::kFailedPrecondition) << late;
 }
 
+// variant.warm_start_weight_ema: the networks PPO starts from are the
+// average of the warm start's updates. With tau near 1 the average stays at
+// its start, the first update's parameters, so after a 3-iteration warm start
+// the policy acts as the plain run did after 1 (and not as after 3); a run
+// saved mid warm start, average included, continues bit for bit.
+TEST(Trainer, WarmStartWeightAverageIsWhatPpoStartsFrom) {
+  LearnerConfig c = testing::TinyConfig();
+  c.ppo.lr = c.ppo.lr_max = 3e-3;
+  c.variant.warm_start_iterations = 3;
+  auto run = [&](const LearnerConfig& cfg, int iterations, Driver* d) {
+    auto tr = MakeTrainer(cfg);
+    d->script = kScriptAction;
+    d->AddEnv(0, 0);
+    EXPECT_TRUE(d->RunIterations(*tr, iterations).ok());
+    return tr;
+  };
+  Driver d1, d3;
+  auto plain_after_1 = run(c, 1, &d1);
+  auto plain_after_3 = run(c, 3, &d3);
+  LearnerConfig e = c;
+  e.variant.warm_start_weight_ema = 0.999999;
+  Driver de;
+  auto averaged = run(e, 3, &de);
+  // The same observations for all three policies: those of the averaged run.
+  const double err_avg = MeanErrorTo(*averaged, de, kScriptAction);
+  const double err_1 = MeanErrorTo(*plain_after_1, de, kScriptAction);
+  const double err_3 = MeanErrorTo(*plain_after_3, de, kScriptAction);
+  EXPECT_NEAR(err_avg, err_1, 1e-4 * err_1) << "after 3: " << err_3;
+  EXPECT_GT(std::abs(err_avg - err_3), 1e-3 * err_1) << "the average equals the last update";
+  // Saved after the second warm-start update (the average is in the file).
+  LearnerConfig m = c;
+  m.variant.warm_start_weight_ema = 0.5;
+  Driver dm;
+  auto t = MakeTrainer(m);
+  dm.script = kScriptAction;
+  dm.AddEnv(0, 0);
+  ASSERT_TRUE(dm.RunIterations(*t, 2).ok());
+  const std::string path = Tmp("weight_ema") + "/mid.e2ck";
+  ASSERT_TRUE(t->Save(path).ok());
+  ASSERT_TRUE(ReadCheckpointFile(path).ok());
+  Driver resumed = dm;
+  ASSERT_TRUE(dm.RunIterations(*t, 3).ok());
+  auto b = MakeTrainer(m);
+  ASSERT_TRUE(b->Load(path).ok());
+  ExpectContinuationMatches(dm, resumed, *b, 3);
+  // Without a warm start the option is refused, naming it.
+  nlohmann::json j = c.ToJson();
+  j["variant"]["warm_start_iterations"] = 0;
+  j["variant"]["warm_start_weight_ema"] = 0.9;
+  auto refused = LearnerConfig::FromJson(j);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("warm_start_weight_ema"), std::string::npos) << refused.status();
+}
+
 // variant.bc_aux_coef: after the warm start the workers label without
 // applying; PPO trains the policy's own actions plus the auxiliary BC term,
 // which pulls the mean toward the labels (compared with the same run
