@@ -474,6 +474,7 @@ absl::StatusOr<UpdateResult> Trainer::FinishUpdate() {
 }
 void Trainer::SetUpdateDoneCallback(std::function<void()> callback) {
   impl_->Quiesce();
+  std::lock_guard<std::mutex> lock(impl_->callback_mu);  // waits for a call in progress
   impl_->on_update_done = std::move(callback);
 }
 // A dropped slot loses its segment but keeps its object and success EMA: the

@@ -254,6 +254,8 @@ class Trainer {
   absl::StatusOr<UpdateResult> FinishUpdate();  // `released` is empty: StartUpdate released them
   // Called on the update thread when an overlapped update has finished
   // running; it must not call into the trainer or wait for its caller's lock.
+  // When it returns, no call of the previous callback is running or will be
+  // made, so whatever that callback refers to may be destroyed.
   void SetUpdateDoneCallback(std::function<void()> callback);
   void DropSlots(const std::vector<int32_t>& slots);
   void RestartAllSlots();

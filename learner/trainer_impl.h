@@ -97,7 +97,8 @@ struct Trainer::Impl {
   // ---- the update in flight (StartUpdate .. FinishUpdate)
   std::unique_ptr<PendingUpdate> pending;
   std::atomic<bool> committed{false};  // pending was committed (by Quiesce), stats not yet collected
-  std::function<void()> on_update_done;
+  std::function<void()> on_update_done;  // called and replaced under callback_mu
+  std::mutex callback_mu;
   std::thread update_thread;
   std::mutex thread_mu;
   std::condition_variable thread_cv;

@@ -266,6 +266,9 @@ void Trainer::Impl::UpdateThreadMain() {
       job->finished = true;
     }
     thread_cv.notify_all();
+    // Under callback_mu, so that SetUpdateDoneCallback returns only once no
+    // call of the previous callback is running (its owner may then go away).
+    std::lock_guard<std::mutex> lock(callback_mu);
     if (on_update_done) on_update_done();
   }
 }

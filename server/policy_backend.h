@@ -18,6 +18,8 @@
 //    goes on with the current policy meanwhile and ReadyForUpdate() stays
 //    false. The callback given to SetUpdateDoneCallback (called from another
 //    thread, before the first StartUpdate) says the update has finished;
+//    replacing it (with null at the end of a run) returns only once no call
+//    of the old one is running;
 //    FinishUpdate() then commits it and returns the iteration's metrics.
 #pragma once
 

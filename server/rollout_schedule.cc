@@ -289,6 +289,13 @@ absl::Status RolloutHub::Run(const std::function<bool(const nlohmann::json&)>& o
   }
   stop_ = true;
   for (auto& [id, w] : workers_) w->cv.notify_all();
+  if (overlapped_) {
+    // The callback refers to this hub, which may be destroyed once Run
+    // returns; clearing it waits for a call in progress on the update
+    // thread (without our mutex: the backend takes the trainer's).
+    lock.unlock();
+    backend_->SetUpdateDoneCallback(nullptr);
+  }
   return result;
 }
 

@@ -149,6 +149,11 @@ class Soak:
             stdout=self.probe_out, stderr=subprocess.DEVNULL, start_new_session=True, cwd=ROOT)
 
     def local_worker_pids(self):
+        """The current server's spawned workers (their --parent-pid is the
+        server's pid; other runs' local-0 workers are left alone)."""
+        if self.server is None:
+            return []
+        parent = str(self.server.pid).encode()
         pids = []
         for d in glob.glob("/proc/[0-9]*"):
             try:
@@ -156,7 +161,8 @@ class Soak:
                     argv = f.read().split(b"\0")
             except OSError:
                 continue
-            if argv and argv[0].endswith(b"sim_worker") and b"local-0" in argv:
+            if (argv and argv[0].endswith(b"sim_worker") and b"local-0" in argv and b"--parent-pid" in argv and
+                    argv[argv.index(b"--parent-pid") + 1:argv.index(b"--parent-pid") + 2] == [parent]):
                 pids.append(int(os.path.basename(d)))
         return pids
 

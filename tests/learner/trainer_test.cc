@@ -2,6 +2,9 @@
 // protocol (waiting, joining, dropping slots), variants, checkpoints (round
 // trip, exact resume, corruption). Torch-free: uses only the facade.
 #include <limits>
+#include <atomic>
+#include <thread>
+
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -755,6 +758,35 @@ TEST(Trainer, OverlappedSaveCommitsTheUpdateInFlight) {
   ASSERT_TRUE(b->Load(dir + "/a.e2ck").ok());
   EXPECT_EQ(b->iteration(), 1);
   EXPECT_EQ(*tr->ObjectMap(0), *b->ObjectMap(0));
+}
+
+// Found by ThreadSanitizer (bench/tsan/run_tsan.sh): the hub's update-done
+// callback could still be running on the update thread when the hub, which
+// it refers to, was destroyed. Replacing the callback must wait for a call in
+// progress: here the callback takes 300 ms, and SetUpdateDoneCallback(null),
+// made while it runs, may return only after it.
+TEST(Trainer, ReplacingTheUpdateDoneCallbackWaitsForACallInProgress) {
+  LearnerConfig c = testing::TinyConfig();
+  auto tr = MakeTrainer(c);
+  std::atomic<int> running{0}, calls{0};
+  tr->SetUpdateDoneCallback([&] {
+    running = 1;
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    calls++;
+    running = 0;
+  });
+  Driver d;
+  d.overlapped = true;
+  d.finish_after = 1000;  // the driver does not finish it
+  d.AddEnv(0, 0);
+  for (int k = 0; k < 100 && !tr->UpdateInFlight(); ++k) ASSERT_TRUE(d.Tick(*tr).ok());
+  ASSERT_TRUE(tr->UpdateInFlight());
+  for (int k = 0; k < 2000 && running == 0; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_EQ(running, 1) << "the callback did not start";
+  tr->SetUpdateDoneCallback(nullptr);
+  EXPECT_EQ(running, 0) << "SetUpdateDoneCallback returned while the old callback ran";
+  EXPECT_EQ(calls, 1);
+  ASSERT_TRUE(tr->FinishUpdate().ok());
 }
 
 // A run of the overlapped schedule saved between updates, with segments that
