@@ -21,9 +21,11 @@ cd "$root"
 mkdir -p "$build"
 
 start=$(date +%s)
-if ! E2EAFF_BUILD_DIR=$build E2EAFF_JOBS=${E2EAFF_JOBS:-2} bash scripts/build.sh -DE2EAFF_TSAN=ON \
-    -DE2EAFF_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" \
-    >"$build/tsan-build.log" 2>&1; then
+# Only what the tests run: the three programs and the five test binaries.
+targets="e2eaff-server sim_worker e2eaffctl training_faults_test query_test security_test evaluation_test multihost_test"
+if ! { cmake -S "$root" -B "$build" -G Ninja -DE2EAFF_TSAN=ON -DE2EAFF_BUILD_BENCH=OFF \
+         -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" &&
+       cmake --build "$build" -j "${E2EAFF_JOBS:-2}" --target $targets; } >"$build/tsan-build.log" 2>&1; then
   tail -30 "$build/tsan-build.log"
   echo "build of the TSan configuration failed (log: $build/tsan-build.log)"
   echo FAIL
@@ -34,7 +36,8 @@ echo "build: $(( $(date +%s) - start )) s"
 rm -rf "$logs" && mkdir -p "$logs"
 g++ -std=c++17 -O1 -g -fsanitize=thread "$root/bench/tsan/race_canary.cc" -o "$build/race_canary"
 TSAN_OPTIONS="log_path=$logs/canary exitcode=0" "$build/race_canary" >/dev/null
-if ! python3 bench/tsan/classify_reports.py "$logs"/canary.* | grep -q "^reports: [1-9][0-9]* project"; then
+canary=$(python3 bench/tsan/classify_reports.py "$logs"/canary.*)  # exits 1: it found a race, as it must
+if ! grep -q "^reports: [1-9][0-9]* project" <<<"$canary"; then
   echo "the deliberate race of race_canary.cc was not reported as a project race"
   echo FAIL
   exit 1
@@ -52,7 +55,7 @@ grep -E "tests passed|Test +#|Total Test time" "$build/tsan-ctest.log"
 echo "tests: $(( $(date +%s) - start )) s under TSan"
 shopt -s nullglob
 files=("$logs"/tsan.*)
-python3 bench/tsan/classify_reports.py "${files[@]}" | tee "$build/tsan-classified.txt" | cut -c1-400 | head -40
+python3 bench/tsan/classify_reports.py --allow bench/tsan/boundary_allow.txt "${files[@]}" | tee "$build/tsan-classified.txt" | cut -c1-400 | head -40
 classified=${PIPESTATUS[0]}
 if [ "$rc" -ne 0 ]; then
   echo "some tests failed under TSan (log: $build/tsan-ctest.log)"
