@@ -795,6 +795,22 @@ TEST_F(QueryTest, LongWorkerIdsAreCutInRolloutErrors) {
   EXPECT_LT(st.error_message().size(), 200u);
 }
 
+// A Rollout stream whose first message is missing (or does not parse: the
+// same failed first Read) is refused with a status that says so; it used to
+// end with OK and no message, so a worker could not tell it was refused.
+TEST_F(QueryTest, RolloutWithoutAValidFirstMessageIsRefused) {
+  auto learner = v1::Learner::NewStub(grpc::CreateChannel(train_->address(), grpc::InsecureChannelCredentials()));
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + seconds(10));
+  auto stream = learner->Rollout(&ctx);
+  stream->WritesDone();
+  v1::ServerMessage reply;
+  EXPECT_FALSE(stream->Read(&reply));
+  const grpc::Status st = stream->Finish();
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
+  EXPECT_NE(st.error_message().find("first message"), std::string::npos) << st.error_message();
+}
+
 TEST_F(QueryTest, BadEnumValuesAndCoordinatesAreNamed) {
   auto stub = AffordanceStub(train_->address());
   v1::QueryResponse resp;
