@@ -18,28 +18,13 @@
 #include <CLI/CLI.hpp>
 #include <grpcpp/grpcpp.h>
 
+#include "bench/server/box_cloud_request.h"
 #include "e2eaff/v1/affordance.grpc.pb.h"
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-e2eaff::v1::QueryRequest MakeRequest(int n, uint64_t seed) {
-  // Points on the surface of a 0.6 x 0.5 x 0.8 m box (a cabinet-sized cloud).
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<float> u(-0.5f, 0.5f);
-  e2eaff::v1::QueryRequest r;
-  r.mutable_points()->add_shape(n);
-  r.mutable_points()->add_shape(3);
-  const float size[3] = {0.6f, 0.5f, 0.8f};
-  for (int i = 0; i < n; ++i) {
-    float p[3] = {u(rng) * size[0], u(rng) * size[1], u(rng) * size[2]};
-    const int face = i % 3;
-    p[face] = (u(rng) < 0 ? -0.5f : 0.5f) * size[face];
-    for (float v : p) r.mutable_points()->add_values(v);
-  }
-  return r;
-}
 
 struct Row {
   int clients = 0;
@@ -62,7 +47,7 @@ Row RunLevel(const std::string& address, int clients, int points, double seconds
       args.SetMaxReceiveMessageSize(64 << 20);
       auto stub = e2eaff::v1::Affordance::NewStub(
           grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args));
-      const e2eaff::v1::QueryRequest req = MakeRequest(points, 1000 + c);
+      const e2eaff::v1::QueryRequest req = e2eaff::bench::BoxCloudRequest(points, 1000 + c);
       while (!stop) {
         grpc::ClientContext ctx;
         ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));

@@ -8,40 +8,24 @@
 // while it was down or restarting. The channel reconnects by itself; calls do
 // not wait for a connection (fail fast), so a down server shows as code 14
 // (UNAVAILABLE) at once rather than as one long call. Not a test: it records.
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
-#include <random>
 #include <string>
 #include <thread>
 
 #include <CLI/CLI.hpp>
 #include <grpcpp/grpcpp.h>
 
+#include "bench/server/box_cloud_request.h"
 #include "e2eaff/v1/affordance.grpc.pb.h"
 
 namespace {
 
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
-
-e2eaff::v1::QueryRequest BoxCloud(int n, uint64_t seed) {
-  // Points on the faces of a 0.6 x 0.5 x 0.8 m box, in the object's frame (m).
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<float> u(-0.5f, 0.5f);
-  e2eaff::v1::QueryRequest r;
-  r.mutable_points()->add_shape(n);
-  r.mutable_points()->add_shape(3);
-  const float size_m[3] = {0.6f, 0.5f, 0.8f};
-  for (int i = 0; i < n; ++i) {
-    float p[3] = {u(rng) * size_m[0], u(rng) * size_m[1], u(rng) * size_m[2]};
-    const int face = i % 3;
-    p[face] = (u(rng) < 0 ? -0.5f : 0.5f) * size_m[face];
-    for (float v : p) r.mutable_points()->add_values(v);
-  }
-  return r;
-}
 
 }  // namespace
 
@@ -66,7 +50,7 @@ int main(int argc, char** argv) {
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 200);
   auto stub = e2eaff::v1::Affordance::NewStub(
       grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args));
-  const e2eaff::v1::QueryRequest req = BoxCloud(points, 7);
+  const e2eaff::v1::QueryRequest req = e2eaff::bench::BoxCloudRequest(points, 7);
   const auto start = std::chrono::steady_clock::now();
   auto next = start;
   while (!g_stop) {
