@@ -44,6 +44,22 @@ def sh(args, check=True, capture=True):
     return r
 
 
+def read_metrics(run_dir):
+    """RUN_DIR/metrics.jsonl's rows; a line being written (not yet JSON) is
+    skipped, a missing file gives none."""
+    rows = []
+    try:
+        with open(os.path.join(run_dir, "metrics.jsonl")) as f:
+            for line in f:
+                try:
+                    rows.append(json.loads(line))
+                except ValueError:
+                    pass
+    except FileNotFoundError:
+        pass
+    return rows
+
+
 class Topology:
     def __init__(self, base):
         self.base = base
@@ -130,17 +146,7 @@ class Run:
         return json.loads(r.stdout)
 
     def metrics(self):
-        rows = []
-        try:
-            with open(os.path.join(self.dir, "metrics.jsonl")) as f:
-                for line in f:
-                    try:
-                        rows.append(json.loads(line))
-                    except ValueError:
-                        pass
-        except FileNotFoundError:
-            pass
-        return rows
+        return read_metrics(self.dir)
 
     def stop(self):
         for p in reversed(self.procs):

@@ -64,12 +64,16 @@ PORT = 50071
 SERVER_IP = "10.231.0.1"
 
 
-def load_topology():
+def load_netns_multihost():
+    """bench/server/netns_multihost.py: its Topology and read_metrics."""
     spec = importlib.util.spec_from_file_location(
         "netns_multihost", os.path.join(ROOT, "bench", "server", "netns_multihost.py"))
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    return mod.Topology
+    return mod
+
+
+NETNS = load_netns_multihost()
 
 
 class Soak:
@@ -207,17 +211,7 @@ class Soak:
         self.rss_log.flush()
 
     def metrics_rows(self):
-        rows = []
-        try:
-            with open(os.path.join(self.run_dir, "metrics.jsonl")) as f:
-                for line in f:
-                    try:
-                        rows.append(json.loads(line))
-                    except ValueError:
-                        pass
-        except FileNotFoundError:
-            pass
-        return rows
+        return NETNS.read_metrics(self.run_dir)
 
     def last_iteration(self):
         rows = self.metrics_rows()
@@ -534,8 +528,7 @@ def main():
     if not os.path.exists(os.path.join(args.catalogue, "catalogue.json")):
         subprocess.run([os.path.join(args.build, "cli/e2eaffctl"), "dataset", "generate", "--out", args.catalogue],
                        check=True)
-    Topology = load_topology()
-    topo = Topology("e2eaff-soak-%d" % os.getpid())
+    topo = NETNS.Topology("e2eaff-soak-%d" % os.getpid())
     soak = Soak(args, topo)
     try:
         topo.create()
