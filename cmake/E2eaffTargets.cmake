@@ -6,10 +6,10 @@ if(E2EAFF_SANITIZE)
   add_compile_options(${E2EAFF_SAN_FLAGS})
   add_link_options(${E2EAFF_SAN_FLAGS})
 endif()
-# ThreadSanitizer (bench/tsan/run_tsan.sh): project code only; the Debian
-# libraries (gRPC, LibTorch, OpenMP) are not instrumented, so races inside
-# them are invisible and the suppressions in tests/tsan_suppressions.txt name
-# what they report at their boundary.
+# ThreadSanitizer (bench/tsan/run_tsan.sh): project code only. The Debian
+# libraries (gRPC, LibTorch, OpenMP) are not instrumented, so TSan cannot see
+# their synchronisation; bench/tsan/classify_reports.py sorts its reports by
+# whose code made the accesses (docs/RELIABILITY.md, "ThreadSanitizer").
 if(E2EAFF_TSAN)
   if(E2EAFF_SANITIZE)
     message(FATAL_ERROR "E2EAFF_TSAN and E2EAFF_SANITIZE cannot be combined (ASan and TSan exclude each other)")

@@ -511,6 +511,11 @@ int RunServer(const ServerFlags& flags) {
   if (!lcfg.ok()) {
     return Fail(kExitBadInput, absl::InvalidArgumentError(absl::StrCat("learner: ", lcfg.status().message())));
   }
+  // The server writes the checkpoints (server.checkpoint_every), so its
+  // retention is the one that applies; it was parsed and then ignored, the
+  // trainer pruning to learner.checkpoint.keep_last (5) instead. Retention
+  // may differ on resume (Trainer::Load does not compare it).
+  lcfg->checkpoint.keep_last = cfg.keep_checkpoints;
   // The scripted warm start and the scripted evaluation policy need the
   // scripts' control mode.
   if ((!eval_mode && lcfg->variant.warm_start_iterations > 0) || flags.evaluate_policy == "script") {

@@ -49,7 +49,7 @@ echo "canary: its deliberate race is reported as a project race"
 # here, instead of a library report ending a server mid-test.
 export TSAN_OPTIONS="log_path=$logs/tsan exitcode=0 halt_on_error=0 second_deadlock_stack=1 history_size=4"
 start=$(date +%s)
-ctest --test-dir "$build" -R "$tests" --output-on-failure --timeout 3000 >"$build/tsan-ctest.log" 2>&1
+ctest --test-dir "$build" -R "$tests" --output-on-failure >"$build/tsan-ctest.log" 2>&1
 rc=$?
 grep -E "tests passed|Test +#|Total Test time" "$build/tsan-ctest.log"
 echo "tests: $(( $(date +%s) - start )) s under TSan"

@@ -142,6 +142,12 @@ TEST_F(TrainingFaults, ServerRestartResumesFromCheckpointAndWorkersRejoin) {
   }
   EXPECT_GE(first_after, last_before);
   EXPECT_LE(first_after, last_before + 1);
+  // server.keep_checkpoints (2 in the tiny run) is the retention that applies.
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(h.run_dir() + "/checkpoints"))
+    files += e.path().extension() == ".e2ck" ? 1 : 0;
+  EXPECT_GE(files, 1);
+  EXPECT_LE(files, 2) << "server.keep_checkpoints is 2";
 }
 
 TEST_F(TrainingFaults, HungWorkerIsTimedOutAndTrainingContinues) {
