@@ -193,6 +193,7 @@ absl::Status ParsePpo(const json& j, PpoConfig* c) {
   E2_RETURN_IF_ERROR(r.Bool("clip_actions", &c->clip_actions));
   E2_RETURN_IF_ERROR(r.Num("act_chunk", &c->act_chunk, 0, 1 << 20));
   E2_RETURN_IF_ERROR(r.Num("micro_batch", &c->micro_batch, 0, 1 << 20));
+  E2_RETURN_IF_ERROR(r.Num("micro_batch_threads", &c->micro_batch_threads, 1, 64));
   E2_RETURN_IF_ERROR(r.Str("lag_correction", &c->lag_correction, {"decoupled", "behaviour"}));
   return r.Finish();
 }
@@ -392,7 +393,8 @@ json LearnerConfig::ToJson() const {
                {"value_coef", p.value_coef}, {"max_grad_norm", p.max_grad_norm},
                {"normalize_advantages", p.normalize_advantages}, {"bootstrap_timeouts", p.bootstrap_timeouts},
                {"clip_actions", p.clip_actions}, {"act_chunk", p.act_chunk},
-               {"micro_batch", p.micro_batch}, {"lag_correction", p.lag_correction}}},
+               {"micro_batch", p.micro_batch}, {"micro_batch_threads", p.micro_batch_threads},
+               {"lag_correction", p.lag_correction}}},
       {"contact_buffer", {{"capacity", cb.capacity}, {"eviction", cb.eviction}, {"gt_radius", cb.gt_radius},
                           {"gt_eps", cb.gt_eps}, {"gt_normalization", cb.gt_normalization}}},
       {"cp_training", {{"success_gate", ct.success_gate}, {"epochs", ct.epochs},

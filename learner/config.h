@@ -99,6 +99,10 @@ struct PpoConfig {
   // schedule is unaffected.
   std::string lag_correction = "decoupled";
   int micro_batch = 8;             // samples per fwd/bwd chunk in an update (0 = whole minibatch)
+  // Threads that share each minibatch's micro-batches, each on its own
+  // replica of the policy (data parallelism for the update). Gradients are
+  // summed in micro-batch order, so the result is bitwise that of 1 thread.
+  int micro_batch_threads = 1;
 };
 
 struct ContactBufferConfig {

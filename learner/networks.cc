@@ -1,5 +1,6 @@
 #include "learner/networks.h"
 
+#include "learner/point_mlp_pool.h"
 #include "learner/point_ops.h"
 
 namespace e2eaff::learner {
@@ -17,6 +18,18 @@ SharedMlpImpl::SharedMlpImpl(int in, const std::vector<int>& widths, bool batch_
     flops_ += 2.0 * c * widths[i];
     c = widths[i];
   }
+}
+
+std::vector<torch::Tensor> SharedMlpImpl::Weights() const {
+  std::vector<torch::Tensor> w;
+  for (const auto& l : linears_) w.push_back(l->weight);
+  return w;
+}
+
+std::vector<torch::Tensor> SharedMlpImpl::Biases() const {
+  std::vector<torch::Tensor> b;
+  for (const auto& l : linears_) b.push_back(l->bias);
+  return b;
 }
 
 torch::Tensor SharedMlpImpl::forward(torch::Tensor x) {
@@ -148,8 +161,14 @@ PolicyOut ActorCriticImpl::Evaluate(const torch::Tensor& cloud, const torch::Ten
   torch::Tensor xyz = cloud.narrow(2, 0, 3);
   torch::Tensor mean = xyz.mean(1, true);
   torch::Tensor in = torch::cat({mean.expand({B, P, 3}), xyz - mean, cloud.narrow(2, 3, 3)}, -1);
-  torch::Tensor h = point_mlp_->forward(in.view({B * P, 9})).view({B, P, -1});
-  torch::Tensor g = global_mlp_->forward(MaxMeanPool(h, std::min<int64_t>(config_.pool_max_channels, h.size(2))));
+  const int64_t C = config_.point_mlp.back(), cm = std::min<int64_t>(config_.pool_max_channels, C);
+  torch::Tensor pooled;
+  if (in.is_cpu() && in.scalar_type() == torch::kFloat && P > 0) {
+    pooled = PointMlpMaxMeanPool(in, point_mlp_->Weights(), point_mlp_->Biases(), cm);  // one node, fewer passes
+  } else {
+    pooled = MaxMeanPool(point_mlp_->forward(in.view({B * P, 9})).view({B, P, -1}), cm);
+  }
+  torch::Tensor g = global_mlp_->forward(pooled);
   torch::Tensor z = torch::cat({g, state}, -1);
   return {actor_->forward(z), log_std_, critic_->forward(z).view({B})};
 }

@@ -43,6 +43,9 @@ class SharedMlpImpl : public torch::nn::Module {
   SharedMlpImpl(int in, const std::vector<int>& widths, bool batch_norm, double bn_momentum, double bn_eps);
   torch::Tensor forward(torch::Tensor x);  // x: [M, in] -> [M, widths.back()]
   double Flops() const { return flops_; }  // per row
+  // Each layer's weight [out, in] and bias [out] (undefined with batch norm).
+  std::vector<torch::Tensor> Weights() const;
+  std::vector<torch::Tensor> Biases() const;
 
  private:
   std::vector<torch::nn::Linear> linears_;

@@ -1,6 +1,12 @@
 #include "learner/ppo.h"
 
+#include <time.h>
+
 #include <algorithm>
+#include <atomic>
+#include <exception>
+#include <mutex>
+#include <thread>
 #include <cmath>
 #include <numeric>
 
@@ -38,9 +44,81 @@ torch::Tensor GaussianLogProb(const torch::Tensor& a, const torch::Tensor& mean,
   return (-0.5 * z.pow(2) - log_std - kHalfLog2Pi).sum(-1);
 }
 
+namespace {
+
+double ThreadCpuNow() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// Runs fn(worker, item) for every item in [0, n) on `workers` threads, the
+// caller being worker 0. Items go out in order from one counter, so which
+// worker runs which item depends on timing: callers make their results
+// independent of that. The first exception of any worker is rethrown here.
+// Returns the CPU seconds of the helper threads (the caller's are its own).
+template <typename F>
+double ForEachItem(int workers, int64_t n, const F& fn) {
+  std::atomic<int64_t> next{0};
+  std::mutex mu;
+  std::exception_ptr error;
+  double helper_cpu = 0;
+  auto loop = [&](int w) {
+    try {
+      for (int64_t i; (i = next.fetch_add(1)) < n;) fn(w, i);
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mu);
+      if (!error) error = std::current_exception();
+      next = n;
+    }
+  };
+  // A new thread would start with OpenMP's default team (all cores): give
+  // it the caller's intra-op thread count.
+  const int intra_op = torch::get_num_threads();
+  std::vector<std::thread> helpers;
+  for (int w = 1; w < workers && w < n; ++w) {
+    helpers.emplace_back([&, w] {
+      torch::set_num_threads(intra_op);
+      const double cpu0 = ThreadCpuNow();
+      loop(w);
+      std::lock_guard<std::mutex> lock(mu);
+      helper_cpu += ThreadCpuNow() - cpu0;
+    });
+  }
+  loop(0);
+  for (std::thread& t : helpers) t.join();
+  if (error) std::rethrow_exception(error);
+  return helper_cpu;
+}
+
+// Gives every replica the policy's parameters, buffers and train/eval mode.
+void SyncReplicas(PolicyNet& policy, const std::vector<PolicyNet*>& replicas) {
+  torch::NoGradGuard ng;
+  const std::vector<torch::Tensor> src = policy.parameters(), src_buf = policy.buffers();
+  for (PolicyNet* r : replicas) {
+    const std::vector<torch::Tensor> dst = r->parameters(), dst_buf = r->buffers();
+    TORCH_CHECK(dst.size() == src.size() && dst_buf.size() == src_buf.size(),
+                "PpoUpdate: a replica's parameters differ from the policy's");
+    for (size_t j = 0; j < src.size(); ++j) dst[j].copy_(src[j]);
+    for (size_t j = 0; j < src_buf.size(); ++j) dst_buf[j].copy_(src_buf[j]);
+    r->train(policy.is_training());
+  }
+}
+
+// One micro-batch's share of a minibatch step (losses already weighted by
+// the micro-batch's share of the minibatch).
+struct MicroOut {
+  double surr = 0, vloss = 0, ent = 0, kl = 0, clipfrac = 0, bc = 0, aux = 0;
+  bool has_bc = false, has_aux = false;
+  double dev_current = -1, dev_lagged = -1;
+  std::vector<torch::Tensor> grads;  // taken off a net in the parallel path
+};
+
+}  // namespace
+
 PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Adam& optimizer, RolloutBatch b,
                    double* lr, std::mt19937_64& rng, const torch::Device& device, float bc_coef,
-                   int epochs_override, float bc_aux_coef) {
+                   int epochs_override, float bc_aux_coef, const std::vector<PolicyNet*>& replicas) {
   PpoStats stats;
   for (torch::Tensor* t : {&b.cloud, &b.state, &b.actions, &b.old_logp, &b.old_mean, &b.old_log_std, &b.returns,
                            &b.advantages})
@@ -72,23 +150,26 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
   const int64_t mb = std::max<int64_t>(1, M / config.minibatches);
   std::vector<int64_t> perm(M);
   policy.train();
+  const int workers = 1 + static_cast<int>(replicas.size());
+  auto net_of = [&](int w) -> PolicyNet& { return w == 0 ? policy : *replicas[w - 1]; };
+  if (workers > 1) SyncReplicas(policy, replicas);
   // Decoupled lag correction: lagged samples are clipped around this policy
   // as it is now (the proximal policy) and weighted by proximal / behaviour
   // probability; samples of lag 0 keep their stored values (weight 1).
   torch::Tensor behaviour_w;  // [M], defined only when some sample is lagged
   if (config.lag_correction == "decoupled" && has_lag && (b.policy_lag > 0).any().item<bool>()) {
-    torch::NoGradGuard ng;
     const int64_t chunk = config.micro_batch > 0 ? config.micro_batch : M;
-    std::vector<torch::Tensor> lps, means;
-    torch::Tensor ls;
-    for (int64_t i = 0; i < M; i += chunk) {
-      const int64_t n = std::min(chunk, M - i);
-      PolicyOut o = policy.Evaluate(b.cloud.narrow(0, i, n).to(device), b.state.narrow(0, i, n).to(device));
-      lps.push_back(GaussianLogProb(b.actions.narrow(0, i, n).to(device), o.mean, o.log_std).to(torch::kCPU));
-      means.push_back(o.mean.to(torch::kCPU));
-      ls = o.log_std.detach().to(torch::kCPU);
-    }
-    const torch::Tensor prox_logp = torch::cat(lps), prox_mean = torch::cat(means);
+    const int64_t chunks = (M + chunk - 1) / chunk;
+    std::vector<torch::Tensor> lps(chunks), means(chunks), stds(chunks);
+    stats.helper_cpu_seconds += ForEachItem(workers, chunks, [&](int w, int64_t c) {
+      torch::NoGradGuard ng;
+      const int64_t i = c * chunk, n = std::min(chunk, M - i);
+      PolicyOut o = net_of(w).Evaluate(b.cloud.narrow(0, i, n).to(device), b.state.narrow(0, i, n).to(device));
+      lps[c] = GaussianLogProb(b.actions.narrow(0, i, n).to(device), o.mean, o.log_std).to(torch::kCPU);
+      means[c] = o.mean.to(torch::kCPU);
+      stds[c] = o.log_std.detach().to(torch::kCPU);
+    });
+    const torch::Tensor prox_logp = torch::cat(lps), prox_mean = torch::cat(means), ls = stds.back();
     const torch::Tensor lagged = (b.policy_lag > 0).to(torch::kCPU);
     const torch::Tensor old_logp = b.old_logp.to(torch::kCPU);
     behaviour_w = torch::where(lagged, torch::exp(prox_logp - old_logp), torch::ones_like(old_logp));
@@ -101,6 +182,82 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
     stats.behaviour_weight_min = behaviour_w.min().item<double>();
   }
   const bool per_sample_old_std = b.old_log_std.dim() == 2;
+
+  // Forward, losses and backward of one micro-batch (rows `sub` of the
+  // batch) on `net`; its gradients accumulate in net's parameters.
+  auto run_micro = [&](PolicyNet& net, const torch::Tensor& sub, double share, bool first_minibatch, MicroOut* o) {
+    auto sel = [&](const torch::Tensor& t) { return t.index_select(0, sub).to(device); };
+    torch::Tensor cloud = sel(b.cloud), state = sel(b.state), act = sel(b.actions);
+    torch::Tensor old_logp = sel(b.old_logp), old_mean = sel(b.old_mean);
+    torch::Tensor ret = sel(b.returns), adv = sel(b.advantages);
+    torch::Tensor old_ls = per_sample_old_std ? sel(b.old_log_std) : b.old_log_std.to(device);
+    PolicyOut out = net.Evaluate(cloud, state);
+    torch::Tensor logp = GaussianLogProb(act, out.mean, out.log_std);
+    // A scripted sample's action is the script's label, not what the
+    // behaviour policy sampled: its ratio would be meaningless (and may
+    // overflow, and an inf in the unselected branch of the torch::where
+    // below turns its zero gradient into NaN). It gets ratio 1.
+    const torch::Tensor sc = has_bc ? sel(b.scripted) > 0.5 : torch::Tensor();
+    if (has_bc) logp = torch::where(sc, old_logp, logp);
+    torch::Tensor ratio = torch::exp(logp - old_logp);
+    torch::Tensor clipped = torch::min(ratio * adv, torch::clamp(ratio, 1 - config.clip, 1 + config.clip) * adv);
+    const torch::Tensor w = behaviour_w.defined() ? sel(behaviour_w) : torch::Tensor();
+    torch::Tensor per_sample = -(w.defined() ? w * clipped : clipped);
+    torch::Tensor rl_mb;  // defined when the batch has scripted samples: 1 = a PPO sample
+    if (has_bc) {
+      rl_mb = sel(rl);
+      const torch::Tensor se = (out.mean - act).pow(2).sum(-1);
+      per_sample = torch::where(sc, bc_coef * se, per_sample);
+      const double nsc = sc.sum().item<double>();
+      if (nsc > 0) {
+        o->bc = (se.detach() * sc).sum().item<double>() / nsc * share;
+        o->has_bc = true;
+      }
+    }
+    if (has_aux) {
+      const torch::Tensor lm = sel(b.labelled);
+      const torch::Tensor se = (out.mean - sel(b.labels)).pow(2).sum(-1);
+      per_sample = per_sample + bc_aux_coef * lm * se;
+      const double nl = lm.sum().item<double>();
+      if (nl > 0) {
+        o->aux = (se.detach() * lm).sum().item<double>() / nl * share;
+        o->has_aux = true;
+      }
+    }
+    torch::Tensor surr = per_sample.mean();
+    torch::Tensor vloss = (ret - out.value).pow(2).mean();
+    const double kHalfLog2PiE = 0.5 + 0.5 * std::log(2.0 * M_PI);
+    torch::Tensor entropy = (out.log_std + kHalfLog2PiE).sum();
+    torch::Tensor loss = (surr + config.value_coef * vloss) * share - config.entropy_coef * entropy * share;
+    {
+      torch::NoGradGuard ng;
+      torch::Tensor ls = out.log_std.detach();
+      torch::Tensor k_t = (ls - old_ls + (torch::exp(2 * old_ls) + (old_mean - out.mean.detach()).pow(2)) /
+                                             (2 * torch::exp(2 * ls)) - 0.5)
+                              .sum(-1);
+      // Scripted samples do not steer the lr: a minibatch of only those has KL 0 (lr unchanged).
+      auto masked_mean = [&](const torch::Tensor& v) {
+        if (!rl_mb.defined()) return v.mean().item<double>();
+        const double n = rl_mb.sum().item<double>();
+        return n > 0 ? torch::where(rl_mb > 0.5, v, torch::zeros_like(v)).sum().item<double>() / n : 0.0;
+      };
+      o->kl = masked_mean(k_t) * share;
+      if (first_minibatch && has_lag) {
+        // Against the policy that acted: ratio x (proximal / behaviour).
+        torch::Tensor dev = ((w.defined() ? ratio.detach() * w : ratio.detach()) - 1).abs().to(torch::kCPU);
+        torch::Tensor lag = b.policy_lag.index_select(0, sub.to(b.policy_lag.device())).to(torch::kCPU);
+        for (auto [mask, out] : {std::pair{lag == 0, &o->dev_current}, std::pair{lag > 0, &o->dev_lagged}}) {
+          if (mask.any().item<bool>()) *out = dev.masked_select(mask).max().item<double>();
+        }
+      }
+      o->clipfrac = masked_mean(((ratio.detach() - 1).abs() > config.clip).to(torch::kFloat)) * share;
+    }
+    loss.backward();
+    o->surr = surr.item<double>() * share;
+    o->vloss = vloss.item<double>() * share;
+    o->ent = entropy.item<double>();
+  };
+
   for (int ep = 0; ep < epochs; ++ep) {
     std::iota(perm.begin(), perm.end(), 0);
     std::shuffle(perm.begin(), perm.end(), rng);
@@ -114,86 +271,50 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
       // the minibatch; only the float summation order differs). Losses are
       // weighted by the micro-batch's share of the minibatch.
       const int64_t micro = config.micro_batch > 0 ? std::min<int64_t>(config.micro_batch, len) : len;
+      const int64_t n_micro = (len + micro - 1) / micro;
+      std::vector<MicroOut> outs(n_micro);
+      auto micro_item = [&](int w, int64_t i) {
+        const int64_t m0 = i * micro, n = std::min(micro, len - m0);
+        run_micro(net_of(w), idx.narrow(0, m0, n), static_cast<double>(n) / len, ep == 0 && k == 0, &outs[i]);
+      };
       optimizer.zero_grad();
-      double kl = 0, surr_sum = 0, v_sum = 0, ent = 0, clipfrac = 0, bc = 0, aux = 0;
-      bool mb_bc = false, mb_aux = false;
-      for (int64_t m0 = 0; m0 < len; m0 += micro) {
-        const int64_t n = std::min(micro, len - m0);
-        const double share = static_cast<double>(n) / len;
-        torch::Tensor sub = idx.narrow(0, m0, n);
-        auto sel = [&](const torch::Tensor& t) { return t.index_select(0, sub).to(device); };
-        torch::Tensor cloud = sel(b.cloud), state = sel(b.state), act = sel(b.actions);
-        torch::Tensor old_logp = sel(b.old_logp), old_mean = sel(b.old_mean);
-        torch::Tensor ret = sel(b.returns), adv = sel(b.advantages);
-        torch::Tensor old_ls = per_sample_old_std ? sel(b.old_log_std) : b.old_log_std.to(device);
-        PolicyOut out = policy.Evaluate(cloud, state);
-        torch::Tensor logp = GaussianLogProb(act, out.mean, out.log_std);
-        // A scripted sample's action is the script's label, not what the
-        // behaviour policy sampled: its ratio would be meaningless (and may
-        // overflow, and an inf in the unselected branch of the torch::where
-        // below turns its zero gradient into NaN). It gets ratio 1.
-        const torch::Tensor sc = has_bc ? sel(b.scripted) > 0.5 : torch::Tensor();
-        if (has_bc) logp = torch::where(sc, old_logp, logp);
-        torch::Tensor ratio = torch::exp(logp - old_logp);
-        torch::Tensor clipped = torch::min(ratio * adv, torch::clamp(ratio, 1 - config.clip, 1 + config.clip) * adv);
-        const torch::Tensor w = behaviour_w.defined() ? sel(behaviour_w) : torch::Tensor();
-        torch::Tensor per_sample = -(w.defined() ? w * clipped : clipped);
-        torch::Tensor rl_mb;  // defined when the batch has scripted samples: 1 = a PPO sample
-        if (has_bc) {
-          rl_mb = sel(rl);
-          const torch::Tensor se = (out.mean - act).pow(2).sum(-1);
-          per_sample = torch::where(sc, bc_coef * se, per_sample);
-          const double nsc = sc.sum().item<double>();
-          if (nsc > 0) {
-            bc += (se.detach() * sc).sum().item<double>() / nsc * share;
-            mb_bc = true;
+      if (workers == 1 || n_micro == 1) {
+        for (int64_t i = 0; i < n_micro; ++i) micro_item(0, i);
+      } else {
+        // Each micro-batch's gradients are taken off the net that computed
+        // them and summed in micro-batch order: the same additions, in the
+        // same order, as accumulating them one after another in one net.
+        SyncReplicas(policy, replicas);
+        stats.helper_cpu_seconds += ForEachItem(workers, n_micro, [&](int w, int64_t i) {
+          micro_item(w, i);
+          for (torch::Tensor& p : net_of(w).parameters()) {
+            outs[i].grads.push_back(p.grad());
+            p.mutable_grad() = torch::Tensor();
           }
-        }
-        if (has_aux) {
-          const torch::Tensor lm = sel(b.labelled);
-          const torch::Tensor se = (out.mean - sel(b.labels)).pow(2).sum(-1);
-          per_sample = per_sample + bc_aux_coef * lm * se;
-          const double nl = lm.sum().item<double>();
-          if (nl > 0) {
-            aux += (se.detach() * lm).sum().item<double>() / nl * share;
-            mb_aux = true;
+        });
+        torch::NoGradGuard ng;
+        std::vector<torch::Tensor> params = policy.parameters();
+        for (size_t j = 0; j < params.size(); ++j) {
+          torch::Tensor sum;
+          for (const MicroOut& o : outs) {
+            const torch::Tensor& g = o.grads[j];
+            if (!g.defined()) continue;
+            if (!sum.defined()) sum = g;
+            else sum.add_(g);
           }
+          params[j].mutable_grad() = sum;
         }
-        torch::Tensor surr = per_sample.mean();
-        torch::Tensor vloss = (ret - out.value).pow(2).mean();
-        const double kHalfLog2PiE = 0.5 + 0.5 * std::log(2.0 * M_PI);
-        torch::Tensor entropy = (out.log_std + kHalfLog2PiE).sum();
-        torch::Tensor loss = (surr + config.value_coef * vloss) * share - config.entropy_coef * entropy * share;
-        {
-          torch::NoGradGuard ng;
-          torch::Tensor ls = out.log_std.detach();
-          torch::Tensor k_t = (ls - old_ls + (torch::exp(2 * old_ls) + (old_mean - out.mean.detach()).pow(2)) /
-                                                 (2 * torch::exp(2 * ls)) - 0.5)
-                                  .sum(-1);
-          // Scripted samples do not steer the lr: a minibatch of only those has KL 0 (lr unchanged).
-          auto masked_mean = [&](const torch::Tensor& v) {
-            if (!rl_mb.defined()) return v.mean().item<double>();
-            const double n = rl_mb.sum().item<double>();
-            return n > 0 ? torch::where(rl_mb > 0.5, v, torch::zeros_like(v)).sum().item<double>() / n : 0.0;
-          };
-          kl += masked_mean(k_t) * share;
-          if (ep == 0 && k == 0 && has_lag) {
-            // Against the policy that acted: ratio x (proximal / behaviour).
-            torch::Tensor dev = ((w.defined() ? ratio.detach() * w : ratio.detach()) - 1).abs().to(torch::kCPU);
-            torch::Tensor lag = b.policy_lag.index_select(0, sub.to(b.policy_lag.device())).to(torch::kCPU);
-            for (auto [mask, out] : {std::pair{lag == 0, &stats.first_ratio_dev_current},
-                                     std::pair{lag > 0, &stats.first_ratio_dev_lagged}}) {
-              if (mask.any().item<bool>())
-                *out = std::max(*out, dev.masked_select(mask).max().item<double>());
-            }
-          }
-          clipfrac += masked_mean(((ratio.detach() - 1).abs() > config.clip).to(torch::kFloat)) * share;
-        }
-        loss.backward();
-        surr_sum += surr.item<double>() * share;
-        v_sum += vloss.item<double>() * share;
-        ent = entropy.item<double>();
       }
+      double kl = 0, surr_sum = 0, v_sum = 0, clipfrac = 0, bc = 0, aux = 0;
+      bool mb_bc = false, mb_aux = false;
+      for (const MicroOut& o : outs) {
+        kl += o.kl; surr_sum += o.surr; v_sum += o.vloss; clipfrac += o.clipfrac;
+        bc += o.bc; aux += o.aux;
+        mb_bc |= o.has_bc; mb_aux |= o.has_aux;
+        stats.first_ratio_dev_current = std::max(stats.first_ratio_dev_current, o.dev_current);
+        stats.first_ratio_dev_lagged = std::max(stats.first_ratio_dev_lagged, o.dev_lagged);
+      }
+      const double ent = outs.back().ent;
       // Adaptive lr from this minibatch's KL, applied to this step.
       if (config.adaptive_kl) {
         if (kl > config.kl_high) *lr = std::max(config.lr_min, *lr / config.lr_factor);

@@ -19,10 +19,16 @@
 // forward pass) and their surrogate weighted by proximal / behaviour
 // probability. The permutation comes from `rng`
 // (so a run is reproducible). `lr` is read and updated in place.
-// Threading: one caller at a time; uses torch's intra-op threads.
+// Threading: one caller at a time; uses torch's intra-op threads. With
+// `replicas` (modules of the policy's architecture; their values are
+// overwritten) the micro-batches of each minibatch, and the chunks of the
+// decoupled forward pass, are shared among 1 + replicas.size() threads, each
+// computing on its own module; the gradients are summed in micro-batch order,
+// so the result equals that without replicas (up to the sign of zeros).
 #pragma once
 
 #include <random>
+#include <vector>
 
 #include <torch/torch.h>
 
@@ -66,6 +72,7 @@ struct PpoStats {
   int64_t labelled_samples = 0;
   double bc_aux_loss = 0;  // the same for the labelled samples (before bc_aux_coef)
   int nonfinite_steps = 0;  // minibatch steps skipped: the gradient was not finite
+  double helper_cpu_seconds = 0;  // CPU time of the replicas' threads (the caller's own is not in it)
 };
 
 void ComputeGae(const torch::Tensor& rewards, const torch::Tensor& values, const torch::Tensor& dones,
@@ -79,6 +86,6 @@ torch::Tensor GaussianLogProb(const torch::Tensor& a, const torch::Tensor& mean,
 // warm start's passes).
 PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Adam& optimizer, RolloutBatch batch,
                    double* lr, std::mt19937_64& rng, const torch::Device& device, float bc_coef = 1.f,
-                   int epochs_override = 0, float bc_aux_coef = 0.f);
+                   int epochs_override = 0, float bc_aux_coef = 0.f, const std::vector<PolicyNet*>& replicas = {});
 
 }  // namespace e2eaff::learner

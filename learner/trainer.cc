@@ -1,5 +1,7 @@
 #include "learner/trainer.h"
 
+#include <ATen/CPUGeneratorImpl.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -101,6 +103,23 @@ void Trainer::Impl::BuildNetworks() {
   ppo_lr = cfg.ppo.lr;
   actor = ActorCritic(cfg.actor_critic, P, S);
   actor->to(device);
+  {
+    // The replicas' initial values are never used: torch's generator is put
+    // back, so a run draws the same numbers whatever micro_batch_threads is.
+    at::Generator generator = at::detail::getDefaultCPUGenerator();
+    at::Tensor state;
+    {
+      std::lock_guard<std::mutex> lock(generator.mutex());
+      state = generator.get_state();
+    }
+    ac_replicas.clear();
+    for (int i = 1; i < cfg.ppo.micro_batch_threads; ++i) {
+      ac_replicas.push_back(ActorCritic(cfg.actor_critic, P, S));
+      ac_replicas.back()->to(device);
+    }
+    std::lock_guard<std::mutex> lock(generator.mutex());
+    generator.set_state(state);
+  }
   cp = ContactPredictor(cfg.contact_predictor);
   cp->to(device);
   SyncActingSide();

@@ -137,7 +137,7 @@ absl::StatusOr<nlohmann::json> Trainer::Impl::CheckCheckpoint(const Sections& se
   for (nlohmann::json* j : {&fc, &mine}) {
     for (const char* k : {"threads", "update_threads", "device", "checkpoint"}) j->erase(k);
     if (j->contains("ppo") && (*j)["ppo"].is_object()) {
-      for (const char* k : {"act_chunk", "micro_batch", "lag_correction"}) (*j)["ppo"].erase(k);
+      for (const char* k : {"act_chunk", "micro_batch", "micro_batch_threads", "lag_correction"}) (*j)["ppo"].erase(k);
       for (const char* k : more_ppo_exclusions) (*j)["ppo"].erase(k);
     }
   }

@@ -89,6 +89,9 @@ struct Trainer::Impl {
   // variant.warm_start_weight_ema: the running average of ac's values during
   // the warm start (null before its first update and after its last).
   ActorCritic ac_weight_ema{nullptr};
+  // ppo.micro_batch_threads - 1 modules of ac's architecture for the
+  // update's helper threads (PpoUpdate overwrites their values).
+  std::vector<ActorCritic> ac_replicas;
   double ppo_lr = 3e-4;
   ContactPredictor cp_learn{nullptr};
   std::unique_ptr<torch::optim::Adam> cp_opt;

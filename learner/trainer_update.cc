@@ -121,13 +121,15 @@ void Trainer::Impl::Run(PendingUpdate& u) {
                                                     torch::optim::AdamOptions(cfg.variant.handoff_lr));
       ppo_lr = cfg.variant.handoff_lr;
     }
+    std::vector<PolicyNet*> replicas;
+    for (ActorCritic& r : ac_replicas) replicas.push_back(r.get());
     PpoStats ps = PpoUpdate(cfg.ppo, *ac, *ac_opt, rb, &ppo_lr, learn_rng, device, cfg.variant.bc_coef,
-                            any_scripted ? cfg.variant.warm_start_epochs : 0, cfg.variant.bc_aux_coef);
+                            any_scripted ? cfg.variant.warm_start_epochs : 0, cfg.variant.bc_aux_coef, replicas);
     if (var.warm_start_weight_ema > 0 && u.iteration < var.warm_start_iterations) {
       AverageWarmStartWeights(u.iteration == var.warm_start_iterations - 1);
     }
     us.ppo_seconds = Seconds(t0);
-    us.ppo_cpu_seconds = ThreadCpuSeconds() - cpu0;
+    us.ppo_cpu_seconds = ThreadCpuSeconds() - cpu0 + ps.helper_cpu_seconds;
     us.samples = M;
     us.policy_loss = ps.policy_loss; us.value_loss = ps.value_loss; us.entropy = ps.entropy; us.kl = ps.kl;
     us.lr = ps.lr; us.clip_fraction = ps.clip_fraction;

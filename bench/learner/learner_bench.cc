@@ -8,10 +8,12 @@
 //
 // Usage: learner_bench [--config configs/learner_method.json] [--threads 2]
 //                      [--envs 88] [--minibatch 176] [--objects 44]
-//                      [--cp_batch 22] [--reps 3] [--retain_heap 1]
+//                      [--cp_batch 22] [--reps 3] [--retain_heap 1] [--micro_batch N]
+//                      [--ppo_update_only 1]
 // --retain_heap 0 leaves glibc's malloc as it starts (freed large blocks go
 // back to the kernel) until the last item, which creates a Trainer: it
 // measures what learner::RetainFreedHeapMemory is worth.
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -22,6 +24,7 @@
 
 #include "learner/config.h"
 #include "learner/networks.h"
+#include "learner/point_mlp_pool.h"
 #include "learner/point_ops.h"
 #include "learner/ppo.h"
 #include "learner/trainer.h"
@@ -56,8 +59,8 @@ double MatmulRate(int n, int reps) {
 
 int main(int argc, char** argv) {
   std::string config_path = "configs/learner_method.json";
-  int threads = 2, envs = 88, minibatch = 176, objects = 44, cp_batch = 22, reps = 3;
-  bool retain_heap = true;
+  int threads = 2, envs = 88, minibatch = 176, objects = 44, cp_batch = 22, reps = 3, micro_batch = -1;
+  bool retain_heap = true, ppo_update_only = false;  // the latter: for perf record
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i];
     const char* v = argv[i + 1];
@@ -68,6 +71,8 @@ int main(int argc, char** argv) {
     else if (k == "--objects") objects = std::atoi(v);
     else if (k == "--cp_batch") cp_batch = std::atoi(v);
     else if (k == "--reps") reps = std::atoi(v);
+    else if (k == "--micro_batch") micro_batch = std::atoi(v);
+    else if (k == "--ppo_update_only") ppo_update_only = std::atoi(v) != 0;
     else if (k == "--retain_heap") retain_heap = std::atoi(v) != 0;
     else { std::fprintf(stderr, "unknown flag %s\n", k.c_str()); return 2; }
   }
@@ -77,6 +82,7 @@ int main(int argc, char** argv) {
   if (!cfg_or.ok()) { std::fprintf(stderr, "%s\n", std::string(cfg_or.status().message()).c_str()); return 2; }
   LearnerConfig cfg = *cfg_or;
   cfg.threads = threads;
+  if (micro_batch >= 0) cfg.ppo.micro_batch = micro_batch;
   if (retain_heap) RetainFreedHeapMemory();  // as the trainer does: the matmul rate is then not a page-fault rate
   std::printf("heap: freed memory %s\n", retain_heap ? "retained (as in the trainer)" : "returned to the kernel (glibc default)");
   torch::set_num_threads(threads);
@@ -106,7 +112,7 @@ int main(int argc, char** argv) {
   ActorCritic ac(cfg.actor_critic, P, S);
   const double fwd = ac->ForwardFlopsPerSample();
   const double first_layer = 2.0 * P * 9 * cfg.actor_critic.point_mlp[0];
-  {
+  if (!ppo_update_only) {
     torch::NoGradGuard ng;
     ac->eval();
     torch::Tensor cloud = torch::randn({envs, P, 6}), state = torch::randn({envs, S});
@@ -134,7 +140,7 @@ int main(int argc, char** argv) {
                 w0, t0, 2.0 * M * 9 * w0 / t0 / 1e9, w0, w1, t1, 2.0 * M * w0 * w1 / t1 / 1e9, tr);
   }
   // --- pooling over the points, forward + backward, at a PPO micro-batch's shape ---
-  {
+  if (!ppo_update_only) {
     const int64_t mb = std::max<int64_t>(1, cfg.ppo.micro_batch), C = cfg.actor_critic.point_mlp.back();
     const int64_t cm = std::min<int64_t>(cfg.actor_critic.pool_max_channels, C);
     torch::Tensor h = torch::randn({mb, P, C}).requires_grad_(true);
@@ -151,8 +157,49 @@ int main(int argc, char** argv) {
     std::printf("pool: max+mean over %d points x %lld channels, %lld samples, fwd+bwd: fused %.5f s, tensor ops %.5f s (%.2fx)\n",
                 P, static_cast<long long>(C), static_cast<long long>(mb), tf, tt, tt / tf);
   }
+  // --- the point backbone + pooling, fused vs the module ops, fwd + bwd at
+  // a PPO micro-batch's shape (alternating, best of reps x 5 each) ---
+  if (!ppo_update_only) {
+    const int64_t mb = std::max<int64_t>(1, cfg.ppo.micro_batch);
+    const int64_t cm = std::min<int64_t>(cfg.actor_critic.pool_max_channels, cfg.actor_critic.point_mlp.back());
+    torch::Tensor x = torch::randn({mb, P, 9});
+    std::vector<torch::Tensor> w, b;
+    int64_t c = 9;
+    for (int wd : cfg.actor_critic.point_mlp) {
+      w.push_back((torch::randn({wd, c}) * 0.3).requires_grad_(true));
+      b.push_back((torch::randn({wd}) * 0.1).requires_grad_(true));
+      c = wd;
+    }
+    torch::Tensor g = torch::randn({mb, c});
+    auto pass = [&](bool fused) {
+      torch::Tensor y;
+      if (fused) {
+        y = PointMlpMaxMeanPool(x, w, b, cm);
+      } else {
+        torch::Tensor h = x.view({-1, 9});
+        for (size_t i = 0; i < w.size(); ++i) {
+          h = torch::addmm(b[i], h, w[i].t());
+          h = torch::relu_(h);
+        }
+        y = MaxMeanPool(h.view({mb, P, -1}), cm);
+      }
+      (y * g).sum().backward();
+      for (auto& t : w) t.mutable_grad().reset();
+      for (auto& t : b) t.mutable_grad().reset();
+    };
+    double best[2] = {1e30, 1e30};
+    for (int r = 0; r < reps * 5 + 1; ++r) {
+      for (int fused : {0, 1}) {
+        const double t0 = Now();
+        pass(fused != 0);
+        if (r > 0) best[fused] = std::min(best[fused], Now() - t0);
+      }
+    }
+    std::printf("backbone: %d-layer point MLP + pool over %d points, %lld samples, fwd+bwd: fused %.5f s, module ops %.5f s (%.2fx)\n",
+                static_cast<int>(w.size()), P, static_cast<long long>(mb), best[1], best[0], best[0] / best[1]);
+  }
   // --- PPO update: one minibatch forward + backward + Adam step ---
-  {
+  if (!ppo_update_only) {
     torch::optim::Adam opt(ac->parameters(), torch::optim::AdamOptions(3e-4));
     ac->train();
     torch::Tensor cloud = torch::randn({minibatch, P, 6}), state = torch::randn({minibatch, S});
@@ -180,10 +227,56 @@ int main(int argc, char** argv) {
       report(name.c_str(), (3 * fwd - first_layer) * minibatch, t, "sample", minibatch);
     }
   }
+  // --- PPO update: one whole PpoUpdate at the config's settings (every
+  // sample lagged, as in the overlapped schedule), with its micro-batches on
+  // 1 thread and on 2 (a replica of the policy per extra thread) ---
+  {
+    const int64_t M = static_cast<int64_t>(cfg.ppo.num_envs) * cfg.ppo.horizon;
+    RolloutBatch rb;
+    rb.cloud = torch::randn({M, P, 6});
+    rb.state = torch::randn({M, S});
+    rb.actions = torch::randn({M, cfg.actor_critic.action_dim});
+    rb.old_logp = torch::randn({M}) - 10;
+    rb.old_mean = torch::zeros({M, cfg.actor_critic.action_dim});
+    rb.old_log_std = torch::full({cfg.actor_critic.action_dim}, cfg.actor_critic.init_log_std);
+    rb.returns = torch::randn({M});
+    rb.advantages = torch::randn({M});
+    rb.policy_lag = torch::ones({M});
+    ActorCritic replica(cfg.actor_critic, P, S);
+    torch::optim::Adam opt(ac->parameters(), torch::optim::AdamOptions(3e-4));
+    std::mt19937_64 rng(1);
+    double lr = 3e-4;
+    const double flops = static_cast<double>(M) * (cfg.ppo.epochs * (3 * fwd - first_layer) + fwd);  // + the proximal forward
+    // Alternating micro-batch sizes and thread counts, the first round a warm-up.
+    const std::vector<int> micros = {cfg.ppo.micro_batch, 8, 16, 32};
+    std::vector<std::array<double, 2>> best(micros.size(), {1e30, 1e30});
+    for (int r = 0; r <= reps; ++r) {
+      for (size_t m = 0; m < micros.size(); ++m) {
+        if (m > 0 && micros[m] == micros[0]) continue;
+        PpoConfig pc = cfg.ppo;
+        pc.micro_batch = micros[m];
+        for (int threads : {1, 2}) {
+          std::vector<PolicyNet*> replicas;
+          if (threads == 2) replicas.push_back(replica.get());
+          const double t0 = Now();
+          PpoUpdate(pc, *ac, opt, rb, &lr, rng, torch::kCPU, 1.f, 0, 0.f, replicas);
+          if (r > 0) best[m][threads - 1] = std::min(best[m][threads - 1], Now() - t0);
+        }
+      }
+    }
+    for (size_t m = 0; m < micros.size(); ++m) {
+      if (m > 0 && micros[m] == micros[0]) continue;
+      std::printf("ppo: whole update, %lld samples x %d epochs, micro-batches of %d: 1 thread %.4f s, 2 threads %.4f s (%.2fx)%s\n",
+                  static_cast<long long>(M), cfg.ppo.epochs, micros[m], best[m][0], best[m][1],
+                  best[m][0] / best[m][1], m == 0 ? " (the config's)" : "");
+    }
+    report("ppo: whole update, config's, 1 thread", flops, best[0][0], "sample", M);
+    report("ppo: whole update, config's, 2 threads", flops, best[0][1], "sample", M);
+  }
   // --- CP forward over `objects` clouds (maps refresh) and CP update ---
   ContactPredictor cp(cfg.contact_predictor);
   const double cpf = cp->ForwardFlops(N);
-  {
+  if (!ppo_update_only) {
     torch::NoGradGuard ng;
     cp->eval();
     torch::Tensor pts = torch::cat({torch::rand({objects, N, 3}), (torch::rand({objects, N, 1}) > 0.5).to(torch::kFloat)}, -1);
@@ -192,7 +285,7 @@ int main(int argc, char** argv) {
     });
     report("cp: forward (maps)", cpf * objects, t, "cloud", objects);
   }
-  {
+  if (!ppo_update_only) {
     // Where the CP time goes: index computations (FPS, ball query, 3-NN) of
     // one forward over cp_batch clouds, which carry no FLOPs in the count.
     torch::Tensor xyz = torch::rand({cp_batch, N, 3});
@@ -209,7 +302,7 @@ int main(int argc, char** argv) {
     });
     std::printf("  cp breakdown: FPS + ball query + 3-NN index work for %d clouds: %.4f s\n", cp_batch, ti);
   }
-  {
+  if (!ppo_update_only) {
     torch::optim::Adam opt(cp->parameters(), torch::optim::AdamOptions(5e-5).weight_decay(1e-5));
     cp->train();
     torch::Tensor pts = torch::cat({torch::rand({cp_batch, N, 3}), (torch::rand({cp_batch, N, 1}) > 0.5).to(torch::kFloat)}, -1);
@@ -228,7 +321,7 @@ int main(int argc, char** argv) {
     report("cp: update (22-object minibatch)", (3 * cpf - first) * cp_batch, t, "cloud", cp_batch);
   }
   // --- Trainer::Act end to end (assembly + forward + recording) ---
-  {
+  if (!ppo_update_only) {
     LearnerConfig tc = cfg;
     tc.ppo.horizon = 1000000;  // never wait
     const int nobj = std::max(1, envs / 8);

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "learner/networks.h"
+#include "learner/point_mlp_pool.h"
 #include "learner/point_ops.h"
 
 namespace e2eaff::learner {
@@ -113,6 +114,71 @@ TEST(PointOps, MaxMeanPoolEqualsTheTensorOpsForwardAndBackward) {
   // A non-contiguous input (a narrow of the channels) gives the same result.
   torch::Tensor wide = torch::randn({2, 9, 20});
   EXPECT_TRUE(torch::allclose(MaxMeanPool(wide.narrow(2, 2, 16), 8), MaxMeanPoolTensor(wide.narrow(2, 2, 16), 8)));
+}
+
+// The fused backbone against Linear + relu_ per layer + MaxMeanPool: the same
+// output and gradients (x, weights, biases) up to float rounding, for every
+// split of max and mean channels, one and three layers; ReLU zeros in the
+// last layer (negative biases) exercise the masked max; the bias gradients
+// do not depend on the number of threads; without grad nothing is recorded.
+TEST(PointOps, PointMlpMaxMeanPoolEqualsTheModuleOps) {
+  torch::manual_seed(4);
+  for (std::vector<int64_t> widths : {std::vector<int64_t>{12}, std::vector<int64_t>{16, 8, 12}}) {
+    for (int64_t cm : {int64_t{0}, int64_t{5}, widths.back()}) {
+      torch::Tensor x0 = torch::randn({3, 29, 9});
+      std::vector<torch::Tensor> w0, b0;
+      int64_t c = 9;
+      for (int64_t wd : widths) {
+        w0.push_back(torch::randn({wd, c}) * 0.4);
+        b0.push_back(torch::randn({wd}) * 0.5 - 0.3);
+        c = wd;
+      }
+      auto leaves = [](const std::vector<torch::Tensor>& v) {
+        std::vector<torch::Tensor> out;
+        for (const auto& t : v) out.push_back(t.clone().requires_grad_(true));
+        return out;
+      };
+      torch::Tensor xa = x0.clone().requires_grad_(true), xb = x0.clone().requires_grad_(true);
+      std::vector<torch::Tensor> wa = leaves(w0), ba = leaves(b0), wb = leaves(w0), bb = leaves(b0);
+      torch::Tensor ya = PointMlpMaxMeanPool(xa, wa, ba, cm);
+      torch::Tensor h = xb.view({-1, 9});
+      for (size_t i = 0; i < widths.size(); ++i) h = torch::relu(torch::addmm(bb[i], h, wb[i].t()));
+      torch::Tensor yb = MaxMeanPoolTensor(h.view({3, 29, -1}), cm);
+      ASSERT_EQ(ya.sizes(), yb.sizes());
+      EXPECT_TRUE(torch::allclose(ya, yb, 1e-5, 1e-6)) << "cm " << cm << " layers " << widths.size();
+      torch::Tensor g = torch::randn(ya.sizes());
+      (ya * g).sum().backward();
+      (yb * g).sum().backward();
+      EXPECT_TRUE(torch::allclose(xa.grad(), xb.grad(), 1e-4, 1e-6)) << "x, cm " << cm;
+      for (size_t i = 0; i < widths.size(); ++i) {
+        EXPECT_TRUE(torch::allclose(wa[i].grad(), wb[i].grad(), 1e-4, 1e-5)) << "weight " << i << " cm " << cm;
+        EXPECT_TRUE(torch::allclose(ba[i].grad(), bb[i].grad(), 1e-4, 1e-5)) << "bias " << i << " cm " << cm;
+      }
+      EXPECT_GT((h == 0).sum().item<int64_t>(), 0);  // some ReLUs cut
+      if (cm == 0 && widths.size() == 3) {
+        // The same gradients bit for bit on 1 and 2 intra-op threads.
+        const int threads = torch::get_num_threads();
+        std::vector<torch::Tensor> grads;
+        for (int t : {1, 2}) {
+          torch::set_num_threads(t);
+          std::vector<torch::Tensor> wc = leaves(w0), bc = leaves(b0);
+          (PointMlpMaxMeanPool(x0, wc, bc, cm) * g).sum().backward();
+          grads.push_back(torch::cat({wc[1].grad().flatten(), bc[0].grad(), bc[2].grad()}));
+        }
+        torch::set_num_threads(threads);
+        EXPECT_TRUE(torch::equal(grads[0], grads[1]));
+      }
+    }
+  }
+  // Without gradients: the same values and no graph.
+  torch::Tensor x = torch::randn({2, 7, 9});
+  std::vector<torch::Tensor> w = {torch::randn({4, 9}).requires_grad_(true)}, b = {torch::zeros({4})};
+  torch::Tensor with = PointMlpMaxMeanPool(x, w, b, 2);
+  torch::NoGradGuard ng;
+  torch::Tensor without = PointMlpMaxMeanPool(x, w, b, 2);
+  EXPECT_FALSE(without.requires_grad());
+  EXPECT_TRUE(torch::equal(with.detach(), without));
+  EXPECT_THROW(PointMlpMaxMeanPool(x, {torch::randn({4, 8})}, {torch::zeros({4})}, 2), c10::Error);
 }
 
 TEST(ContactPredictor, OutputsPermuteWithInputs) {

@@ -9,6 +9,7 @@
 #include <string>
 #include <random>
 
+#include "learner/networks.h"
 #include "learner/ppo.h"
 
 namespace e2eaff::learner {
@@ -259,6 +260,72 @@ TEST(Ppo, ScriptedSamplesCloneAndNonFiniteStepsAreSkipped) {
   EXPECT_EQ(st.nonfinite_steps, 1);
   size_t k = 0;
   for (const auto& p : policy->parameters()) EXPECT_TRUE(torch::equal(p, saved[k++]));
+}
+
+// Data parallelism of the update (micro_batch_threads): sharing each
+// minibatch's micro-batches, and the decoupled forward's chunks, among
+// replicas changes nothing, bit for bit: the same parameters, the same
+// statistics, with lagged, scripted and labelled samples in the batch.
+TEST(Ppo, ReplicaThreadsGiveTheSameUpdateBitForBit) {
+  ActorCriticConfig ac;
+  ac.point_mlp = {16, 16};
+  ac.pool_max_channels = 8;
+  ac.global_mlp = {16, 16};
+  ac.head_mlp = {32, 16};
+  ac.action_dim = 3;
+  const int64_t M = 48, P = 24, S = 5, A = 3;
+  torch::manual_seed(11);
+  RolloutBatch b;
+  b.cloud = torch::randn({M, P, 6});
+  b.state = torch::randn({M, S});
+  b.actions = torch::randn({M, A});
+  b.old_logp = torch::randn({M}) - 3;
+  b.old_mean = torch::randn({M, A}) * 0.1;
+  b.old_log_std = torch::full({A}, -0.5f);
+  b.returns = torch::randn({M});
+  b.advantages = torch::randn({M});
+  b.policy_lag = (torch::rand({M}) > 0.5).to(torch::kFloat);
+  b.scripted = (torch::rand({M}) > 0.8).to(torch::kFloat);
+  b.labelled = 1 - b.scripted;
+  b.labels = torch::randn({M, A});
+  PpoConfig cfg;
+  cfg.minibatches = 2;
+  cfg.epochs = 2;
+  cfg.micro_batch = 5;  // 24-sample minibatches: 5 micro-batches, the last of 4
+  auto run = [&](int threads, std::vector<torch::Tensor>* params) {
+    torch::manual_seed(12);
+    auto policy = std::make_shared<ActorCriticImpl>(ac, P, S);
+    std::vector<std::shared_ptr<ActorCriticImpl>> owned;
+    std::vector<PolicyNet*> replicas;
+    for (int i = 1; i < threads; ++i) {
+      owned.push_back(std::make_shared<ActorCriticImpl>(ac, P, S));  // other initial values: overwritten
+      replicas.push_back(owned.back().get());
+    }
+    torch::optim::Adam opt(policy->parameters(), torch::optim::AdamOptions(1e-3));
+    double lr = 1e-3;
+    std::mt19937_64 rng(3);
+    PpoStats st;
+    for (int u = 0; u < 3; ++u) st = PpoUpdate(cfg, *policy, opt, b, &lr, rng, torch::kCPU, 1.f, 0, 0.5f, replicas);
+    for (const auto& p : policy->parameters()) params->push_back(p.detach().clone());
+    return st;
+  };
+  std::vector<torch::Tensor> one, three;
+  const PpoStats s1 = run(1, &one), s3 = run(3, &three);
+  ASSERT_EQ(one.size(), three.size());
+  for (size_t j = 0; j < one.size(); ++j) EXPECT_TRUE(torch::equal(one[j], three[j])) << "parameter " << j;
+  EXPECT_EQ(s1.minibatch_steps, 4);
+  EXPECT_EQ(s1.policy_loss, s3.policy_loss);
+  EXPECT_EQ(s1.value_loss, s3.value_loss);
+  EXPECT_EQ(s1.kl, s3.kl);
+  EXPECT_EQ(s1.lr, s3.lr);
+  EXPECT_EQ(s1.clip_fraction, s3.clip_fraction);
+  EXPECT_EQ(s1.bc_loss, s3.bc_loss);
+  EXPECT_EQ(s1.bc_aux_loss, s3.bc_aux_loss);
+  EXPECT_EQ(s1.behaviour_weight_max, s3.behaviour_weight_max);
+  EXPECT_EQ(s1.first_ratio_dev_lagged, s3.first_ratio_dev_lagged);
+  EXPECT_GT(s1.bc_loss, 0);
+  EXPECT_EQ(s1.helper_cpu_seconds, 0);
+  EXPECT_GT(s3.helper_cpu_seconds, 0);
 }
 
 }  // namespace
