@@ -160,7 +160,7 @@ absl::StatusOr<TaskConfig> TaskConfig::FromJson(const json& j, const std::string
   f.Num("mpr_weight", &c.mpr_weight, -kBig, kBig);
   f.Num("mpr_threshold", &c.mpr_threshold, 0, 10);
   f.Bool("stage_flag", &c.stage_flag);
-  f.Str("shaping", &c.shaping, {"paper", "grasp_gated"});
+  f.Str("shaping", &c.shaping, {"paper", "grasp_gated", "held"});
   f.Num("grasp_bonus", &c.grasp_bonus, -kBig, kBig);
   f.Str("warm_start_script", &c.warm_start_script, {"default", "push", "grasp_pull", "grasp_pull_feedback", "hook_pull"});
   if (absl::Status s = f.Finish(); !s.ok()) return s;

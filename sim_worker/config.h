@@ -49,7 +49,10 @@ struct TaskConfig {
   // "paper" = method.md §5 as is; "grasp_gated" (open tasks) = the peers'
   // grasp-gated opening reward: q_term × (1 + grasped), + grasp_bonus while
   // grasped, and the grip term paid for open fingers while the hand tip is
-  // farther than dist_threshold from the handle (closed ones within it).
+  // farther than dist_threshold from the handle (closed ones within it);
+  // "held" (open tasks) = the same, except that the q term is paid only while
+  // grasped (q_term × 2 while held, 0 otherwise): a part pushed or dragged
+  // open without a grasp earns nothing for its opening.
   std::string shaping = "paper";
   double grasp_bonus = 0.5;
   // The script the scripted warm start runs (learner.variant.

@@ -43,10 +43,12 @@ RewardTerms ComputeReward(const TaskConfig& c, const RewardInputs& in) {
   t.grip = -(in.finger_action[0] + in.finger_action[1]);
   t.grip_term = c.grip_weight * t.grip;
   t.offset = c.reward_offset;
-  if (c.shaping == "grasp_gated" && !IsCloseTask(c.task)) {
-    // Opening pays double while held; the fingers are paid to stay open on
-    // the way and to close at the handle; holding earns a bonus.
+  if ((c.shaping == "grasp_gated" || c.shaping == "held") && !IsCloseTask(c.task)) {
+    // Opening pays double while held (and, with "held", nothing otherwise);
+    // the fingers are paid to stay open on the way and to close at the
+    // handle; holding earns a bonus.
     if (in.grasped) t.q_term *= 2.0;
+    else if (c.shaping == "held") t.q_term = 0.0;
     if (t.d > c.dist_threshold) t.grip_term = -t.grip_term;
     if (in.grasped) t.offset += c.grasp_bonus;
   }

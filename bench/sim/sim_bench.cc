@@ -1,6 +1,6 @@
 // Prints control steps per second of the simulator (not a test).
 //
-//   build/bench/sim/sim_bench [--steps N] [--envs E] [--threads T] [--substeps K[,K...]]
+//   build/bench/sim/sim_bench [--steps N] [--envs E] [--threads T] [--substeps K[,K...]] [--ftz]
 //
 // --substeps runs the single-env table once per physics-substep count (the
 // shipped configs use 17), so the speed/penetration trade-off of a larger
@@ -11,6 +11,11 @@
 // tasks, grasp-and-pull for the open ones; in contact most of the time).
 // Reports the split physics / per-step outputs and contact pairs per physics
 // step; then E envs on a Stepper with 1 and T threads.
+// --ftz runs every single-env row a second time with subnormal floats
+// flushed to zero (MXCSR FTZ + DAZ) and prints the ratio: a rate that
+// depends on subnormal arithmetic shows here (the results differ slightly).
+#include <xmmintrin.h>
+
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -88,8 +93,14 @@ double RunStepper(int envs, int threads, int steps) {
   return static_cast<double>(steps) * envs / dt;
 }
 
+// Sets or clears flush-to-zero and denormals-are-zero for this thread.
+void SetFlushToZero(bool on) {
+  constexpr unsigned kFtzDaz = 0x8040;
+  _mm_setcsr(on ? (_mm_getcsr() | kFtzDaz) : (_mm_getcsr() & ~kFtzDaz));
+}
+
 int Usage(const char* why) {
-  std::fprintf(stderr, "sim_bench: %s\nusage: sim_bench [--steps N] [--envs E] [--threads T] [--substeps K[,K...]]\n",
+  std::fprintf(stderr, "sim_bench: %s\nusage: sim_bench [--steps N] [--envs E] [--threads T] [--substeps K[,K...]] [--ftz]\n",
                why);
   return 2;
 }
@@ -98,10 +109,15 @@ int Usage(const char* why) {
 
 int main(int argc, char** argv) {
   int steps = 2000, envs = 8, threads = 2;
+  bool ftz = false;
   std::vector<int> substeps = {sim::EnvConfig::Defaults(sim::Task::kCloseDoor).physics.substeps};
   for (int i = 1; i < argc; i += 2) {
     const std::string flag = argv[i];
     if (flag == "--help" || flag == "-h") return Usage("benchmark of the simulator (not a test)");
+    if (flag == "--ftz") {
+      ftz = true;
+      continue;
+    }
     if (i + 1 >= argc) return Usage(("missing value after " + flag).c_str());
     const char* v = argv[i + 1];
     if (flag == "--steps") steps = std::atoi(v);
@@ -132,9 +148,16 @@ int main(int argc, char** argv) {
     for (auto t : tasks) {
       for (int scripted = 0; scripted < 2; ++scripted) {
         Run r = RunOne(t, scripted, steps, k);
-        std::printf("%-12s %-9s %12.0f %8.1f%% %14.2f %10.2f\n", sim::TaskName(t),
+        std::printf("%-12s %-9s %12.0f %8.1f%% %14.2f %10.2f", sim::TaskName(t),
                     scripted ? "scripted" : "random", r.steps_per_s, 100 * r.physics_frac,
                     r.contacts_per_substep, r.max_pen_mm);
+        if (ftz) {
+          SetFlushToZero(true);
+          const Run f = RunOne(t, scripted, steps, k);
+          SetFlushToZero(false);
+          std::printf("  ftz %6.0f (x%.2f)", f.steps_per_s, f.steps_per_s / r.steps_per_s);
+        }
+        std::printf("\n");
       }
     }
     Run r = RunOne(sim::Task::kPushDrawer, true, steps, k, true);

@@ -260,6 +260,16 @@ TEST(Reward, HandComputedTerms) {
   EXPECT_NEAR(held.grip_term, 0.1 * 1.5, 1e-12);
   EXPECT_NEAR(held.offset, -0.75 + gg.grasp_bonus, 1e-12);
   EXPECT_NEAR(held.total, held.dist_term + held.rot_term + held.q_term + held.grip_term + held.offset, 1e-12);
+  // shaping "held": the same while grasped; no q term without the grasp.
+  TaskConfig hs = od;
+  hs.shaping = "held";
+  EXPECT_NEAR(ComputeReward(hs, in).total, held.total, 1e-12);
+  in.grasped = false;
+  const RewardTerms loose = ComputeReward(hs, in);
+  EXPECT_NEAR(loose.q_term, 0.0, 1e-12);
+  EXPECT_NEAR(loose.offset, -0.75, 1e-12);
+  EXPECT_NEAR(ComputeReward(gg, in).q_term, paper.q_term, 1e-12);  // grasp_gated still pays it
+  in.grasped = true;
   TaskConfig cg = cd;
   cg.shaping = "grasp_gated";  // the close tasks keep the method's terms
   EXPECT_NEAR(ComputeReward(cg, in).total, ComputeReward(cd, in).total, 1e-12);
