@@ -6,6 +6,7 @@
 #include <atomic>
 #include <exception>
 #include <mutex>
+#include <system_error>
 #include <thread>
 #include <cmath>
 #include <numeric>
@@ -77,13 +78,17 @@ double ForEachItem(int workers, int64_t n, const F& fn) {
   const int intra_op = torch::get_num_threads();
   std::vector<std::thread> helpers;
   for (int w = 1; w < workers && w < n; ++w) {
-    helpers.emplace_back([&, w] {
-      torch::set_num_threads(intra_op);
-      const double cpu0 = ThreadCpuNow();
-      loop(w);
-      std::lock_guard<std::mutex> lock(mu);
-      helper_cpu += ThreadCpuNow() - cpu0;
-    });
+    try {
+      helpers.emplace_back([&, w] {
+        torch::set_num_threads(intra_op);
+        const double cpu0 = ThreadCpuNow();
+        loop(w);
+        std::lock_guard<std::mutex> lock(mu);
+        helper_cpu += ThreadCpuNow() - cpu0;
+      });
+    } catch (const std::system_error&) {
+      break;  // no more threads to be had: the ones running share the items
+    }
   }
   loop(0);
   for (std::thread& t : helpers) t.join();
