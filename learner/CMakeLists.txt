@@ -10,6 +10,6 @@ e2eaff_library(e2eaff_checkpoint_file
 
 e2eaff_library(e2eaff_learner
   SOURCES config.cc observation.cc contact_buffer.cc
-          point_ops.cc point_mlp_pool.cc networks.cc ppo.cc rollout_storage.cc
+          point_ops.cc point_mlp_pool.cc networks.cc ppo.cc rollout_storage.cc demo_replay.cc
           trainer.cc trainer_update.cc trainer_checkpoint.cc trainer_query.cc policy_export.cc
   DEPS e2eaff_checkpoint_file e2eaff_geometry absl::status absl::statusor absl::strings absl::str_format Eigen3::Eigen nlohmann_json::nlohmann_json torch)

@@ -255,6 +255,13 @@ absl::Status ParseVariant(const json& j, VariantConfig* c) {
     return absl::InvalidArgumentError(
         "variant.warm_start_weight_ema: needs warm_start_iterations > 0 (it averages the warm start's updates)");
   }
+  E2_RETURN_IF_ERROR(r.Num("demo_replay_capacity", &c->demo_replay_capacity, 0, 1 << 24));
+  E2_RETURN_IF_ERROR(r.Num("demo_replay_coef", &c->demo_replay_coef, 0, kBig));
+  E2_RETURN_IF_ERROR(r.Num("demo_replay_batch", &c->demo_replay_batch, 1, 1 << 20));
+  if (c->demo_replay_capacity > 0 && c->warm_start_iterations == 0) {
+    return absl::InvalidArgumentError(
+        "variant.demo_replay_capacity: needs warm_start_iterations > 0 (the replay holds the warm start's samples)");
+  }
   if (c->bc_aux_coef > 0 && c->warm_start_iterations == 0) {
     return absl::InvalidArgumentError(
         "variant.bc_aux_coef: needs warm_start_iterations > 0 (its labels come from the warm start's scripts)");
@@ -354,6 +361,11 @@ json VariantJson(const VariantConfig& v) {
     j["bc_aux_coef"] = v.bc_aux_coef;
     j["warm_start_final_lr"] = v.warm_start_final_lr;
     j["warm_start_weight_ema"] = v.warm_start_weight_ema;
+    if (v.demo_replay_capacity > 0) {
+      j["demo_replay_capacity"] = v.demo_replay_capacity;
+      j["demo_replay_coef"] = v.demo_replay_coef;
+      j["demo_replay_batch"] = v.demo_replay_batch;
+    }
   }
   return j;
 }

@@ -178,6 +178,15 @@ struct VariantConfig {
   // samples, so that reinforcement learning improves on the cloned skill
   // instead of unlearning it (DAPG-style; a constant weight).
   float bc_aux_coef = 0.f;
+  // demo_replay_capacity > 0 (with a warm start): a uniform sample of up to
+  // that many of the warm start's scripted samples is kept (DemoReplay), and
+  // every PPO minibatch step after it adds demo_replay_coef x the squared
+  // error of the policy mean to the script's action on demo_replay_batch
+  // rows drawn from it: the script's own trajectories, with their
+  // consistent labels, keep being cloned while PPO improves on them.
+  int demo_replay_capacity = 0;
+  float demo_replay_coef = 1.f;
+  int demo_replay_batch = 32;
 };
 
 struct CheckpointConfig {

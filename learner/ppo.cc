@@ -113,8 +113,8 @@ void SyncReplicas(PolicyNet& policy, const std::vector<PolicyNet*>& replicas) {
 // One micro-batch's share of a minibatch step (losses already weighted by
 // the micro-batch's share of the minibatch).
 struct MicroOut {
-  double surr = 0, vloss = 0, ent = 0, kl = 0, clipfrac = 0, bc = 0, aux = 0;
-  bool has_bc = false, has_aux = false;
+  double surr = 0, vloss = 0, ent = 0, kl = 0, clipfrac = 0, bc = 0, aux = 0, demo = 0;
+  bool has_bc = false, has_aux = false, is_demo = false;
   double dev_current = -1, dev_lagged = -1;
   std::vector<torch::Tensor> grads;  // taken off a net in the parallel path
 };
@@ -187,6 +187,18 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
     stats.behaviour_weight_min = behaviour_w.min().item<double>();
   }
   const bool per_sample_old_std = b.old_log_std.dim() == 2;
+  const int64_t demo_per_step = b.demo_coef > 0 && b.demo_state.defined()
+                                    ? b.demo_state.size(0) / std::max<int64_t>(1, int64_t{epochs} * config.minibatches)
+                                    : 0;
+  // The behaviour-cloning term on demonstration rows [r0, r0 + n) of the
+  // step's d rows: share = n / d.
+  auto run_demo = [&](PolicyNet& net, int64_t r0, int64_t n, double share, MicroOut* o) {
+    PolicyOut out = net.Evaluate(b.demo_cloud.narrow(0, r0, n).to(device), b.demo_state.narrow(0, r0, n).to(device));
+    torch::Tensor se = (out.mean - b.demo_label.narrow(0, r0, n).to(device)).pow(2).sum(-1).mean();
+    (se * (b.demo_coef * share)).backward();
+    o->demo = se.item<double>() * share;
+    o->is_demo = true;
+  };
 
   // Forward, losses and backward of one micro-batch (rows `sub` of the
   // batch) on `net`; its gradients accumulate in net's parameters.
@@ -277,20 +289,29 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
       // weighted by the micro-batch's share of the minibatch.
       const int64_t micro = config.micro_batch > 0 ? std::min<int64_t>(config.micro_batch, len) : len;
       const int64_t n_micro = (len + micro - 1) / micro;
-      std::vector<MicroOut> outs(n_micro);
+      const int64_t demo_micro = std::min<int64_t>(micro, std::max<int64_t>(demo_per_step, 1));
+      const int64_t n_demo = demo_per_step > 0 ? (demo_per_step + demo_micro - 1) / demo_micro : 0;
+      const int64_t demo_begin = (int64_t{ep} * config.minibatches + k) * demo_per_step;
+      std::vector<MicroOut> outs(n_micro + n_demo);
       auto micro_item = [&](int w, int64_t i) {
+        if (i >= n_micro) {  // a demonstration micro-batch
+          const int64_t r0 = (i - n_micro) * demo_micro, n = std::min(demo_micro, demo_per_step - r0);
+          run_demo(net_of(w), demo_begin + r0, n, static_cast<double>(n) / demo_per_step, &outs[i]);
+          return;
+        }
         const int64_t m0 = i * micro, n = std::min(micro, len - m0);
         run_micro(net_of(w), idx.narrow(0, m0, n), static_cast<double>(n) / len, ep == 0 && k == 0, &outs[i]);
       };
+      const int64_t n_items = n_micro + n_demo;
       optimizer.zero_grad();
-      if (workers == 1 || n_micro == 1) {
-        for (int64_t i = 0; i < n_micro; ++i) micro_item(0, i);
+      if (workers == 1 || n_items == 1) {
+        for (int64_t i = 0; i < n_items; ++i) micro_item(0, i);
       } else {
         // Each micro-batch's gradients are taken off the net that computed
         // them and summed in micro-batch order: the same additions, in the
         // same order, as accumulating them one after another in one net.
         SyncReplicas(policy, replicas);
-        stats.helper_cpu_seconds += ForEachItem(workers, n_micro, [&](int w, int64_t i) {
+        stats.helper_cpu_seconds += ForEachItem(workers, n_items, [&](int w, int64_t i) {
           micro_item(w, i);
           for (torch::Tensor& p : net_of(w).parameters()) {
             outs[i].grads.push_back(p.grad());
@@ -310,16 +331,20 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
           params[j].mutable_grad() = sum;
         }
       }
-      double kl = 0, surr_sum = 0, v_sum = 0, clipfrac = 0, bc = 0, aux = 0;
+      double kl = 0, surr_sum = 0, v_sum = 0, clipfrac = 0, bc = 0, aux = 0, demo = 0;
       bool mb_bc = false, mb_aux = false;
       for (const MicroOut& o : outs) {
+        if (o.is_demo) {
+          demo += o.demo;
+          continue;
+        }
         kl += o.kl; surr_sum += o.surr; v_sum += o.vloss; clipfrac += o.clipfrac;
         bc += o.bc; aux += o.aux;
         mb_bc |= o.has_bc; mb_aux |= o.has_aux;
         stats.first_ratio_dev_current = std::max(stats.first_ratio_dev_current, o.dev_current);
         stats.first_ratio_dev_lagged = std::max(stats.first_ratio_dev_lagged, o.dev_lagged);
       }
-      const double ent = outs.back().ent;
+      const double ent = outs[n_micro - 1].ent;
       // Adaptive lr from this minibatch's KL, applied to this step.
       if (config.adaptive_kl) {
         if (kl > config.kl_high) *lr = std::max(config.lr_min, *lr / config.lr_factor);
@@ -343,6 +368,7 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
       stats.minibatch_steps++;
       if (mb_bc) bc_sum += bc, bc_steps++;
       if (mb_aux) aux_sum += aux, aux_steps++;
+      if (n_demo > 0) stats.demo_loss += demo, stats.demo_samples += demo_per_step;
     }
   }
   if (stats.minibatch_steps > 0) {
@@ -352,6 +378,7 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
   stats.lr = *lr;
   stats.bc_loss = bc_steps ? bc_sum / bc_steps : 0;
   stats.bc_aux_loss = aux_steps ? aux_sum / aux_steps : 0;
+  if (stats.minibatch_steps > 0) stats.demo_loss /= stats.minibatch_steps;
   return stats;
 }
 

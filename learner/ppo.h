@@ -55,6 +55,12 @@ struct RolloutBatch {
   // (the auxiliary behaviour-cloning term bc_aux_coef * sum_a (mean - label)^2
   // is added to its loss).
   torch::Tensor labelled, labels;
+  // Optional demonstration rows for a behaviour-cloning term (DemoReplay):
+  // demo_cloud [D,P,6], demo_state [D,S], demo_label [D,A]. Minibatch step s
+  // (of epochs x minibatches) takes rows [s d, (s + 1) d), d = D / steps, and
+  // adds demo_coef x their mean of sum_a (mean - label)^2 to its loss.
+  torch::Tensor demo_cloud, demo_state, demo_label;
+  float demo_coef = 0.f;
 };
 
 struct PpoStats {
@@ -72,6 +78,8 @@ struct PpoStats {
   int64_t labelled_samples = 0;
   double bc_aux_loss = 0;  // the same for the labelled samples (before bc_aux_coef)
   int nonfinite_steps = 0;  // minibatch steps skipped: the gradient was not finite
+  int64_t demo_samples = 0;  // demonstration rows trained (RolloutBatch::demo_*)
+  double demo_loss = 0;      // their squared error (before demo_coef), averaged over the minibatch steps
   double helper_cpu_seconds = 0;  // CPU time of the replicas' threads (the caller's own is not in it)
 };
 

@@ -122,6 +122,9 @@ void Trainer::Impl::BuildNetworks() {
   }
   cp = ContactPredictor(cfg.contact_predictor);
   cp->to(device);
+  demo_replay = cfg.variant.demo_replay_capacity > 0
+                    ? std::make_unique<DemoReplay>(cfg.variant.demo_replay_capacity, P, S, A)
+                    : nullptr;
   SyncActingSide();
 }
 

@@ -199,6 +199,10 @@ struct UpdateStats {
   double bc_loss = 0;
   int64_t labelled_samples = 0;  // PPO samples with an auxiliary BC label (variant.bc_aux_coef)
   double bc_aux_loss = 0;
+  // variant.demo_replay_capacity: rows the replay holds, rows of it trained
+  // this update and their squared error (before demo_replay_coef).
+  int64_t demo_replay_size = 0, demo_samples = 0;
+  double demo_loss = 0;
   int nonfinite_steps = 0;  // PPO minibatch steps skipped for a non-finite gradient
 };
 

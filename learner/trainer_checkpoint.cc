@@ -40,6 +40,11 @@ absl::StatusOr<Sections> Trainer::Impl::Serialize() const {
     ac_weight_ema->save(a5);
     ar.write("ac_weight_ema", a5);
   }
+  if (demo_replay) {  // variant.demo_replay_capacity
+    torch::serialize::OutputArchive a6;
+    demo_replay->Save(&a6);
+    ar.write("demo_replay", a6);
+  }
   {
     auto gen = at::detail::getDefaultCPUGenerator();
     std::lock_guard<std::mutex> lock(gen.mutex());
@@ -300,6 +305,13 @@ absl::Status Trainer::Impl::Deserialize(const Sections& sec, const std::string& 
     nema->load(a5);
     nema->to(device);
   }
+  std::unique_ptr<DemoReplay> nreplay;
+  if (cfg.variant.demo_replay_capacity > 0) {
+    nreplay = std::make_unique<DemoReplay>(cfg.variant.demo_replay_capacity, P, S, A);
+    if (torch::serialize::InputArchive a6; ar.try_read("demo_replay", a6)) {
+      if (absl::Status rs = nreplay->Load(&a6); !rs.ok()) return absl::DataLossError(absl::StrCat(path, ": ", rs.message()));
+    }
+  }
   torch::Tensor gen_state;
   ar.read("torch_rng", gen_state);
   std::mt19937_64 nrng;
@@ -315,6 +327,7 @@ absl::Status Trainer::Impl::Deserialize(const Sections& sec, const std::string& 
   // Commit.
   cp_learn = ncp; ac = nac; cp_opt = std::move(ncp_opt); ac_opt = std::move(nac_opt);
   ac_weight_ema = nema;
+  demo_replay = std::move(nreplay);
   SyncActingSide();
   learn_rng = nlrng;
   if (old_format) {

@@ -30,6 +30,7 @@
 
 #include "learner/checkpoint_file.h"
 #include "learner/contact_buffer.h"
+#include "learner/demo_replay.h"
 #include "learner/networks.h"
 #include "learner/rollout_storage.h"
 #include "learner/trainer.h"
@@ -92,6 +93,7 @@ struct Trainer::Impl {
   // ppo.micro_batch_threads - 1 modules of ac's architecture for the
   // update's helper threads (PpoUpdate overwrites their values).
   std::vector<ActorCritic> ac_replicas;
+  std::unique_ptr<DemoReplay> demo_replay;  // variant.demo_replay_capacity > 0
   double ppo_lr = 3e-4;
   ContactPredictor cp_learn{nullptr};
   std::unique_ptr<torch::optim::Adam> cp_opt;

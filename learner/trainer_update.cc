@@ -121,6 +121,16 @@ void Trainer::Impl::Run(PendingUpdate& u) {
                                                     torch::optim::AdamOptions(cfg.variant.handoff_lr));
       ppo_lr = cfg.variant.handoff_lr;
     }
+    if (demo_replay) {
+      if (any_scripted) {
+        demo_replay->Add(rb.cloud, rb.state, rb.actions, rb.scripted, learn_rng);
+      } else if (u.iteration >= var.warm_start_iterations && demo_replay->size() > 0) {
+        const int64_t rows = int64_t{var.demo_replay_batch} * cfg.ppo.epochs * cfg.ppo.minibatches;
+        demo_replay->Sample(rows, learn_rng, &rb.demo_cloud, &rb.demo_state, &rb.demo_label);
+        rb.demo_coef = var.demo_replay_coef;
+      }
+      us.demo_replay_size = demo_replay->size();
+    }
     std::vector<PolicyNet*> replicas;
     for (ActorCritic& r : ac_replicas) replicas.push_back(r.get());
     PpoStats ps = PpoUpdate(cfg.ppo, *ac, *ac_opt, rb, &ppo_lr, learn_rng, device, cfg.variant.bc_coef,
@@ -143,6 +153,8 @@ void Trainer::Impl::Run(PendingUpdate& u) {
     us.bc_loss = ps.bc_loss;
     us.labelled_samples = ps.labelled_samples;
     us.bc_aux_loss = ps.bc_aux_loss;
+    us.demo_samples = ps.demo_samples;
+    us.demo_loss = ps.demo_loss;
     us.nonfinite_steps = ps.nonfinite_steps;
     if (u.train_cp) {
       auto t1 = Clock::now();

@@ -48,6 +48,9 @@ nlohmann::json StatsToJson(const learner::UpdateStats& s) {
                         {"bc_loss", s.bc_loss},
                         {"labelled_samples", s.labelled_samples},
                         {"bc_aux_loss", s.bc_aux_loss},
+                        {"demo_replay_size", s.demo_replay_size},
+                        {"demo_samples", s.demo_samples},
+                        {"demo_loss", s.demo_loss},
                         {"nonfinite_steps", s.nonfinite_steps}};
 }
 

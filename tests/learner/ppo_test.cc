@@ -262,6 +262,50 @@ TEST(Ppo, ScriptedSamplesCloneAndNonFiniteStepsAreSkipped) {
   for (const auto& p : policy->parameters()) EXPECT_TRUE(torch::equal(p, saved[k++]));
 }
 
+// The demonstration term alone (zero advantages, exact returns) pulls the
+// policy mean toward the replayed labels.
+TEST(Ppo, DemonstrationRowsAreCloned) {
+  torch::manual_seed(8);
+  const int64_t M = 16, D = 32, A = 2;
+  auto policy = std::make_shared<MlpPolicy>(3, A);
+  RolloutBatch b;
+  b.state = torch::randn({M, 3});
+  b.cloud = torch::zeros({M, 0, 6});
+  b.actions = torch::randn({M, A});
+  {
+    torch::NoGradGuard ng;
+    PolicyOut o = policy->Evaluate(b.cloud, b.state);
+    b.old_logp = GaussianLogProb(b.actions, o.mean, o.log_std);
+    b.old_mean = o.mean.clone();
+    b.old_log_std = o.log_std.clone();
+    b.returns = o.value.clone();
+  }
+  b.advantages = torch::zeros({M});
+  torch::Tensor demo_state = torch::randn({D / 4, 3});
+  b.demo_state = demo_state.repeat({4, 1});  // 8 distinct rows, each step sees all of them
+  b.demo_cloud = torch::zeros({D, 0, 6});
+  b.demo_label = torch::full({D, A}, 0.5f);
+  b.demo_coef = 1.f;
+  PpoConfig cfg;
+  cfg.minibatches = 2;
+  cfg.epochs = 2;
+  cfg.adaptive_kl = false;
+  cfg.normalize_advantages = false;
+  torch::optim::Adam opt(policy->parameters(), torch::optim::AdamOptions(1e-2));
+  double lr = 1e-2;
+  std::mt19937_64 rng(1);
+  auto error = [&] {
+    torch::NoGradGuard ng;
+    return (policy->Evaluate(b.cloud, demo_state).mean - 0.5).pow(2).sum(-1).mean().item<double>();
+  };
+  const double before = error();
+  PpoStats st;
+  for (int u = 0; u < 10; ++u) st = PpoUpdate(cfg, *policy, opt, b, &lr, rng, torch::kCPU);
+  EXPECT_EQ(st.demo_samples, D);
+  EXPECT_GT(st.demo_loss, 0);
+  EXPECT_LT(error(), 0.2 * before);
+}
+
 // Data parallelism of the update (micro_batch_threads): sharing each
 // minibatch's micro-batches, and the decoupled forward's chunks, among
 // replicas changes nothing, bit for bit: the same parameters, the same
@@ -288,6 +332,10 @@ TEST(Ppo, ReplicaThreadsGiveTheSameUpdateBitForBit) {
   b.scripted = (torch::rand({M}) > 0.8).to(torch::kFloat);
   b.labelled = 1 - b.scripted;
   b.labels = torch::randn({M, A});
+  b.demo_cloud = torch::randn({28, P, 6});  // 7 rows per minibatch step: micro-batches of 5 and 2
+  b.demo_state = torch::randn({28, S});
+  b.demo_label = torch::randn({28, A});
+  b.demo_coef = 0.7f;
   PpoConfig cfg;
   cfg.minibatches = 2;
   cfg.epochs = 2;
@@ -323,6 +371,8 @@ TEST(Ppo, ReplicaThreadsGiveTheSameUpdateBitForBit) {
   EXPECT_EQ(s1.bc_aux_loss, s3.bc_aux_loss);
   EXPECT_EQ(s1.behaviour_weight_max, s3.behaviour_weight_max);
   EXPECT_EQ(s1.first_ratio_dev_lagged, s3.first_ratio_dev_lagged);
+  EXPECT_EQ(s1.demo_loss, s3.demo_loss);
+  EXPECT_EQ(s1.demo_samples, 28);
   EXPECT_GT(s1.bc_loss, 0);
   EXPECT_EQ(s1.helper_cpu_seconds, 0);
   EXPECT_GT(s3.helper_cpu_seconds, 0);

@@ -18,6 +18,7 @@
 #include "learner/checkpoint_file.h"
 #include "learner/config.h"
 #include "learner/contact_buffer.h"
+#include "learner/demo_replay.h"
 #include "learner/observation.h"
 #include "learner/policy_export.h"
 #include "learner/trainer.h"
@@ -143,6 +144,52 @@ TEST(Observation, MatchesHandComputation) {
   EXPECT_FALSE(parsed->observation.previous_actions);
   EXPECT_EQ(parsed->ToJson()["observation"]["previous_actions"], false);
   EXPECT_FALSE(LearnerConfig().ToJson()["observation"].contains("previous_actions"));
+}
+
+// DemoReplay: only the rows marked kept are offered; beyond the capacity a
+// uniform sample stays; Save/Load round-trips; a file of other shapes is
+// refused and leaves the replay as it was.
+TEST(DemoReplay, KeepsAUniformSampleOfTheOfferedRows) {
+  const int64_t P = 3, S = 2, A = 1, cap = 40;
+  DemoReplay r(cap, P, S, A);
+  std::mt19937_64 rng(5);
+  for (int batch = 0; batch < 50; ++batch) {
+    const int64_t M = 20;
+    torch::Tensor id = torch::arange(batch * M, (batch + 1) * M, torch::kFloat);
+    torch::Tensor keep = (torch::arange(M) % 2 == 0).to(torch::kFloat);  // even rows only
+    r.Add(id.view({M, 1, 1}).expand({M, P, 6}), id.view({M, 1}).expand({M, S}), id.view({M, 1}), keep, rng);
+  }
+  EXPECT_EQ(r.offered(), 500);
+  EXPECT_EQ(r.size(), cap);
+  torch::Tensor c, st, l;
+  r.Sample(400, rng, &c, &st, &l);
+  EXPECT_TRUE(torch::equal(l.squeeze(1).fmod(2), torch::zeros({400})));  // never an odd (unkept) row
+  EXPECT_TRUE(torch::equal(c.select(2, 4).select(1, 2), l.squeeze(1)));  // rows stay whole
+  // Uniform over the offers: the kept ones are not just the first 40.
+  EXPECT_GT(l.max().item<float>(), 500.f);
+  EXPECT_LT(l.min().item<float>(), 500.f);
+  torch::serialize::OutputArchive out;
+  r.Save(&out);
+  std::ostringstream os;
+  out.save_to(os);
+  const std::string bytes = os.str();
+  DemoReplay back(cap, P, S, A);
+  torch::serialize::InputArchive in;
+  in.load_from(bytes.data(), bytes.size());
+  ASSERT_TRUE(back.Load(&in).ok());
+  EXPECT_EQ(back.size(), cap);
+  EXPECT_EQ(back.offered(), 500);
+  std::mt19937_64 a(9), b(9);
+  torch::Tensor c1, s1, l1, c2, s2, l2;
+  r.Sample(10, a, &c1, &s1, &l1);
+  back.Sample(10, b, &c2, &s2, &l2);
+  EXPECT_TRUE(torch::equal(c1, c2) && torch::equal(l1, l2));
+  DemoReplay other(cap, P + 1, S, A);
+  torch::serialize::InputArchive in2;
+  in2.load_from(bytes.data(), bytes.size());
+  absl::Status st2 = other.Load(&in2);
+  EXPECT_EQ(st2.code(), absl::StatusCode::kDataLoss) << st2;
+  EXPECT_EQ(other.size(), 0);
 }
 
 TEST(ContactBuffer, EvictionRules) {
@@ -943,6 +990,44 @@ TEST(Trainer, HandoffLrRestartsTheOptimiserAtTheFirstPpoUpdate) {
   EXPECT_TRUE(o->Load(dir + "/at2.e2ck").ok());
   absl::Status late = o->Load(dir + "/at3.e2ck");
   EXPECT_EQ(late.code(), absl::StatusCode::kFailedPrecondition) << late;
+}
+
+// variant.demo_replay_capacity: the warm start's scripted samples fill the
+// replay (up to its capacity), PPO's updates after it train replayed rows
+// (their squared error to the script's action is reported), and the replay
+// is in the checkpoint: a resumed trainer continues with it.
+TEST(Trainer, DemoReplayKeepsTheWarmStartsSamplesForPpo) {
+  LearnerConfig c = testing::TinyConfig();
+  c.variant.warm_start_iterations = 2;
+  c.variant.demo_replay_capacity = 6;
+  c.variant.demo_replay_batch = 2;
+  auto tr = MakeTrainer(c);
+  Driver d;
+  d.script = kScriptAction;
+  d.AddEnv(0, 0);
+  d.AddEnv(1, 0);
+  ASSERT_TRUE(d.RunIterations(*tr, 2).ok());
+  EXPECT_EQ(d.updates[0].demo_replay_size, 6);  // 2 envs x 4 steps offered, 6 kept
+  EXPECT_EQ(d.updates[1].demo_samples, 0);      // the warm start itself clones its batch
+  ASSERT_TRUE(d.RunIterations(*tr, 1).ok());
+  const UpdateStats& ppo = d.updates.back();
+  EXPECT_EQ(ppo.scripted_samples, 0);
+  EXPECT_EQ(ppo.demo_samples, c.variant.demo_replay_batch * c.ppo.epochs * c.ppo.minibatches);
+  EXPECT_GT(ppo.demo_loss, 0);
+  const std::string path = Tmp("demo_replay") + "/at3.e2ck";
+  ASSERT_TRUE(tr->Save(path).ok());
+  auto b = MakeTrainer(c);
+  ASSERT_TRUE(b->Load(path).ok());
+  Driver db = d;
+  ASSERT_TRUE(db.RunIterations(*b, 1).ok());
+  EXPECT_EQ(db.updates.back().demo_replay_size, 6);
+  EXPECT_GT(db.updates.back().demo_samples, 0);
+  // Without a warm start there is nothing to replay: refused, naming the key.
+  nlohmann::json bad = testing::TinyConfig().ToJson();
+  bad["variant"]["demo_replay_capacity"] = 4;
+  auto parsed = LearnerConfig::FromJson(bad);
+  ASSERT_FALSE(parsed.ok());
+  EXPECT_NE(parsed.status().message().find("demo_replay_capacity"), std::string::npos) << parsed.status();
 }
 
 // variant.warm_start_weight_ema: the networks PPO starts from are the
