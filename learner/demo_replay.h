@@ -1,6 +1,7 @@
 // Demonstration replay (learner.variant.demo_replay_capacity, beyond the
 // method): a uniform sample of the scripted warm start's samples - the
-// observation cloud, the policy state and the script's action - kept after
+// observation cloud, the policy state and the script's action (with
+// warm_start_dagger also the states the policy reached, script-labelled) - kept after
 // the warm start, so that PPO can go on cloning them (the behaviour-cloning
 // term of PpoUpdate, RolloutBatch::demo_*, as in DAPG: Rajeswaran et al.
 // 2018) instead of forgetting the skill it was handed.

@@ -163,7 +163,7 @@ PolicyOut ActorCriticImpl::Evaluate(const torch::Tensor& cloud, const torch::Ten
   torch::Tensor in = torch::cat({mean.expand({B, P, 3}), xyz - mean, cloud.narrow(2, 3, 3)}, -1);
   const int64_t C = config_.point_mlp.back(), cm = std::min<int64_t>(config_.pool_max_channels, C);
   torch::Tensor pooled;
-  if (in.is_cpu() && in.scalar_type() == torch::kFloat && P > 0) {
+  if (in.is_cpu() && in.scalar_type() == torch::kFloat && P > 0) {  // (the point MLP has biases: no batch norm)
     pooled = PointMlpMaxMeanPool(in, point_mlp_->Weights(), point_mlp_->Biases(), cm);  // one node, fewer passes
   } else {
     pooled = MaxMeanPool(point_mlp_->forward(in.view({B * P, 9})).view({B, P, -1}), cm);

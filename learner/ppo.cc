@@ -6,7 +6,6 @@
 #include <atomic>
 #include <exception>
 #include <mutex>
-#include <system_error>
 #include <thread>
 #include <cmath>
 #include <numeric>
@@ -64,8 +63,12 @@ double ForEachItem(int workers, int64_t n, const F& fn) {
   std::mutex mu;
   std::exception_ptr error;
   double helper_cpu = 0;
+  // A new thread would start with OpenMP's default team (all cores): give
+  // it the caller's intra-op thread count.
+  const int intra_op = torch::get_num_threads();
   auto loop = [&](int w) {
     try {
+      if (w > 0) torch::set_num_threads(intra_op);
       for (int64_t i; (i = next.fetch_add(1)) < n;) fn(w, i);
     } catch (...) {
       std::lock_guard<std::mutex> lock(mu);
@@ -73,20 +76,17 @@ double ForEachItem(int workers, int64_t n, const F& fn) {
       next = n;
     }
   };
-  // A new thread would start with OpenMP's default team (all cores): give
-  // it the caller's intra-op thread count.
-  const int intra_op = torch::get_num_threads();
   std::vector<std::thread> helpers;
+  helpers.reserve(static_cast<size_t>(std::max(0, workers - 1)));
   for (int w = 1; w < workers && w < n; ++w) {
     try {
       helpers.emplace_back([&, w] {
-        torch::set_num_threads(intra_op);
         const double cpu0 = ThreadCpuNow();
         loop(w);
         std::lock_guard<std::mutex> lock(mu);
         helper_cpu += ThreadCpuNow() - cpu0;
       });
-    } catch (const std::system_error&) {
+    } catch (...) {
       break;  // no more threads to be had: the ones running share the items
     }
   }
@@ -104,7 +104,11 @@ void SyncReplicas(PolicyNet& policy, const std::vector<PolicyNet*>& replicas) {
     const std::vector<torch::Tensor> dst = r->parameters(), dst_buf = r->buffers();
     TORCH_CHECK(dst.size() == src.size() && dst_buf.size() == src_buf.size(),
                 "PpoUpdate: a replica's parameters differ from the policy's");
-    for (size_t j = 0; j < src.size(); ++j) dst[j].copy_(src[j]);
+    for (size_t j = 0; j < src.size(); ++j) {
+      TORCH_CHECK(dst[j].sizes() == src[j].sizes(), "PpoUpdate: a replica's parameter ", j, " has another shape");
+      dst[j].copy_(src[j]);
+      dst[j].mutable_grad() = torch::Tensor();  // nothing left over from an item that failed
+    }
     for (size_t j = 0; j < src_buf.size(); ++j) dst_buf[j].copy_(src_buf[j]);
     r->train(policy.is_training());
   }
@@ -311,6 +315,8 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
         // them and summed in micro-batch order: the same additions, in the
         // same order, as accumulating them one after another in one net.
         SyncReplicas(policy, replicas);
+        std::vector<bool> had_grad;
+        for (const torch::Tensor& p : policy.parameters()) had_grad.push_back(p.grad().defined());
         stats.helper_cpu_seconds += ForEachItem(workers, n_items, [&](int w, int64_t i) {
           micro_item(w, i);
           for (torch::Tensor& p : net_of(w).parameters()) {
@@ -321,12 +327,16 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
         torch::NoGradGuard ng;
         std::vector<torch::Tensor> params = policy.parameters();
         for (size_t j = 0; j < params.size(); ++j) {
-          torch::Tensor sum;
+          // No micro-batch reached it: as one thread would leave it, the
+          // zeroed gradient of zero_grad() if it had one, else none.
+          torch::Tensor sum = had_grad[j] ? torch::zeros_like(params[j]) : torch::Tensor();
+          bool first = true;
           for (const MicroOut& o : outs) {
             const torch::Tensor& g = o.grads[j];
             if (!g.defined()) continue;
-            if (!sum.defined()) sum = g;
+            if (first) sum = g;
             else sum.add_(g);
+            first = false;
           }
           params[j].mutable_grad() = sum;
         }

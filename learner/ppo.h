@@ -80,7 +80,7 @@ struct PpoStats {
   int nonfinite_steps = 0;  // minibatch steps skipped: the gradient was not finite
   int64_t demo_samples = 0;  // demonstration rows trained (RolloutBatch::demo_*)
   double demo_loss = 0;      // their squared error (before demo_coef), averaged over the minibatch steps
-  double helper_cpu_seconds = 0;  // CPU time of the replicas' threads (the caller's own is not in it)
+  double helper_cpu_seconds = 0;  // CPU time of the replicas' threads (not the caller's; not their OpenMP teams')
 };
 
 void ComputeGae(const torch::Tensor& rewards, const torch::Tensor& values, const torch::Tensor& dones,

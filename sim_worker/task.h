@@ -26,7 +26,7 @@ struct RewardInputs {
   double open_dir = 1.0;
   bool has_handle = true;
   double finger_action[2] = {0.0, 0.0};  // this step's finger actions in [−1, 1]
-  bool grasped = false;  // StepResult::grasped of this step (shaping "grasp_gated")
+  bool grasped = false;  // StepResult::grasped of this step (shapings "grasp_gated", "held")
   std::optional<Eigen::Vector3d> max_point;  // MP in world, if the learner gave one
 };
 
@@ -42,7 +42,7 @@ struct RewardTerms {
   double q_term = 0.0;     // q_weight · q
   double grip = 0.0;       // −(a_finger1 + a_finger2) (open door)
   double grip_term = 0.0;  // grip_weight · grip
-  double offset = 0.0;     // reward_offset (+ grasp_bonus while grasped, shaping "grasp_gated")
+  double offset = 0.0;     // reward_offset (+ grasp_bonus while grasped, shapings "grasp_gated", "held")
   double d_mp = 0.0;       // ‖hand tip − MP‖ (0 without MP)
   double mpr_term = 0.0;   // mpr_weight · dist(d_mp, mpr_threshold) (0 without MP)
   double total = 0.0;

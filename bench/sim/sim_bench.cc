@@ -93,10 +93,13 @@ double RunStepper(int envs, int threads, int steps) {
   return static_cast<double>(steps) * envs / dt;
 }
 
-// Sets or clears flush-to-zero and denormals-are-zero for this thread.
-void SetFlushToZero(bool on) {
+// Sets flush-to-zero and denormals-are-zero for this thread; returns the
+// previous MXCSR, for RestoreCsr.
+unsigned SetFlushToZero() {
   constexpr unsigned kFtzDaz = 0x8040;
-  _mm_setcsr(on ? (_mm_getcsr() | kFtzDaz) : (_mm_getcsr() & ~kFtzDaz));
+  const unsigned before = _mm_getcsr();
+  _mm_setcsr(before | kFtzDaz);
+  return before;
 }
 
 int Usage(const char* why) {
@@ -114,8 +117,9 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; i += 2) {
     const std::string flag = argv[i];
     if (flag == "--help" || flag == "-h") return Usage("benchmark of the simulator (not a test)");
-    if (flag == "--ftz") {
+    if (flag == "--ftz") {  // takes no value
       ftz = true;
+      --i;
       continue;
     }
     if (i + 1 >= argc) return Usage(("missing value after " + flag).c_str());
@@ -152,9 +156,9 @@ int main(int argc, char** argv) {
                     scripted ? "scripted" : "random", r.steps_per_s, 100 * r.physics_frac,
                     r.contacts_per_substep, r.max_pen_mm);
         if (ftz) {
-          SetFlushToZero(true);
+          const unsigned csr = SetFlushToZero();
           const Run f = RunOne(t, scripted, steps, k);
-          SetFlushToZero(false);
+          _mm_setcsr(csr);
           std::printf("  ftz %6.0f (x%.2f)", f.steps_per_s, f.steps_per_s / r.steps_per_s);
         }
         std::printf("\n");
