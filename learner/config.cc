@@ -152,6 +152,7 @@ absl::Status ParseAc(const json& j, ActorCriticConfig* c) {
   E2_RETURN_IF_ERROR(r.IntList("head_mlp", &c->head_mlp, 1, 1 << 14));
   E2_RETURN_IF_ERROR(r.Num("action_dim", &c->action_dim, 1, 1024));
   E2_RETURN_IF_ERROR(r.Num("init_log_std", &c->init_log_std, -20, 5));
+  E2_RETURN_IF_ERROR(r.Bool("critic_backbone_grad", &c->critic_backbone_grad));
   return r.Finish();
 }
 
@@ -191,6 +192,7 @@ absl::Status ParsePpo(const json& j, PpoConfig* c) {
   E2_RETURN_IF_ERROR(r.Bool("normalize_advantages", &c->normalize_advantages));
   E2_RETURN_IF_ERROR(r.Bool("bootstrap_timeouts", &c->bootstrap_timeouts));
   E2_RETURN_IF_ERROR(r.Bool("clip_actions", &c->clip_actions));
+  E2_RETURN_IF_ERROR(r.Num("reward_scale", &c->reward_scale, 0, 1e3, true));
   E2_RETURN_IF_ERROR(r.Num("act_chunk", &c->act_chunk, 0, 1 << 20));
   E2_RETURN_IF_ERROR(r.Num("micro_batch", &c->micro_batch, 0, 1 << 20));
   E2_RETURN_IF_ERROR(r.Num("micro_batch_threads", &c->micro_batch_threads, 1, 64));
@@ -248,6 +250,7 @@ absl::Status ParseVariant(const json& j, VariantConfig* c) {
   E2_RETURN_IF_ERROR(r.Num("bc_coef", &c->bc_coef, 0, kBig));
   E2_RETURN_IF_ERROR(r.Bool("warm_start_dagger", &c->warm_start_dagger));
   E2_RETURN_IF_ERROR(r.Num("handoff_lr", &c->handoff_lr, 0, 1.0));
+  E2_RETURN_IF_ERROR(r.Num("handoff_critic_iterations", &c->handoff_critic_iterations, 0, 1 << 20));
   E2_RETURN_IF_ERROR(r.Num("bc_aux_coef", &c->bc_aux_coef, 0, kBig));
   E2_RETURN_IF_ERROR(r.Num("warm_start_final_lr", &c->warm_start_final_lr, 0, 1.0));
   E2_RETURN_IF_ERROR(r.Num("warm_start_weight_ema", &c->warm_start_weight_ema, 0, 0.999999999));
@@ -358,6 +361,7 @@ json VariantJson(const VariantConfig& v) {
     j["bc_coef"] = v.bc_coef;
     j["warm_start_dagger"] = v.warm_start_dagger;
     j["handoff_lr"] = v.handoff_lr;
+    j["handoff_critic_iterations"] = v.handoff_critic_iterations;
     j["bc_aux_coef"] = v.bc_aux_coef;
     j["warm_start_final_lr"] = v.warm_start_final_lr;
     j["warm_start_weight_ema"] = v.warm_start_weight_ema;
@@ -397,14 +401,14 @@ json LearnerConfig::ToJson() const {
                              {"bn_momentum", cp.bn_momentum}, {"bn_eps", cp.bn_eps}}},
       {"actor_critic", {{"point_mlp", ac.point_mlp}, {"pool_max_channels", ac.pool_max_channels},
                         {"global_mlp", ac.global_mlp}, {"head_mlp", ac.head_mlp}, {"action_dim", ac.action_dim},
-                        {"init_log_std", ac.init_log_std}}},
+                        {"init_log_std", ac.init_log_std}, {"critic_backbone_grad", ac.critic_backbone_grad}}},
       {"ppo", {{"num_envs", p.num_envs}, {"horizon", p.horizon}, {"minibatches", p.minibatches},
                {"epochs", p.epochs}, {"clip", p.clip}, {"lr", p.lr}, {"adaptive_kl", p.adaptive_kl},
                {"kl_high", p.kl_high}, {"kl_low", p.kl_low}, {"lr_factor", p.lr_factor}, {"lr_min", p.lr_min},
                {"lr_max", p.lr_max}, {"gamma", p.gamma}, {"lambda", p.lambda}, {"entropy_coef", p.entropy_coef},
                {"value_coef", p.value_coef}, {"max_grad_norm", p.max_grad_norm},
                {"normalize_advantages", p.normalize_advantages}, {"bootstrap_timeouts", p.bootstrap_timeouts},
-               {"clip_actions", p.clip_actions}, {"act_chunk", p.act_chunk},
+               {"clip_actions", p.clip_actions}, {"reward_scale", p.reward_scale}, {"act_chunk", p.act_chunk},
                {"micro_batch", p.micro_batch}, {"micro_batch_threads", p.micro_batch_threads},
                {"lag_correction", p.lag_correction}}},
       {"contact_buffer", {{"capacity", cb.capacity}, {"eviction", cb.eviction}, {"gt_radius", cb.gt_radius},

@@ -49,6 +49,11 @@ struct ActorCriticConfig {
   std::vector<int> head_mlp = {512, 512, 64};  // [feat, state] -> ... (ELU)
   int action_dim = 11;
   float init_log_std = 0.f;  // std = exp(log_std) = 1
+  // Beyond the method (which shares the backbone, method.md §7): false feeds
+  // the critic head the backbone's features through a stop-gradient, so the
+  // value loss trains only the critic head and the backbone learns from the
+  // actor's losses alone.
+  bool critic_backbone_grad = true;
 };
 
 struct ObservationConfig {
@@ -86,6 +91,12 @@ struct PpoConfig {
   bool normalize_advantages = true;
   bool bootstrap_timeouts = true;  // method.md §12: V(s_T) at timeouts
   bool clip_actions = true;        // returned actions clipped to [-1, 1]
+  // Beyond the method: the rewards PPO sees (GAE, the critic's targets) are
+  // multiplied by this; the advantages are normalised anyway, so it changes
+  // only the critic's units, i.e. the value loss's weight against the
+  // surrogate's in the shared backbone and in the clipped gradient norm.
+  // Reported rewards stay unscaled.
+  float reward_scale = 1.f;
   // Implementation knobs (not method numbers): cache-sized chunks measured
   // fastest here (docs/PERFORMANCE_learner.md); results equal up to float
   // summation order.
@@ -160,6 +171,13 @@ struct VariantConfig {
   float bc_coef = 1.f;
   bool warm_start_dagger = false;
   double handoff_lr = 0.0;
+  // handoff_critic_iterations = K > 0: the K iterations after the warm start
+  // train only the critic head (its parameters, those named "critic*": the
+  // actor, its log-std and the shared backbone stay as cloned) on a fresh
+  // Adam state at ppo.lr, so that the values PPO's advantages come from
+  // describe the stochastic policy's returns, not the script's; PPO proper
+  // (and handoff_lr's fresh optimiser) starts at iteration N + K.
+  int handoff_critic_iterations = 0;
   // warm_start_final_lr > 0: the behaviour cloning's lr falls geometrically
   // from ppo.lr at iteration 0 to this at the warm start's last iteration
   // (0: ppo.lr throughout); PPO then continues from it (or handoff_lr).

@@ -151,6 +151,14 @@ ActorCriticImpl::ActorCriticImpl(const ActorCriticConfig& config, int points, in
   log_std_ = register_parameter("log_std", torch::full({config.action_dim}, config.init_log_std));
 }
 
+void ActorCriticImpl::ScaleValueOutput(float k) {
+  torch::NoGradGuard ng;
+  auto last = critic_->children().back()->as<torch::nn::Linear>();
+  TORCH_CHECK(last != nullptr, "ActorCritic: the critic does not end in a Linear layer");
+  last->weight.mul_(k);
+  last->bias.mul_(k);
+}
+
 double ActorCriticImpl::ForwardFlopsPerSample() const {
   return point_mlp_->Flops() * points_ + global_mlp_->Flops() + head_flops_;
 }
@@ -170,7 +178,8 @@ PolicyOut ActorCriticImpl::Evaluate(const torch::Tensor& cloud, const torch::Ten
   }
   torch::Tensor g = global_mlp_->forward(pooled);
   torch::Tensor z = torch::cat({g, state}, -1);
-  return {actor_->forward(z), log_std_, critic_->forward(z).view({B})};
+  torch::Tensor zc = config_.critic_backbone_grad ? z : torch::cat({g.detach(), state}, -1);
+  return {actor_->forward(z), log_std_, critic_->forward(zc).view({B})};
 }
 
 }  // namespace e2eaff::learner

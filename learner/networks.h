@@ -75,6 +75,10 @@ class ActorCriticImpl : public PolicyNet {
   ActorCriticImpl(const ActorCriticConfig& config, int points, int state_dim);
   PolicyOut Evaluate(const torch::Tensor& cloud, const torch::Tensor& state) override;
   double ForwardFlopsPerSample() const override;
+  // Multiplies the critic's output layer (weight and bias) by k: the value
+  // in units k times the current ones (a fork that changes
+  // PpoConfig::reward_scale).
+  void ScaleValueOutput(float k);
 
  private:
   ActorCriticConfig config_;

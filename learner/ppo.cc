@@ -249,7 +249,8 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
     torch::Tensor vloss = (ret - out.value).pow(2).mean();
     const double kHalfLog2PiE = 0.5 + 0.5 * std::log(2.0 * M_PI);
     torch::Tensor entropy = (out.log_std + kHalfLog2PiE).sum();
-    torch::Tensor loss = (surr + config.value_coef * vloss) * share - config.entropy_coef * entropy * share;
+    torch::Tensor loss = b.critic_only ? config.value_coef * vloss * share
+                                       : (surr + config.value_coef * vloss) * share - config.entropy_coef * entropy * share;
     {
       torch::NoGradGuard ng;
       torch::Tensor ls = out.log_std.detach();
@@ -360,6 +361,10 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
         if (kl > config.kl_high) *lr = std::max(config.lr_min, *lr / config.lr_factor);
         else if (kl < config.kl_low && kl > 0.0) *lr = std::min(config.lr_max, *lr * config.lr_factor);
         for (auto& g : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(*lr);
+      }
+      if (b.critic_only) {
+        for (auto& kv : policy.named_parameters())
+          if (kv.key().rfind("critic", 0) != 0) kv.value().mutable_grad() = torch::Tensor();  // Adam skips it
       }
       const double grad_norm = torch::nn::utils::clip_grad_norm_(policy.parameters(), config.max_grad_norm);
       if (!std::isfinite(grad_norm)) {

@@ -61,6 +61,10 @@ struct RolloutBatch {
   // adds demo_coef x their mean of sum_a (mean - label)^2 to its loss.
   torch::Tensor demo_cloud, demo_state, demo_label;
   float demo_coef = 0.f;
+  // The critic alone learns: the loss is value_coef x the value loss, and
+  // only parameters named "critic*" step (the others' gradients are
+  // dropped). No scripted, labelled or demonstration rows.
+  bool critic_only = false;
 };
 
 struct PpoStats {

@@ -356,7 +356,7 @@ absl::StatusOr<ActResult> Trainer::Impl::Act(const StepBatch& batch, ActMode mod
         s.success_ema = k * s.success_ema + (1.f - k) * (e.success ? 1.f : 0.f);
       }
       if (s.recording && s.PendingOpen(A)) {
-        float r = res.total_reward[i];
+        float r = cfg.ppo.reward_scale * res.total_reward[i];  // the critic's units (PpoConfig::reward_scale)
         if (e.done && e.timeout && cfg.ppo.bootstrap_timeouts)
           r += cfg.ppo.gamma * (term_row[i] >= 0 ? val[term_row[i]] : s.value.back());
         s.reward.push_back(r);

@@ -314,7 +314,9 @@ class Trainer {
   absl::Status LoadPolicy(const std::string& path);
   // Writes dir/ckpt-<iteration>.e2ck and prunes to checkpoint.keep_last.
   absl::StatusOr<std::string> SaveToDirectory(const std::string& dir);
-  // Loads the newest valid checkpoint of dir (NotFound when none is valid).
+  // Loads the newest valid checkpoint of dir. NotFound when none is valid and
+  // none is an intact file of another configuration or catalogue (then
+  // FailedPrecondition: a fresh start would overwrite that run).
   absl::StatusOr<LoadReport> LoadLatest(const std::string& dir);
 
   // FLOPs of one policy forward per sample and one CP forward per cloud

@@ -135,8 +135,34 @@ absl::StatusOr<nlohmann::json> Trainer::Impl::CheckCheckpoint(const Sections& se
     const int64_t n_own = own.value("warm_start_iterations", int64_t{0});
     if (n_theirs > 0 && n_own > 0 && at <= std::min(n_theirs, n_own) && !theirs.value("warm_start_dagger", false) &&
         !own.value("warm_start_dagger", false)) {
-      for (const char* k : {"warm_start_iterations", "handoff_lr", "bc_aux_coef", "demo_replay_coef", "demo_replay_batch"})
+      for (const char* k : {"warm_start_iterations", "handoff_lr", "handoff_critic_iterations", "bc_aux_coef",
+                            "demo_replay_coef", "demo_replay_batch"})
         if (own.contains(k)) theirs[k] = own[k];
+      // PPO settings that only PPO samples use: the warm start's scripted
+      // minibatches have KL 0 (the lr rule leaves lr as it is) and no ratio.
+      if (fc.contains("ppo") && fc["ppo"].is_object() && mine.contains("ppo") && mine["ppo"].is_object()) {
+        for (const char* k : {"clip", "adaptive_kl", "kl_high", "kl_low", "lr_factor", "lr_min", "lr_max"})
+          if (mine["ppo"].contains(k)) fc["ppo"][k] = mine["ppo"][k];
+      }
+      // The critic's settings did shape the warm start (its value loss
+      // trains the shared backbone), so a fork that changes them is an
+      // experiment from the file's cloned policy, not an uninterrupted run;
+      // allowed at the warm start's end only. Deserialize converts the
+      // critic and the stored segment to the new reward_scale.
+      if (at == n_theirs && at == n_own && fc.contains("ppo") && fc["ppo"].is_object() &&
+          fc.contains("actor_critic") && fc["actor_critic"].is_object()) {
+        meta["file_reward_scale"] = fc["ppo"].value("reward_scale", 1.0);
+        fc["ppo"]["reward_scale"] = mine["ppo"]["reward_scale"];
+        fc["actor_critic"]["critic_backbone_grad"] = mine["actor_critic"]["critic_backbone_grad"];
+        for (const char* k : {"minibatches", "epochs"})  // how PPO splits its batch (the cloning used them too)
+          if (mine["ppo"].contains(k)) fc["ppo"][k] = mine["ppo"][k];
+        // The exploration std PPO starts from (behaviour cloning trains the
+        // mean only; with entropy_coef 0 the log-std is still the initial one).
+        if (fc["ppo"].value("entropy_coef", 0.0) == 0.0 && mine["ppo"].value("entropy_coef", 0.0) == 0.0) {
+          meta["file_init_log_std"] = fc["actor_critic"].value("init_log_std", 0.0);
+          fc["actor_critic"]["init_log_std"] = mine["actor_critic"]["init_log_std"];
+        }
+      }
     }
   }
   for (nlohmann::json* j : {&fc, &mine}) {
@@ -292,6 +318,19 @@ absl::Status Trainer::Impl::Deserialize(const Sections& sec, const std::string& 
   ar.read("ac_opt", a4);
   ncp->load(a1);
   nac->load(a2);
+  if (const double file_scale = meta.value("file_reward_scale", double{cfg.ppo.reward_scale});
+      file_scale != cfg.ppo.reward_scale) {  // a fork at the warm start's end (CheckCheckpoint)
+    const float k = static_cast<float>(cfg.ppo.reward_scale / file_scale);
+    nac->ScaleValueOutput(k);
+    for (auto& [id, s] : ns) {
+      for (float& v : s.value) v *= k;
+      for (float& r : s.reward) r *= k;  // bootstraps included: linear in the value
+    }
+  }
+  if (meta.contains("file_init_log_std") && meta["file_init_log_std"].get<double>() != cfg.actor_critic.init_log_std) {
+    torch::NoGradGuard ng;
+    nac->named_parameters()["log_std"].fill_(cfg.actor_critic.init_log_std);
+  }
   ncp->to(device);
   nac->to(device);
   auto ncp_opt = std::make_unique<torch::optim::Adam>(
@@ -429,17 +468,26 @@ absl::StatusOr<std::string> Trainer::SaveToDirectory(const std::string& dir) {
 
 absl::StatusOr<LoadReport> Trainer::LoadLatest(const std::string& dir) {
   LoadReport rep;
+  bool other_run = false;  // an intact file of another configuration or catalogue
   for (const std::string& f : ListCheckpoints(dir)) {
     absl::Status st = Load(f);
     if (st.ok()) {
       rep.path = f;
       return rep;
     }
+    other_run |= st.code() == absl::StatusCode::kFailedPrecondition;
     rep.skipped.push_back(absl::StrCat(f, ": ", st.message()));
     std::fprintf(stderr, "e2eaff learner: skipping checkpoint %s: %s\n", f.c_str(), std::string(st.message()).c_str());
   }
   std::string msg = absl::StrCat("no valid checkpoint in ", dir);
   for (const auto& s : rep.skipped) absl::StrAppend(&msg, "; ", s);
+  // Starting fresh there would bury that run's state under new files (and
+  // prune it): the caller must choose another directory or configuration.
+  if (other_run) {
+    return absl::FailedPreconditionError(
+        absl::StrCat(msg, " (the directory holds a run of another configuration: resume it with that run's "
+                          "config.json, or use another --run-dir)"));
+  }
   return absl::NotFoundError(msg);
 }
 

@@ -71,7 +71,7 @@ void Trainer::Impl::Run(PendingUpdate& u) {
     const GatheredRollout& g = u.rollout;
     UpdateStats& us = u.stats;
     const int64_t E = g.envs, H = g.horizon, M = E * H;
-    us.mean_reward = M ? g.reward_sum / M : 0;
+    us.mean_reward = M ? g.reward_sum / M / cfg.ppo.reward_scale : 0;  // back in the task's units
     us.mean_success = u.mean_success;
     auto t0 = Clock::now();
     const double cpu0 = ThreadCpuSeconds();
@@ -103,19 +103,27 @@ void Trainer::Impl::Run(PendingUpdate& u) {
     bool any_scripted = false;
     for (float v : g.scripted) any_scripted |= v > 0.5f;
     if (any_scripted) rb.scripted = FromVec(g.scripted, {M});
-    if (cfg.variant.bc_aux_coef > 0) {
+    const VariantConfig& var = cfg.variant;
+    // variant.handoff_critic_iterations: the critic alone learns right after the warm start.
+    const int64_t ppo_start = var.warm_start_iterations > 0
+                                  ? int64_t{var.warm_start_iterations} + var.handoff_critic_iterations : 0;
+    rb.critic_only = var.warm_start_iterations > 0 && u.iteration >= var.warm_start_iterations &&
+                     u.iteration < ppo_start;
+    if (var.bc_aux_coef > 0 && !rb.critic_only) {
       rb.labelled = FromVec(g.labelled, {M});
       rb.labels = FromVec(g.label, {M, A});
     }
-    const VariantConfig& var = cfg.variant;
     if (var.warm_start_final_lr > 0 && u.iteration < var.warm_start_iterations) {
       const double f = var.warm_start_iterations > 1
                            ? static_cast<double>(u.iteration) / (var.warm_start_iterations - 1) : 1.0;
       ppo_lr = cfg.ppo.lr * std::pow(var.warm_start_final_lr / cfg.ppo.lr, f);
       for (auto& group : ac_opt->param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(ppo_lr);
     }
-    if (cfg.variant.handoff_lr > 0 && cfg.variant.warm_start_iterations > 0 &&
-        u.iteration == cfg.variant.warm_start_iterations) {
+    if (rb.critic_only && u.iteration == var.warm_start_iterations) {
+      ac_opt = std::make_unique<torch::optim::Adam>(ac->parameters(), torch::optim::AdamOptions(cfg.ppo.lr));
+      ppo_lr = cfg.ppo.lr;
+    }
+    if (cfg.variant.handoff_lr > 0 && cfg.variant.warm_start_iterations > 0 && u.iteration == ppo_start) {
       // PPO's first update: a fresh optimiser (see VariantConfig::handoff_lr).
       ac_opt = std::make_unique<torch::optim::Adam>(ac->parameters(),
                                                     torch::optim::AdamOptions(cfg.variant.handoff_lr));
@@ -124,7 +132,7 @@ void Trainer::Impl::Run(PendingUpdate& u) {
     if (demo_replay) {
       if (any_scripted) {
         demo_replay->Add(rb.cloud, rb.state, rb.actions, rb.scripted, learn_rng);
-      } else if (u.iteration >= var.warm_start_iterations && demo_replay->size() > 0) {
+      } else if (u.iteration >= ppo_start && demo_replay->size() > 0) {
         const int64_t rows = int64_t{var.demo_replay_batch} * cfg.ppo.epochs * cfg.ppo.minibatches;
         demo_replay->Sample(rows, learn_rng, &rb.demo_cloud, &rb.demo_state, &rb.demo_label);
         rb.demo_coef = var.demo_replay_coef;

@@ -603,6 +603,8 @@ int RunServer(const ServerFlags& flags) {
       std::cerr << "[server] resumed from " << loaded->path << " (iteration " << trainer->iteration()
                 << ", " << trainer->env_steps() << " env steps, mean training success "
                 << absl::StrFormat("%.6f", mean_success) << ", " << records << " contact-buffer records)\n";
+    } else if (loaded.status().code() == absl::StatusCode::kFailedPrecondition) {
+      return Fail(kExitBadInput, loaded.status());  // the run directory holds another run
     } else if (loaded.status().code() != absl::StatusCode::kNotFound) {
       return Fail(kExitFailure, loaded.status());
     } else {

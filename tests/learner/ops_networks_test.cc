@@ -230,6 +230,48 @@ TEST(Networks, GradientsReachEveryParameter) {
   }
 }
 
+// actor_critic.critic_backbone_grad = false: the value loss trains the
+// critic head only; the actor's losses still train the backbone; the
+// outputs are those of the shared network.
+TEST(Networks, DetachedCriticLeavesTheBackboneToTheActor) {
+  ActorCriticConfig acc;
+  acc.point_mlp = {16, 16};
+  acc.pool_max_channels = 8;
+  acc.global_mlp = {16, 8};
+  acc.head_mlp = {16, 8};
+  torch::manual_seed(7);
+  ActorCritic shared(acc, 40, 49);
+  acc.critic_backbone_grad = false;
+  torch::manual_seed(7);
+  ActorCritic detached(acc, 40, 49);
+  torch::Tensor cloud = torch::randn({3, 40, 6}), state = torch::randn({3, 49});
+  PolicyOut s = shared->Evaluate(cloud, state), d = detached->Evaluate(cloud, state);
+  EXPECT_TRUE(torch::equal(s.value, d.value));
+  EXPECT_TRUE(torch::equal(s.mean, d.mean));
+  auto backbone_grad = [](ActorCritic& ac) {
+    double g = 0;
+    for (const auto& kv : ac->named_parameters())
+      if (kv.key().rfind("point_mlp", 0) == 0 || kv.key().rfind("global_mlp", 0) == 0)
+        g += kv.value().grad().defined() ? kv.value().grad().abs().sum().item<double>() : 0.0;
+    return g;
+  };
+  s.value.pow(2).sum().backward();
+  d.value.pow(2).sum().backward();
+  EXPECT_GT(backbone_grad(shared), 0.0);
+  EXPECT_EQ(backbone_grad(detached), 0.0);
+  for (const auto& kv : detached->named_parameters())
+    if (kv.key().rfind("critic", 0) == 0) EXPECT_GT(kv.value().grad().abs().sum().item<double>(), 0.0) << kv.key();
+  detached->Evaluate(cloud, state).mean.pow(2).sum().backward();
+  EXPECT_GT(backbone_grad(detached), 0.0);
+  // ScaleValueOutput(k): values k times, actions unchanged.
+  torch::NoGradGuard ng;
+  const PolicyOut before = shared->Evaluate(cloud, state);
+  shared->ScaleValueOutput(0.25f);
+  const PolicyOut after = shared->Evaluate(cloud, state);
+  EXPECT_TRUE(torch::allclose(after.value, 0.25 * before.value, 1e-6, 1e-7));
+  EXPECT_TRUE(torch::equal(after.mean, before.mean));
+}
+
 TEST(ContactPredictor, FitsSyntheticGroundTruth) {
   torch::manual_seed(7);
   ContactPredictorConfig c = SmallCp(16);

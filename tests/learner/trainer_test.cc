@@ -724,6 +724,13 @@ TEST(Trainer, CorruptedAndTruncatedCheckpointsAreSkipped) {
   EXPECT_EQ(rep->path, files[1]);
   EXPECT_EQ(rep->skipped.size(), 2u);
   EXPECT_EQ(b->iteration(), 2);
+  // An intact file of another configuration: an error, not a fresh start.
+  LearnerConfig other = c;
+  other.ppo.gamma = 0.5f;
+  auto o = MakeTrainer(other);
+  const absl::Status mismatch = o->LoadLatest(dir).status();
+  EXPECT_EQ(mismatch.code(), absl::StatusCode::kFailedPrecondition) << mismatch;
+  EXPECT_NE(mismatch.message().find("another configuration"), std::string::npos) << mismatch;
   std::filesystem::remove(files[1]);
   EXPECT_EQ(b->LoadLatest(dir).status().code(), absl::StatusCode::kNotFound);
 }
@@ -990,6 +997,107 @@ TEST(Trainer, HandoffLrRestartsTheOptimiserAtTheFirstPpoUpdate) {
   EXPECT_TRUE(o->Load(dir + "/at2.e2ck").ok());
   absl::Status late = o->Load(dir + "/at3.e2ck");
   EXPECT_EQ(late.code(), absl::StatusCode::kFailedPrecondition) << late;
+}
+
+// ppo.reward_scale and actor_critic.critic_backbone_grad may change in a
+// fork at the warm start's end (not later). The fork converts the critic and
+// the stored segment to the new reward units, so PPO's first update sees
+// the same normalised advantages and a value loss k^2 times the unscaled
+// fork's. With the critic detached from the backbone and no gradient
+// clipping, the actor's update depends on the advantages alone: both forks
+// then act the same.
+TEST(Trainer, RewardScaleForkConvertsTheCriticToTheNewUnits) {
+  LearnerConfig c = testing::TinyConfig();
+  c.ppo.minibatches = 1;  // one step per update: its losses are those before it
+  c.ppo.epochs = 1;
+  c.ppo.max_grad_norm = 1e9f;
+  c.variant.warm_start_iterations = 2;
+  auto tr = MakeTrainer(c);
+  Driver d;
+  d.script = kScriptAction;
+  d.AddEnv(0, 0);
+  d.AddEnv(1, 1);
+  ASSERT_TRUE(d.RunIterations(*tr, 2).ok());
+  ASSERT_TRUE(d.Tick(*tr).ok());  // the open segment holds rewards and values
+  const std::string dir = Tmp("reward_scale");
+  ASSERT_TRUE(tr->Save(dir + "/at2.e2ck").ok());
+  const Driver at2 = d;
+  ASSERT_TRUE(d.RunIterations(*tr, 1).ok());
+  ASSERT_TRUE(tr->Save(dir + "/at3.e2ck").ok());
+
+  const float k = 0.01f;
+  auto fork = [&](float scale) {
+    LearnerConfig cf = c;
+    cf.actor_critic.critic_backbone_grad = false;
+    cf.ppo.reward_scale = scale;
+    auto t = MakeTrainer(cf);
+    EXPECT_TRUE(t->Load(dir + "/at2.e2ck").ok());
+    Driver df = at2;
+    EXPECT_TRUE(df.RunIterations(*t, 1).ok());
+    EXPECT_EQ(df.updates.back().scripted_samples, 0);
+    const size_t acted = df.log.size();
+    EXPECT_TRUE(df.Tick(*t).ok());  // actions of the updated policy
+    return std::make_pair(df.updates.back(), std::vector<float>(df.log.begin() + acted, df.log.end()));
+  };
+  const auto [one, acts_one] = fork(1.f);
+  const auto [scaled, acts_scaled] = fork(k);
+  EXPECT_GT(one.value_loss, 0.0);
+  EXPECT_NEAR(scaled.value_loss, k * k * one.value_loss, 1e-3 * k * k * one.value_loss);
+  EXPECT_NEAR(scaled.mean_reward, one.mean_reward, 1e-4 * std::abs(one.mean_reward) + 1e-6);  // reported unscaled
+  ASSERT_EQ(acts_one.size(), acts_scaled.size());
+  ASSERT_FALSE(acts_one.empty());
+  for (size_t i = 0; i < acts_one.size(); ++i) EXPECT_NEAR(acts_scaled[i], acts_one[i], 1e-4) << i;
+
+  // After PPO's first update the critic's settings are fixed for the run.
+  LearnerConfig cs = c;
+  cs.ppo.reward_scale = k;
+  absl::Status late = MakeTrainer(cs)->Load(dir + "/at3.e2ck");
+  EXPECT_EQ(late.code(), absl::StatusCode::kFailedPrecondition) << late;
+  EXPECT_NE(late.message().find("ppo"), std::string::npos) << late;
+}
+
+// variant.handoff_critic_iterations: after the warm start the critic alone
+// learns for K iterations (the actor's deterministic actions do not change),
+// then PPO starts, on handoff_lr's fresh optimiser. A fork at the warm
+// start's end may set another initial std (the log-std behaviour cloning
+// left untouched).
+TEST(Trainer, HandoffCriticIterationsTrainOnlyTheCriticFirst) {
+  LearnerConfig c = testing::TinyConfig();
+  c.ppo.lr = c.ppo.lr_max = 3e-3;
+  c.variant.warm_start_iterations = 2;
+  c.variant.handoff_critic_iterations = 2;
+  c.variant.handoff_lr = 1e-4;
+  auto tr = MakeTrainer(c);
+  Driver d;
+  d.script = kScriptAction;
+  d.AddEnv(0, 0);
+  d.AddEnv(1, 1);
+  ASSERT_TRUE(d.RunIterations(*tr, 2).ok());
+  const std::string path = Tmp("handoff_critic") + "/at2.e2ck";
+  ASSERT_TRUE(tr->Save(path).ok());
+  const Driver at2 = d;
+  const double cloned = MeanErrorTo(*tr, at2, kScriptAction);  // on at2's observations throughout
+  ASSERT_TRUE(d.RunIterations(*tr, 2).ok());
+  ASSERT_EQ(d.updates.size(), 4u);
+  for (int i : {2, 3}) {
+    EXPECT_EQ(d.updates[i].scripted_samples, 0);
+    EXPECT_GT(d.updates[i].value_loss, 0.0);
+    EXPECT_DOUBLE_EQ(d.updates[i].lr, c.ppo.lr);  // the actor does not move: KL 0, lr kept
+  }
+  EXPECT_EQ(MeanErrorTo(*tr, at2, kScriptAction), cloned);
+  ASSERT_TRUE(d.RunIterations(*tr, 1).ok());
+  EXPECT_NE(MeanErrorTo(*tr, at2, kScriptAction), cloned);
+  const double steps_bound = std::pow(c.ppo.lr_factor, c.ppo.minibatches * c.ppo.epochs);
+  EXPECT_LE(d.updates.back().lr, c.variant.handoff_lr * steps_bound);
+
+  LearnerConfig narrow = c;
+  narrow.actor_critic.init_log_std = -1.f;
+  auto f = MakeTrainer(narrow);
+  ASSERT_TRUE(f->Load(path).ok());
+  Driver df = at2;
+  ASSERT_TRUE(df.RunIterations(*f, 1).ok());
+  const double kHalfLog2PiE = 0.5 + 0.5 * std::log(2.0 * M_PI);
+  EXPECT_NEAR(df.updates.back().entropy, 11 * (kHalfLog2PiE - 1.0), 1e-5);
 }
 
 // variant.demo_replay_capacity: the warm start's scripted samples fill the
