@@ -251,6 +251,8 @@ absl::Status ParseVariant(const json& j, VariantConfig* c) {
   E2_RETURN_IF_ERROR(r.Bool("warm_start_dagger", &c->warm_start_dagger));
   E2_RETURN_IF_ERROR(r.Num("handoff_lr", &c->handoff_lr, 0, 1.0));
   E2_RETURN_IF_ERROR(r.Num("handoff_critic_iterations", &c->handoff_critic_iterations, 0, 1 << 20));
+  E2_RETURN_IF_ERROR(r.Num("handoff_minibatches", &c->handoff_minibatches, 0, 1 << 16));
+  E2_RETURN_IF_ERROR(r.Num("handoff_epochs", &c->handoff_epochs, 0, 1 << 16));
   E2_RETURN_IF_ERROR(r.Num("bc_aux_coef", &c->bc_aux_coef, 0, kBig));
   E2_RETURN_IF_ERROR(r.Num("warm_start_final_lr", &c->warm_start_final_lr, 0, 1.0));
   E2_RETURN_IF_ERROR(r.Num("warm_start_weight_ema", &c->warm_start_weight_ema, 0, 0.999999999));
@@ -362,6 +364,8 @@ json VariantJson(const VariantConfig& v) {
     j["warm_start_dagger"] = v.warm_start_dagger;
     j["handoff_lr"] = v.handoff_lr;
     j["handoff_critic_iterations"] = v.handoff_critic_iterations;
+    j["handoff_minibatches"] = v.handoff_minibatches;
+    j["handoff_epochs"] = v.handoff_epochs;
     j["bc_aux_coef"] = v.bc_aux_coef;
     j["warm_start_final_lr"] = v.warm_start_final_lr;
     j["warm_start_weight_ema"] = v.warm_start_weight_ema;

@@ -178,6 +178,13 @@ struct VariantConfig {
   // describe the stochastic policy's returns, not the script's; PPO proper
   // (and handoff_lr's fresh optimiser) starts at iteration N + K.
   int handoff_critic_iterations = 0;
+  // > 0: after the warm start, PPO splits each batch into this many
+  // minibatches / passes instead of ppo.minibatches / ppo.epochs (which the
+  // cloning keeps). 1 and 1 = one Adam step per iteration; with one
+  // minibatch the KL rule sees KL 0 (measured before the step) and the lr
+  // stays where the handoff put it.
+  int handoff_minibatches = 0;
+  int handoff_epochs = 0;
   // warm_start_final_lr > 0: the behaviour cloning's lr falls geometrically
   // from ppo.lr at iteration 0 to this at the warm start's last iteration
   // (0: ppo.lr throughout); PPO then continues from it (or handoff_lr).

@@ -135,8 +135,8 @@ absl::StatusOr<nlohmann::json> Trainer::Impl::CheckCheckpoint(const Sections& se
     const int64_t n_own = own.value("warm_start_iterations", int64_t{0});
     if (n_theirs > 0 && n_own > 0 && at <= std::min(n_theirs, n_own) && !theirs.value("warm_start_dagger", false) &&
         !own.value("warm_start_dagger", false)) {
-      for (const char* k : {"warm_start_iterations", "handoff_lr", "handoff_critic_iterations", "bc_aux_coef",
-                            "demo_replay_coef", "demo_replay_batch"})
+      for (const char* k : {"warm_start_iterations", "handoff_lr", "handoff_critic_iterations", "handoff_minibatches",
+                            "handoff_epochs", "bc_aux_coef", "demo_replay_coef", "demo_replay_batch"})
         if (own.contains(k)) theirs[k] = own[k];
       // PPO settings that only PPO samples use: the warm start's scripted
       // minibatches have KL 0 (the lr rule leaves lr as it is) and no ratio.

@@ -109,6 +109,12 @@ void Trainer::Impl::Run(PendingUpdate& u) {
                                   ? int64_t{var.warm_start_iterations} + var.handoff_critic_iterations : 0;
     rb.critic_only = var.warm_start_iterations > 0 && u.iteration >= var.warm_start_iterations &&
                      u.iteration < ppo_start;
+    // PPO's split of the batch after the warm start (variant.handoff_minibatches / _epochs).
+    PpoConfig ppo_cfg = cfg.ppo;
+    if (var.warm_start_iterations > 0 && u.iteration >= var.warm_start_iterations) {
+      if (var.handoff_minibatches > 0) ppo_cfg.minibatches = var.handoff_minibatches;
+      if (var.handoff_epochs > 0) ppo_cfg.epochs = var.handoff_epochs;
+    }
     if (var.bc_aux_coef > 0 && !rb.critic_only) {
       rb.labelled = FromVec(g.labelled, {M});
       rb.labels = FromVec(g.label, {M, A});
@@ -133,7 +139,7 @@ void Trainer::Impl::Run(PendingUpdate& u) {
       if (any_scripted) {
         demo_replay->Add(rb.cloud, rb.state, rb.actions, rb.scripted, learn_rng);
       } else if (u.iteration >= ppo_start && demo_replay->size() > 0) {
-        const int64_t rows = int64_t{var.demo_replay_batch} * cfg.ppo.epochs * cfg.ppo.minibatches;
+        const int64_t rows = int64_t{var.demo_replay_batch} * ppo_cfg.epochs * ppo_cfg.minibatches;
         demo_replay->Sample(rows, learn_rng, &rb.demo_cloud, &rb.demo_state, &rb.demo_label);
         rb.demo_coef = var.demo_replay_coef;
       }
@@ -141,7 +147,7 @@ void Trainer::Impl::Run(PendingUpdate& u) {
     }
     std::vector<PolicyNet*> replicas;
     for (ActorCritic& r : ac_replicas) replicas.push_back(r.get());
-    PpoStats ps = PpoUpdate(cfg.ppo, *ac, *ac_opt, rb, &ppo_lr, learn_rng, device, cfg.variant.bc_coef,
+    PpoStats ps = PpoUpdate(ppo_cfg, *ac, *ac_opt, rb, &ppo_lr, learn_rng, device, cfg.variant.bc_coef,
                             any_scripted ? cfg.variant.warm_start_epochs : 0, cfg.variant.bc_aux_coef, replicas);
     if (var.warm_start_weight_ema > 0 && u.iteration < var.warm_start_iterations) {
       AverageWarmStartWeights(u.iteration == var.warm_start_iterations - 1);

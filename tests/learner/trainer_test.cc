@@ -1090,6 +1090,23 @@ TEST(Trainer, HandoffCriticIterationsTrainOnlyTheCriticFirst) {
   const double steps_bound = std::pow(c.ppo.lr_factor, c.ppo.minibatches * c.ppo.epochs);
   EXPECT_LE(d.updates.back().lr, c.variant.handoff_lr * steps_bound);
 
+  // handoff_minibatches / _epochs = 1: the cloning keeps ppo's split (its
+  // updates equal the run above), PPO after it takes one step per iteration
+  // and, with KL 0 before that step, keeps handoff_lr.
+  {
+    LearnerConfig one = c;
+    one.variant.handoff_minibatches = 1;
+    one.variant.handoff_epochs = 1;
+    auto t = MakeTrainer(one);
+    Driver d1;
+    d1.script = kScriptAction;
+    d1.AddEnv(0, 0);
+    d1.AddEnv(1, 1);
+    ASSERT_TRUE(d1.RunIterations(*t, 6).ok());
+    for (int i : {0, 1}) EXPECT_EQ(d1.updates[i].bc_loss, d.updates[i].bc_loss) << i;
+    for (int i : {4, 5}) EXPECT_DOUBLE_EQ(d1.updates[i].lr, one.variant.handoff_lr) << i;
+  }
+
   LearnerConfig narrow = c;
   narrow.actor_critic.init_log_std = -1.f;
   auto f = MakeTrainer(narrow);
