@@ -259,8 +259,11 @@ TEST(Networks, DetachedCriticLeavesTheBackboneToTheActor) {
   d.value.pow(2).sum().backward();
   EXPECT_GT(backbone_grad(shared), 0.0);
   EXPECT_EQ(backbone_grad(detached), 0.0);
-  for (const auto& kv : detached->named_parameters())
-    if (kv.key().rfind("critic", 0) == 0) EXPECT_GT(kv.value().grad().abs().sum().item<double>(), 0.0) << kv.key();
+  for (const auto& kv : detached->named_parameters()) {
+    if (kv.key().rfind("critic", 0) == 0) {
+      EXPECT_GT(kv.value().grad().abs().sum().item<double>(), 0.0) << kv.key();
+    }
+  }
   detached->Evaluate(cloud, state).mean.pow(2).sum().backward();
   EXPECT_GT(backbone_grad(detached), 0.0);
   // ScaleValueOutput(k): values k times, actions unchanged.
