@@ -201,6 +201,16 @@ TEST(ContactPredictor, OutputsPermuteWithInputs) {
   EXPECT_GT((a.max() - a.min()).item<float>(), 0.f);  // not a constant map
 }
 
+// A small actor-critic (the method's shape, narrow widths).
+ActorCriticConfig SmallAc() {
+  ActorCriticConfig acc;
+  acc.point_mlp = {16, 16};
+  acc.pool_max_channels = 8;
+  acc.global_mlp = {16, 8};
+  acc.head_mlp = {16, 8};
+  return acc;
+}
+
 TEST(Networks, GradientsReachEveryParameter) {
   torch::manual_seed(6);
   ContactPredictor cp(SmallCp(8));
@@ -211,11 +221,7 @@ TEST(Networks, GradientsReachEveryParameter) {
     ASSERT_TRUE(kv.value().grad().defined()) << kv.key();
     EXPECT_GT(kv.value().grad().abs().sum().item<double>(), 0.0) << kv.key();
   }
-  ActorCriticConfig acc;
-  acc.point_mlp = {16, 16};
-  acc.pool_max_channels = 8;
-  acc.global_mlp = {16, 8};
-  acc.head_mlp = {16, 8};
+  ActorCriticConfig acc = SmallAc();
   ActorCritic ac(acc, 40, 49);
   torch::Tensor cloud = torch::randn({3, 40, 6}), state = torch::randn({3, 49});
   PolicyOut o = ac->Evaluate(cloud, state);
@@ -234,11 +240,7 @@ TEST(Networks, GradientsReachEveryParameter) {
 // critic head only; the actor's losses still train the backbone; the
 // outputs are those of the shared network.
 TEST(Networks, DetachedCriticLeavesTheBackboneToTheActor) {
-  ActorCriticConfig acc;
-  acc.point_mlp = {16, 16};
-  acc.pool_max_channels = 8;
-  acc.global_mlp = {16, 8};
-  acc.head_mlp = {16, 8};
+  ActorCriticConfig acc = SmallAc();
   torch::manual_seed(7);
   ActorCritic shared(acc, 40, 49);
   acc.critic_backbone_grad = false;

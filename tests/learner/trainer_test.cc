@@ -362,6 +362,16 @@ void ExpectContinuationMatches(const Driver& uninterrupted, Driver at_save, Trai
 // The workers' scripted action in the warm-start tests.
 constexpr std::array<float, 11> kScriptAction{0.5f, -0.5f, 0.25f, 0.f, 0.75f, -0.25f, 0.5f, 0.f, -0.75f, 0.5f, 0.5f};
 
+// A driver whose "workers" report kScriptAction (and apply it in a warm
+// start), with slot i on objects[i].
+Driver ScriptedDriver(std::initializer_list<int> objects) {
+  Driver d;
+  d.script = kScriptAction;
+  int32_t slot = 0;
+  for (int o : objects) d.AddEnv(slot++, o);
+  return d;
+}
+
 // Mean over the driver's environments of |deterministic action - target|^2.
 double MeanErrorTo(Trainer& t, const Driver& d, const std::array<float, 11>& target) {
   StepBatch b;
@@ -886,10 +896,7 @@ TEST(Trainer, ScriptedWarmStartClonesTheAppliedActionsAndResumes) {
   c.variant.warm_start_iterations = 8;
   c.variant.warm_start_epochs = 4;
   auto tr = MakeTrainer(c);
-  Driver d;
-  d.script = kScriptAction;
-  d.AddEnv(0, 0);
-  d.AddEnv(1, 1);
+  Driver d = ScriptedDriver({0, 1});
   auto mean_error = [&](Trainer& t) { return MeanErrorTo(t, d, kScriptAction); };
   EXPECT_TRUE(tr->ScriptedActing());
   const double before = mean_error(*tr);
@@ -958,9 +965,7 @@ TEST(Trainer, HandoffLrRestartsTheOptimiserAtTheFirstPpoUpdate) {
   const double steps_bound = std::pow(c.ppo.lr_factor, c.ppo.minibatches * c.ppo.epochs);
   auto first_ppo_lr = [&](const LearnerConfig& cfg, const std::string& save_at_2, const std::string& save_at_3) {
     auto tr = MakeTrainer(cfg);
-    Driver d;
-    d.script = kScriptAction;
-    d.AddEnv(0, 0);
+    Driver d = ScriptedDriver({0});
     EXPECT_TRUE(d.RunIterations(*tr, 2).ok());
     if (!save_at_2.empty()) {
       EXPECT_TRUE(tr->Save(save_at_2).ok());
@@ -983,9 +988,7 @@ TEST(Trainer, HandoffLrRestartsTheOptimiserAtTheFirstPpoUpdate) {
     LearnerConfig dec = c;
     dec.variant.warm_start_final_lr = 3e-5;
     auto t = MakeTrainer(dec);
-    Driver dd;
-    dd.script = kScriptAction;
-    dd.AddEnv(0, 0);
+    Driver dd = ScriptedDriver({0});
     ASSERT_TRUE(dd.RunIterations(*t, 2).ok());
     ASSERT_EQ(dd.updates.size(), 2u);
     EXPECT_DOUBLE_EQ(dd.updates[0].lr, c.ppo.lr);
@@ -1013,10 +1016,7 @@ TEST(Trainer, RewardScaleForkConvertsTheCriticToTheNewUnits) {
   c.ppo.max_grad_norm = 1e9f;
   c.variant.warm_start_iterations = 2;
   auto tr = MakeTrainer(c);
-  Driver d;
-  d.script = kScriptAction;
-  d.AddEnv(0, 0);
-  d.AddEnv(1, 1);
+  Driver d = ScriptedDriver({0, 1});
   ASSERT_TRUE(d.RunIterations(*tr, 2).ok());
   ASSERT_TRUE(d.Tick(*tr).ok());  // the open segment holds rewards and values
   const std::string dir = Tmp("reward_scale");
@@ -1068,10 +1068,7 @@ TEST(Trainer, HandoffCriticIterationsTrainOnlyTheCriticFirst) {
   c.variant.handoff_critic_iterations = 2;
   c.variant.handoff_lr = 1e-4;
   auto tr = MakeTrainer(c);
-  Driver d;
-  d.script = kScriptAction;
-  d.AddEnv(0, 0);
-  d.AddEnv(1, 1);
+  Driver d = ScriptedDriver({0, 1});
   ASSERT_TRUE(d.RunIterations(*tr, 2).ok());
   const std::string path = Tmp("handoff_critic") + "/at2.e2ck";
   ASSERT_TRUE(tr->Save(path).ok());
@@ -1098,10 +1095,7 @@ TEST(Trainer, HandoffCriticIterationsTrainOnlyTheCriticFirst) {
     one.variant.handoff_minibatches = 1;
     one.variant.handoff_epochs = 1;
     auto t = MakeTrainer(one);
-    Driver d1;
-    d1.script = kScriptAction;
-    d1.AddEnv(0, 0);
-    d1.AddEnv(1, 1);
+    Driver d1 = ScriptedDriver({0, 1});
     ASSERT_TRUE(d1.RunIterations(*t, 6).ok());
     for (int i : {0, 1}) EXPECT_EQ(d1.updates[i].bc_loss, d.updates[i].bc_loss) << i;
     for (int i : {4, 5}) EXPECT_DOUBLE_EQ(d1.updates[i].lr, one.variant.handoff_lr) << i;
@@ -1127,10 +1121,7 @@ TEST(Trainer, DemoReplayKeepsTheWarmStartsSamplesForPpo) {
   c.variant.demo_replay_capacity = 6;
   c.variant.demo_replay_batch = 2;
   auto tr = MakeTrainer(c);
-  Driver d;
-  d.script = kScriptAction;
-  d.AddEnv(0, 0);
-  d.AddEnv(1, 0);
+  Driver d = ScriptedDriver({0, 0});
   ASSERT_TRUE(d.RunIterations(*tr, 2).ok());
   EXPECT_EQ(d.updates[0].demo_replay_size, 6);  // 2 envs x 4 steps offered, 6 kept
   EXPECT_EQ(d.updates[1].demo_samples, 0);      // the warm start itself clones its batch
@@ -1166,8 +1157,7 @@ TEST(Trainer, WarmStartWeightAverageIsWhatPpoStartsFrom) {
   c.variant.warm_start_iterations = 3;
   auto run = [&](const LearnerConfig& cfg, int iterations, Driver* d) {
     auto tr = MakeTrainer(cfg);
-    d->script = kScriptAction;
-    d->AddEnv(0, 0);
+    *d = ScriptedDriver({0});
     EXPECT_TRUE(d->RunIterations(*tr, iterations).ok());
     return tr;
   };
@@ -1187,10 +1177,8 @@ TEST(Trainer, WarmStartWeightAverageIsWhatPpoStartsFrom) {
   // Saved after the second warm-start update (the average is in the file).
   LearnerConfig m = c;
   m.variant.warm_start_weight_ema = 0.5;
-  Driver dm;
+  Driver dm = ScriptedDriver({0});
   auto t = MakeTrainer(m);
-  dm.script = kScriptAction;
-  dm.AddEnv(0, 0);
   ASSERT_TRUE(dm.RunIterations(*t, 2).ok());
   const std::string path = Tmp("weight_ema") + "/mid.e2ck";
   ASSERT_TRUE(t->Save(path).ok());
@@ -1220,9 +1208,7 @@ TEST(Trainer, AuxiliaryBcLabelsPullPpoTowardTheScriptAndResume) {
   c.variant.warm_start_iterations = 1;
   auto run = [&](const LearnerConfig& cfg, Driver* d, std::unique_ptr<Trainer>* out) {
     auto tr = MakeTrainer(cfg);
-    d->script = kScriptAction;
-    d->AddEnv(0, 0);
-    d->AddEnv(1, 1);
+    *d = ScriptedDriver({0, 1});
     EXPECT_TRUE(d->RunIterations(*tr, 1).ok());
     EXPECT_EQ(tr->ScriptedActing(), cfg.variant.bc_aux_coef > 0);
     EXPECT_EQ(tr->ScriptAppliedShare(), 0.f);
