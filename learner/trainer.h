@@ -76,7 +76,8 @@
 // success EMAs, rollout storage, maps, counters, RNG states, config, the
 // catalogue hashes) atomically; Load restores it (the file's configuration
 // must equal this trainer's except threads, update_threads, device, ppo.act_chunk, ppo.lag_correction,
-// ppo.micro_batch and checkpoint.*; the catalogue hashes must be equal); a
+// ppo.micro_batch and checkpoint.*, and the keys a warm start may be forked
+// with, docs/TRAINING.md; the catalogue hashes must be equal); a
 // resumed run continues bit for bit on the same thread count and chunking. SaveToDirectory / LoadLatest keep the
 // last checkpoint.keep_last files and skip corrupted or truncated ones with a
 // message.
