@@ -20,6 +20,10 @@ option(E2EAFF_BUILD_BENCH "Build the benchmarks" ON)
 # and the harnesses; no Simbody, no LibTorch, no test suite. Needs clang++
 # (bench/fuzz/run_fuzz.sh builds it into build-fuzz/).
 option(E2EAFF_FUZZ "Build only the libFuzzer harnesses (requires clang++)" OFF)
+# With E2EAFF_FUZZ: also LibTorch, the learner and the query service, for the
+# harness of the whole Affordance.Query handler (fuzz_query_handler). Its
+# build takes minutes more (the learner under ASan + UBSan).
+option(E2EAFF_FUZZ_TORCH "With E2EAFF_FUZZ, also build the LibTorch harnesses" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(E2eaffTargets)
@@ -36,7 +40,12 @@ if(E2EAFF_FUZZ)
   add_subdirectory(proto)
   add_subdirectory(geometry)
   add_subdirectory(assets)
-  add_subdirectory(server)  # its torch-free libraries only
+  if(E2EAFF_FUZZ_TORCH)
+    find_package(Torch REQUIRED)
+    add_subdirectory(rpc)
+    add_subdirectory(learner)
+  endif()
+  add_subdirectory(server)  # its torch-free libraries only (and the query service with E2EAFF_FUZZ_TORCH)
   add_subdirectory(tests/fuzz)
   return()
 endif()
@@ -52,6 +61,11 @@ find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
 find_package(Simbody CONFIG REQUIRED)
 find_package(Torch REQUIRED)
+# The HTTP front (server/http_dashboard.h): cpp-httplib has only a pkg-config
+# file in Debian; prometheus-cpp's core library for the metrics.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(prometheus-cpp CONFIG REQUIRED)
 if(E2EAFF_BUILD_TESTS)
   find_package(GTest CONFIG REQUIRED)
   enable_testing()

@@ -124,7 +124,7 @@ torch::Tensor ContactPredictorImpl::forward(const torch::Tensor& points) {
 }
 
 ActorCriticImpl::ActorCriticImpl(const ActorCriticConfig& config, int points, int state_dim)
-    : config_(config), points_(points), state_dim_(state_dim) {
+    : config_(config), points_(points) {
   point_mlp_ = register_module("point_mlp", SharedMlp(9, config.point_mlp, false, 0.1, 1e-5));
   global_mlp_ = register_module("global_mlp", SharedMlp(config.point_mlp.back(), config.global_mlp, false, 0.1, 1e-5));
   auto make_head = [&](int out) {

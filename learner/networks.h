@@ -82,7 +82,7 @@ class ActorCriticImpl : public PolicyNet {
 
  private:
   ActorCriticConfig config_;
-  int points_, state_dim_;
+  int points_;
   SharedMlp point_mlp_{nullptr}, global_mlp_{nullptr};
   torch::nn::Sequential actor_{nullptr}, critic_{nullptr};
   torch::Tensor log_std_;

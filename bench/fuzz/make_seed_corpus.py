@@ -176,4 +176,23 @@ queries = {
 for name, text in queries.items():
     put("query_request", name + ".pb", encode("QueryRequest", "affordance.proto", text))
 put("query_request", "garbage.pb", b"\x12\xff\xff\xff\x0f")
+
+# --- query_handler (the same format; shapes that reach the CP) -------------
+def spread(pts):
+    """A text-format FloatArray of the given (x, y, z) points."""
+    vals = " ".join("values: %r" % float(c) for p in pts for c in p)
+    return "points { shape: %d shape: 3 %s }" % (len(pts), vals)
+box = [((i % 7) * 0.05, ((i // 7) % 5) * 0.06, (i // 35) * 0.04) for i in range(200)]
+handler_queries = dict(queries)
+handler_queries["with_mask"] = cloud(16) + " " + " ".join(["target_mask: 1"] + ["target_mask: 0"] * 15)
+handler_queries.update({
+    "box_200": "task: TASK_PUSH_DRAWER " + spread(box),
+    "box_200_mask": spread(box) + " " + " ".join("target_mask: %d" % (i % 2) for i in range(len(box))),
+    "line_40": spread([(0.01 * i, 0.0, 0.0) for i in range(40)]),
+    "far_cluster": spread([(1e4, 1e4, -1e4)] + [(0.001 * i, 0.0, 0.002 * i) for i in range(20)]),
+    "many_600": spread([((i * 37) % 101 * 0.01, (i * 11) % 23 * 0.02, (i % 9) * 0.03) for i in range(600)]),
+    "stale_version": spread(box[:16]) + " model_version: 7",
+})
+for name, text in handler_queries.items():
+    put("query_handler", name + ".pb", encode("QueryRequest", "affordance.proto", text))
 print("seed corpus written under", CORPUS)

@@ -6,20 +6,28 @@
 # build-fuzz/fuzz-corpus/<target>/, crash inputs to build-fuzz/fuzz-artifacts/).
 #   bench/fuzz/run_fuzz.sh [RUNS]        (default 100000)
 # Environment: TARGETS (default "obj_reader ply_reader partnet_urdf run_config
-# worker_step query_request"), MAX_SECONDS (a per-target time cap, default none),
-# E2EAFF_JOBS (build jobs, default 2), BUILD (default build-fuzz).
+# worker_step query_request", and query_handler with FUZZ_TORCH=1), MAX_SECONDS
+# (a per-target time cap, default none), E2EAFF_JOBS (build jobs, default 2),
+# BUILD (default build-fuzz), FUZZ_TORCH (default 1: also build LibTorch, the
+# learner and the query service under ASan + UBSan for the query_handler
+# target, E2EAFF_FUZZ_TORCH=ON; 0 for the torch-free targets alone, a faster
+# build).
 # Prints one line per target (executions, seconds, result); the last line is
 # PASS when every target ran its executions without a crash, else FAIL.
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 runs=${1:-100000}
-targets=${TARGETS:-obj_reader ply_reader partnet_urdf run_config worker_step query_request}
+fuzz_torch=${FUZZ_TORCH:-1}
+default_targets="obj_reader ply_reader partnet_urdf run_config worker_step query_request"
+[ "$fuzz_torch" = 1 ] && default_targets="$default_targets query_handler"
+targets=${TARGETS:-$default_targets}
 build=${BUILD:-$root/build-fuzz}
 cd "$root"
 mkdir -p "$build"
 
 if ! E2EAFF_BUILD_DIR=$build E2EAFF_JOBS=${E2EAFF_JOBS:-2} CXX=clang++ CC=clang \
-    bash scripts/build.sh -DE2EAFF_FUZZ=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    bash scripts/build.sh -DE2EAFF_FUZZ=ON -DE2EAFF_FUZZ_TORCH=$([ "$fuzz_torch" = 1 ] && echo ON || echo OFF) \
+    -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" >"$build/fuzz-build.log" 2>&1; then
   tail -30 "$build/fuzz-build.log"
   echo "build of the fuzz configuration failed (log: $build/fuzz-build.log)"

@@ -15,8 +15,11 @@ Affordance.Query every --probe-period-ms.
 Faults, at times relative to the start (T = --minutes):
   - SIGKILL of a worker every --worker-kill-every-s, alternating local-0 (the
     server's supervisor restarts it) and hostB-0 (restarted here after 5 s);
-  - SIGKILL of the server at 0.30 T and 0.62 T; it is restarted on the same
-    run directory 3 s later and resumes from its newest valid checkpoint;
+  - SIGKILL of the server at 0.30 T and 0.62 T (--server-kills 2, the
+    default; with N others at (i + 1) / (N + 1) T, and none with 0, so that
+    one server process lives the whole run and its RSS is watched for
+    hours); it is restarted on the same run directory 3 s later and resumes
+    from its newest valid checkpoint;
   - hostB-0's link cut (`ip link set ... down` on the server side) at 0.15 T
     and 0.80 T for --link-down-s, then restored.
 At T the server gets SIGTERM (a final checkpoint, exit 0).
@@ -74,6 +77,24 @@ def load_netns_multihost():
 
 
 NETNS = load_netns_multihost()
+
+
+def server_kill_fractions(n):
+    """When the server is killed, as fractions of the run: the documented
+    0.30 and 0.62 for two kills, evenly spaced otherwise."""
+    if n < 0:
+        raise SystemExit("--server-kills must be >= 0, got %d" % n)
+    if n == 2:
+        return (0.30, 0.62)
+    return tuple((i + 1) / (n + 1) for i in range(n))
+
+
+def rss_slope_mb_per_hour(pts):
+    """Least-squares slope of (t_s, rss_mb) points, in MB per hour."""
+    n = len(pts)
+    mt = sum(t for t, _ in pts) / n
+    mr = sum(r for _, r in pts) / n
+    return 3600 * sum((t - mt) * (r - mr) for t, r in pts) / max(1e-9, sum((t - mt) ** 2 for t, _ in pts))
 
 
 class Soak:
@@ -336,7 +357,7 @@ class Soak:
             plan.append((t, "worker", k))
             k += 1
             t += a.worker_kill_every_s
-        for i, f in enumerate((0.30, 0.62)):
+        for i, f in enumerate(server_kill_fractions(a.server_kills)):
             plan.append((f * T, "server", i))
         for i, f in enumerate((0.15, 0.80)):
             plan.append((f * T, "link", i))
@@ -449,14 +470,19 @@ class Soak:
             if len(pts) < 2 or pts[-1][0] - starts[inc] < 600:
                 continue
             n = len(pts)
-            mt = sum(t for t, _ in pts) / n
             mr = sum(r for _, r in pts) / n
-            slope = sum((t - mt) * (r - mr) for t, r in pts) / max(1e-9, sum((t - mt) ** 2 for t, _ in pts))
-            per_hour = slope * 3600
+            per_hour = rss_slope_mb_per_hour(pts)
+            # The second half alone: the allocator's warm-up is over by then,
+            # so growth that remains there is the leak signature.
+            late = pts[n // 2:]
+            late_per_hour = rss_slope_mb_per_hour(late) if len(late) >= 2 else float("nan")
             summary["rss"].append(dict(incarnation=inc, mean_mb=round(mr, 1), slope_mb_per_hour=round(per_hour, 2),
+                                       second_half_slope_mb_per_hour=round(late_per_hour, 2),
+                                       minutes=round((pts[-1][0] - starts[inc]) / 60, 1),
                                        first_mb=pts[0][1], last_mb=pts[-1][1], samples=n))
-            print("rss          server %d: mean %.0f MB, %.0f -> %.0f MB, slope %+.1f MB/hour (%d samples)" %
-                  (inc, mr, pts[0][1], pts[-1][1], per_hour, n))
+            print("rss          server %d: mean %.0f MB, %.0f -> %.0f MB, slope %+.1f MB/hour "
+                  "(second half %+.1f; %d samples over %.0f min)" %
+                  (inc, mr, pts[0][1], pts[-1][1], per_hour, late_per_hour, n, (pts[-1][0] - starts[inc]) / 60))
             if abs(per_hour) > self.args.rss_growth_limit * mr:
                 self.fail("rss: server %d grows %.1f MB/hour (> %.0f %% of its mean %.0f MB)" %
                           (inc, per_hour, 100 * self.args.rss_growth_limit, mr))
@@ -506,6 +532,7 @@ def main():
     p.add_argument("--minutes", type=float, default=60)
     p.add_argument("--worker-kill-every-s", type=float, default=240)
     p.add_argument("--link-down-s", type=float, default=30)
+    p.add_argument("--server-kills", type=int, default=2, help="server SIGKILLs during the run (0: none)")
     p.add_argument("--checkpoint-every", type=int, default=10)
     p.add_argument("--worker-timeout-s", type=float, default=10)
     p.add_argument("--rejoin-limit-s", type=int, default=120)

@@ -13,7 +13,18 @@ e2eaff_library(e2eaff_fuzz_targets
   DEPS e2eaff_geometry e2eaff_assets e2eaff_run_config e2eaff_step_validation e2eaff_query_validation e2eaff_proto
        absl::status absl::statusor absl::strings nlohmann_json::nlohmann_json)
 
+# The harness of the whole Query handler needs LibTorch: in the normal build,
+# and in the fuzz configuration with E2EAFF_FUZZ_TORCH.
+if(TARGET e2eaff_query_service)
+  e2eaff_library(e2eaff_fuzz_torch_targets
+    SOURCES query_handler_target.cc
+    DEPS e2eaff_fuzz_targets e2eaff_query_service e2eaff_learner gRPC::grpc++)
+endif()
+
 if(E2EAFF_FUZZ)
+  if(TARGET e2eaff_fuzz_torch_targets)
+    e2eaff_fuzzer(fuzz_query_handler ENTRY QueryHandlerTarget DEPS e2eaff_fuzz_torch_targets)
+  endif()
   e2eaff_fuzzer(fuzz_obj_reader ENTRY ObjReaderTarget DEPS e2eaff_fuzz_targets)
   e2eaff_fuzzer(fuzz_ply_reader ENTRY PlyReaderTarget DEPS e2eaff_fuzz_targets)
   e2eaff_fuzzer(fuzz_partnet_urdf ENTRY PartNetUrdfTarget DEPS e2eaff_fuzz_targets)
@@ -23,7 +34,7 @@ if(E2EAFF_FUZZ)
 else()
   e2eaff_test(fuzz_corpus_test
     SOURCES fuzz_corpus_test.cc
-    DEPS e2eaff_fuzz_targets
+    DEPS e2eaff_fuzz_targets e2eaff_fuzz_torch_targets
     LABELS fuzz
     TIMEOUT 60)
   target_compile_definitions(fuzz_corpus_test PRIVATE E2EAFF_SOURCE_DIR_DEFAULT="${CMAKE_SOURCE_DIR}")

@@ -51,8 +51,10 @@ TEST_P(FuzzCorpusTest, EveryCorpusFileRuns) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Targets, FuzzCorpusTest, ::testing::ValuesIn(AllFuzzTargets()),
-                         [](const ::testing::TestParamInfo<FuzzTarget>& info) { return info.param.name; });
+std::string TargetName(const ::testing::TestParamInfo<FuzzTarget>& info) { return info.param.name; }
+
+INSTANTIATE_TEST_SUITE_P(Targets, FuzzCorpusTest, ::testing::ValuesIn(AllFuzzTargets()), TargetName);
+INSTANTIATE_TEST_SUITE_P(TorchTargets, FuzzCorpusTest, ::testing::ValuesIn(TorchFuzzTargets()), TargetName);
 
 }  // namespace
 }  // namespace e2eaff::fuzz

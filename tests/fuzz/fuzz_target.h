@@ -39,8 +39,15 @@ int WorkerStepTarget(const uint8_t* data, size_t size);
 // server::ValidateQueryRequest on a serialized v1::QueryRequest (query_request_target.cc).
 int QueryRequestTarget(const uint8_t* data, size_t size);
 
-// Every target above, by corpus name.
+// The whole Affordance.Query handler on a serialized v1::QueryRequest: the
+// batcher and an untrained CP's forward pass (query_handler_target.cc; needs
+// LibTorch, so it lives in e2eaff_fuzz_torch_targets).
+int QueryHandlerTarget(const uint8_t* data, size_t size);
+
+// Every torch-free target above, by corpus name.
 const std::vector<FuzzTarget>& AllFuzzTargets();
+// The targets that need LibTorch (QueryHandlerTarget), by corpus name.
+const std::vector<FuzzTarget>& TorchFuzzTargets();
 
 // Prints "fuzz check failed: <what>" to stderr and aborts when !ok.
 void FuzzCheck(bool ok, const std::string& what);
