@@ -14,6 +14,15 @@ namespace e2eaff::server {
 
 grpc::Status AffordanceService::Query(grpc::ServerContext* ctx, const v1::QueryRequest* req,
                                       v1::QueryResponse* resp) {
+  const auto start = std::chrono::steady_clock::now();
+  grpc::Status st = QueryUnobserved(ctx, req, resp);
+  if (on_query_) on_query_(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+                           st.error_code());
+  return st;
+}
+
+grpc::Status AffordanceService::QueryUnobserved(grpc::ServerContext* ctx, const v1::QueryRequest* req,
+                                                v1::QueryResponse* resp) {
   auto valid = ValidateQueryRequest(*req, task_, max_points_);
   if (!valid.ok()) return rpc::ToGrpc(valid.status());
   QueryBatcher::Clock::time_point deadline = QueryBatcher::Clock::time_point::max();

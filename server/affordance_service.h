@@ -15,6 +15,7 @@
 // under `mu` (ObjectMap) or by the batcher under the same mutex.
 #pragma once
 
+#include <functional>
 #include <mutex>
 #include <vector>
 
@@ -34,6 +35,11 @@ class AffordanceService final : public v1::Affordance::Service {
 
   grpc::Status Query(grpc::ServerContext* ctx, const v1::QueryRequest* req,
                      v1::QueryResponse* resp) override;
+  // Called after every Query with its latency (seconds, validation to
+  // answer) and outcome; set before serving. Must be thread-safe.
+  void set_query_observer(std::function<void(double seconds, grpc::StatusCode code)> observer) {
+    on_query_ = std::move(observer);
+  }
   grpc::Status ObjectMap(grpc::ServerContext* ctx, const v1::ObjectMapRequest* req,
                          v1::ObjectMapResponse* resp) override;
 
@@ -44,6 +50,9 @@ class AffordanceService final : public v1::Affordance::Service {
   v1::Task task_;
   int max_points_;
   std::vector<const assets::CatalogueObject*> objects_;
+  std::function<void(double, grpc::StatusCode)> on_query_;
+
+  grpc::Status QueryUnobserved(grpc::ServerContext* ctx, const v1::QueryRequest* req, v1::QueryResponse* resp);
 };
 
 }  // namespace e2eaff::server

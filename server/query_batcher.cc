@@ -124,6 +124,11 @@ int QueryBatcher::PurgeCancelledLocked() {
   return n;
 }
 
+int64_t QueryBatcher::QueueDepth() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return static_cast<int64_t>(queue_.size());
+}
+
 QueryBatcherStats QueryBatcher::Stats() const {
   std::lock_guard<std::mutex> lock(mu_);
   return stats_;

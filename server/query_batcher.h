@@ -90,6 +90,7 @@ class QueryBatcher {
                                      Clock::time_point deadline, std::function<bool()> cancelled = {});
 
   QueryBatcherStats Stats() const;
+  int64_t QueueDepth() const;  // queries waiting now (the /metrics gauge)
   const QueryBatchOptions& options() const { return opts_; }
 
  private:

@@ -208,6 +208,7 @@ HubSnapshot RolloutHub::Snapshot() const {
     ws.slots = static_cast<int>(w->slot_ids.size());
     ws.attached = w->attached;
     ws.seconds_since_heard = std::chrono::duration<double>(now - w->last_heard).count();
+    ws.env_steps = w->env_steps;
     snap.workers.push_back(ws);
   }
   for (const auto& [sid, s] : slots_) snap.assigned_slots += s.worker_id.empty() ? 0 : 1;
@@ -469,6 +470,7 @@ absl::Status RolloutHub::ProcessInboxesLocked(std::unique_lock<std::mutex>& lock
       reports.push_back(r);
       if (e.has_outcome()) {
         ++env_steps_;
+        ++owners[j]->env_steps;
         CountEpisodeLocked(e);
       }
     }
@@ -486,6 +488,7 @@ absl::Status RolloutHub::ProcessInboxesLocked(std::unique_lock<std::mutex>& lock
     timing_.inference_reports += static_cast<int64_t>(reports.size());
     timing_.inference_seconds += act_s;
     timing_.inference_latency_s.push_back(act_s);
+    if (options_.on_inference) options_.on_inference(act_s);
     if (decisions.size() != reports.size()) {
       return absl::InternalError("backend returned a decision count different from the reports");
     }

@@ -88,6 +88,10 @@ struct HubOptions {
   // By object index (SlotSpec::object_index): id and handle kind, for the
   // rows' episode diagnostics (server/episode_diagnostics.h).
   std::vector<DiagnosticsObject> diagnostics_objects;
+  // Called with each inference call's latency in seconds (the server's
+  // /metrics histogram); runs on the hub's thread with its lock held, so it
+  // must be cheap and must not call back into the hub. May be empty.
+  std::function<void(double)> on_inference;
 };
 
 struct WorkerSnapshot {
@@ -95,6 +99,7 @@ struct WorkerSnapshot {
   int slots = 0;
   double seconds_since_heard = 0;
   bool attached = false;
+  int64_t env_steps = 0;  // environment steps this worker reported since it joined
 };
 
 struct HubSnapshot {
@@ -146,6 +151,7 @@ class RolloutHub {
     grpc::ServerContext* ctx = nullptr;
     bool dropped = false;
     grpc::Status drop_status;
+    int64_t env_steps = 0;  // steps with an outcome it reported
     int64_t policy_version_sent = 0;
     bool scripted_sent = false;  // the last Actions asked for scripted actions
     std::condition_variable cv;

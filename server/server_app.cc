@@ -36,7 +36,10 @@
 #include "server/eval_metrics.h"
 #include "server/evaluation_backend.h"
 #include "server/learner_service.h"
+#include "server/http_dashboard.h"
 #include "server/metrics_log.h"
+#include "server/metrics_series.h"
+#include "server/server_metrics.h"
 #include "server/query_batcher.h"
 #include "server/rollout_hub.h"
 #include "server/run_config.h"
@@ -651,6 +654,17 @@ int RunServer(const ServerFlags& flags) {
   for (const auto* o : run->objects) {
     hub_opts.diagnostics_objects.push_back({o->object.id, assets::HandleKindOf(o->object)});
   }
+  ServerMetrics server_metrics;  // /metrics (--http)
+  hub_opts.on_inference = [&server_metrics](double s) { server_metrics.ObserveInference(s); };
+  // The training curves the dashboard draws; a resumed run shows its whole
+  // history from the metrics.jsonl it appends to.
+  const bool training_mode = !eval_mode && flags.serve_checkpoint.empty();
+  MetricsSeries curves;
+  const std::string metrics_path = (fs::path(flags.run_dir) / "metrics.jsonl").string();
+  if (training_mode && fs::exists(metrics_path)) {
+    auto skipped = curves.LoadJsonl(metrics_path);
+    if (!skipped.ok()) std::cerr << "[server] " << skipped.status().message() << "\n";
+  }
   LockedTrainerBackend backend(trainer.get(), &trainer_mu);
   // Evaluation mode: the same hub drives an EvaluationBackend.
   std::unique_ptr<EvalPolicy> eval_policy;
@@ -704,7 +718,10 @@ int RunServer(const ServerFlags& flags) {
       ws->set_hostname(w.hostname);
       ws->set_slots(w.slots);
       ws->set_seconds_since_heard(w.seconds_since_heard);
+      ws->set_env_steps(w.env_steps);
     }
+    const nlohmann::json last_row = curves.LastRow();
+    if (last_row.is_object()) r.set_env_steps_per_second(last_row.value("env_steps_per_s", 0.f));
     std::lock_guard<std::mutex> lock(trainer_mu);
     r.set_policy_version(trainer->policy_version());
     r.set_model_version(trainer->model_version());
@@ -796,6 +813,9 @@ int RunServer(const ServerFlags& flags) {
   QueryBatcher query_batcher(*query_opts, trainer.get(), &trainer_mu);
   AffordanceService affordance_service(trainer.get(), &trainer_mu, &query_batcher, cfg.task,
                                        cfg.max_query_points, run->objects);
+  affordance_service.set_query_observer([&server_metrics](double s, grpc::StatusCode code) {
+    server_metrics.ObserveQuery(s, static_cast<absl::StatusCode>(code));
+  });
   auto creds = rpc::MakeServerCredentials({flags.tls_cert, flags.tls_key});
   if (!creds.ok()) return Fail(kExitBadInput, creds.status());
   grpc::EnableDefaultHealthCheckService(true);
@@ -837,6 +857,29 @@ int RunServer(const ServerFlags& flags) {
   auto health_stopping = [&] {
     if (health != nullptr) health->Shutdown();
   };
+  std::unique_ptr<HttpDashboard> dashboard;
+  if (!flags.http_listen.empty()) {
+    DashboardSources src;
+    src.status = hooks.status;
+    src.object_map = [&affordance_service](const std::string& id) -> absl::StatusOr<v1::ObjectMapResponse> {
+      grpc::ServerContext ctx;
+      v1::ObjectMapRequest req;
+      req.set_object_id(id);
+      v1::ObjectMapResponse resp;
+      const grpc::Status st = affordance_service.ObjectMap(&ctx, &req, &resp);
+      if (!st.ok()) return rpc::FromGrpc(st);
+      return resp;
+    };
+    src.query_queue_depth = [&query_batcher] { return query_batcher.QueueDepth(); };
+    src.curves = training_mode ? &curves : nullptr;
+    src.metrics = &server_metrics;
+    src.config = cfg.raw;
+    auto d = HttpDashboard::Start(flags.http_listen, token, std::move(src));
+    if (!d.ok()) return Fail(kExitBadInput, d.status());
+    dashboard = std::move(*d);
+    std::cerr << "[server] dashboard on http://" << dashboard->host() << ":" << dashboard->port() << "/"
+              << (token.empty() ? "" : " (token required for /api and /metrics)") << "\n";
+  }
   std::cerr << "[server] listening on " << cfg.listen << (flags.tls_cert.empty() ? "" : " (TLS)")
             << (token.empty() ? "" : " (token required)") << "; task " << cfg.task_name << ", "
             << run->objects.size() << " objects x " << cfg.replicas << " replicas\n";
@@ -927,7 +970,7 @@ int RunServer(const ServerFlags& flags) {
       return exit_code;
     }
     MetricsLog metrics;
-    if (auto st = metrics.Open((fs::path(flags.run_dir) / "metrics.jsonl").string()); !st.ok()) {
+    if (auto st = metrics.Open(metrics_path); !st.ok()) {
       return Fail(kExitFailure, st);
     }
     double first_success = -1, last_success = 0;
@@ -941,6 +984,7 @@ int RunServer(const ServerFlags& flags) {
       if (first_success < 0) first_success = success;
       last_success = success;
       episode_windows.Add(row);
+      curves.Append(row);
       if (auto st = metrics.Append(row); !st.ok()) std::cerr << "[server] " << st.message() << "\n";
       std::cerr << FormatProgressLine(row) << "\n";
       const int64_t it = row.value("iteration", int64_t{0});

@@ -22,6 +22,9 @@ struct ServerFlags {
   std::string config_path;
   std::string run_dir = "runs/default";
   std::string listen;  // overrides server.listen when set
+  // The HTTP front (server/http_dashboard.h): dashboard, JSON API, /metrics.
+  // Empty: off. "HOST:PORT", ":PORT" or "PORT" (127.0.0.1 without a host).
+  std::string http_listen;
   std::string token_file;
   std::string tls_cert, tls_key;
   int spawn_workers = 0;

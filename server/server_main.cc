@@ -17,6 +17,9 @@ int main(int argc, char** argv) {
   app.add_option("--config", f.config_path, "run configuration (JSON, see configs/)");
   app.add_option("--run-dir", f.run_dir, "run directory: checkpoints, metrics, logs")->capture_default_str();
   app.add_option("--listen", f.listen, "listen address (default from config: 127.0.0.1:50051)");
+  app.add_option("--http", f.http_listen,
+                 "serve the dashboard, its JSON API and /metrics over HTTP on HOST:PORT, :PORT or PORT "
+                 "(127.0.0.1 without a host; off by default; the --token-file token guards it; docs/DASHBOARD.md)");
   app.add_option("--token-file", f.token_file, "bearer token required for Learner and Admin calls");
   app.add_option("--tls-cert", f.tls_cert, "PEM certificate chain (enables TLS)");
   app.add_option("--tls-key", f.tls_key, "PEM private key");

@@ -15,3 +15,9 @@ set_tests_properties(multihost_test PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKI
 e2eaff_test(query_test SOURCES query_test.cc DEPS e2eaff_test_harness e2eaff_geometry ZLIB::ZLIB
             LABELS integration TIMEOUT 600)
 add_dependencies(query_test e2eaff-server e2eaffctl)
+
+# The HTTP front: JSON API, /metrics, token, and the page in headless
+# Chromium (skipped where chromium or dashboard/node_modules is missing).
+e2eaff_test(dashboard_test SOURCES dashboard_test.cc DEPS e2eaff_test_harness PkgConfig::HTTPLIB
+            LABELS integration TIMEOUT 600)
+add_dependencies(dashboard_test e2eaff-server sim_worker e2eaffctl)
