@@ -47,7 +47,9 @@ fi
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 lock=$root/dashboard/package-lock.json
 stamp=$root/dashboard/node_modules/.package-lock.json
-if [ ! -f "$stamp" ] || [ "$lock" -nt "$stamp" ]; then
+# (Skipped where only this script was copied, as in the Dockerfile's
+# dependency layer: its build stage runs it again on the whole source.)
+if [ -f "$lock" ] && { [ ! -f "$stamp" ] || [ "$lock" -nt "$stamp" ]; }; then
   echo "install-deps: npm ci in dashboard/"
   npm ci --prefix "$root/dashboard" --no-audit --no-fund --loglevel=error
 fi

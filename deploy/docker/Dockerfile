@@ -26,7 +26,10 @@ RUN bash /src/scripts/install-deps.sh
 COPY . /src
 WORKDIR /src
 ARG E2EAFF_JOBS=
-RUN E2EAFF_BUILD_DIR=/src/build E2EAFF_JOBS="${E2EAFF_JOBS:-$(nproc)}" \
+# (install-deps.sh again, now with dashboard/package-lock.json: npm ci of the
+# page's vendored libraries, which the build compiles into the server.)
+RUN bash scripts/install-deps.sh \
+ && E2EAFF_BUILD_DIR=/src/build E2EAFF_JOBS="${E2EAFF_JOBS:-$(nproc)}" \
       bash scripts/build.sh -DCMAKE_BUILD_TYPE=Release \
         -DE2EAFF_BUILD_TESTS=OFF -DE2EAFF_BUILD_BENCH=OFF \
  && cmake --install build --prefix /opt/e2eaff --strip \

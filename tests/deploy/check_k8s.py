@@ -426,12 +426,63 @@ class Checker:
             if not ok:
                 self.fail(where, f"selects the server but admits no worker pods on port {server['port']}")
 
+    def check_http(self):
+        """The HTTP front (--http: dashboard, JSON API, /metrics): on all
+        interfaces, a named container port, a Service port, admitted by the
+        server's NetworkPolicies; a ServiceMonitor, where rendered, scrapes
+        that port's /metrics with the token Secret."""
+        sts = self.find("StatefulSet", SERVER)
+        if sts is None:
+            return
+        c = next((c for c in sts["spec"]["template"]["spec"]["containers"] if c["name"] == "server"), None)
+        if c is None:
+            return
+        where = f"StatefulSet/{SERVER} container server"
+        http = self.arg_value(c.get("args", []), "--http")
+        if http is None:
+            return
+        m = re.fullmatch(r"0\.0\.0\.0:(\d+)", http)
+        if not m:
+            self.fail(where, f"--http {http} is not 0.0.0.0:PORT (unreachable in-cluster)")
+            return
+        port = int(m.group(1))
+        cport = next((p for p in c.get("ports", []) if p["containerPort"] == port), None)
+        if cport is None or cport.get("name") != "http":
+            self.fail(where, f"--http port {port} is not a containerPort named 'http'")
+        svc = self.find("Service", SERVER)
+        sport = next((p for p in (svc or {}).get("spec", {}).get("ports", [])
+                      if p.get("targetPort") in (port, "http")), None)
+        if sport is None:
+            self.fail(f"Service/{SERVER}", f"no port targets the HTTP port {port}")
+        for pol in [d for d in self.docs if d["kind"] == "NetworkPolicy" and
+                    d["metadata"]["name"] == SERVER]:
+            ports = [p.get("port") for r in pol["spec"].get("ingress", []) or [] for p in r.get("ports", [])]
+            if port not in ports and "http" not in ports:
+                self.fail(f"NetworkPolicy/{SERVER}", f"admits no traffic to the HTTP port {port}")
+        for sm in [d for d in self.docs if d["kind"] == "ServiceMonitor"]:
+            swhere = f"ServiceMonitor/{sm['metadata']['name']}"
+            sel = sm["spec"].get("selector", {}).get("matchLabels", {})
+            labels = (svc or {}).get("metadata", {}).get("labels", {})
+            if not sel or any(labels.get(k) != v for k, v in sel.items()):
+                self.fail(swhere, f"selector {sel} does not select Service/{SERVER}")
+            for ep in sm["spec"].get("endpoints", []):
+                if sport is not None and ep.get("port") != sport.get("name"):
+                    self.fail(swhere, f"endpoint port {ep.get('port')} is not the Service's HTTP port "
+                                      f"{sport.get('name')}")
+                if ep.get("path", "/metrics") != "/metrics":
+                    self.fail(swhere, f"endpoint path {ep.get('path')} is not /metrics")
+                cred = ep.get("authorization", {}).get("credentials", {})
+                if cred.get("name") != "e2eaff-token" or cred.get("key") != "token":
+                    self.fail(swhere, "endpoint has no bearer token from Secret e2eaff-token (key token): "
+                                      "/metrics answers 401 without it")
+
     def run(self):
         self.check_namespace()
         server = self.check_server()
         service = self.check_service(server) if server else None
         self.check_workers(server, service)
         self.check_network_policies(server)
+        self.check_http()
         return self.errors
 
 
@@ -491,6 +542,14 @@ def self_test(docs, args):
             for d in ds if d["kind"] == "NetworkPolicy"
             for r in d["spec"].get("ingress", []) or []],
     }
+    breakages["http on localhost"] = lambda ds: set_arg(server_c(ds), "--http", "127.0.0.1:8080")
+    breakages["http port not exposed"] = lambda ds: server_c(ds).update(
+        ports=[p for p in server_c(ds)["ports"] if p["name"] != "http"])
+    breakages["service lacks the http port"] = lambda ds: obj(ds, "Service", SERVER)["spec"].update(
+        ports=[p for p in obj(ds, "Service", SERVER)["spec"]["ports"] if p["name"] != "http"])
+    if any(d["kind"] == "ServiceMonitor" for d in docs):
+        breakages["servicemonitor without token"] = lambda ds: [
+            ep.pop("authorization") for d in ds if d["kind"] == "ServiceMonitor" for ep in d["spec"]["endpoints"]]
     if args.tls:
         breakages["grpc probe on TLS port"] = lambda ds: server_c(ds).update(
             readinessProbe={"grpc": {"port": 50051}, "tcpSocket": {"port": 50051}})

@@ -109,7 +109,9 @@ TEST(PointOps, MaxMeanPoolEqualsTheTensorOpsForwardAndBackward) {
     (yb * w).sum().backward();
     EXPECT_TRUE(torch::allclose(a.grad(), b.grad(), 1e-6, 1e-7)) << "cm " << cm;
     // The max channels' gradient lands on exactly one point per channel.
-    if (cm > 0) EXPECT_EQ((a.grad().narrow(2, 0, cm) != 0).sum().item<int64_t>(), 3 * cm);
+    if (cm > 0) {
+      EXPECT_EQ((a.grad().narrow(2, 0, cm) != 0).sum().item<int64_t>(), 3 * cm);
+    }
   }
   // A non-contiguous input (a narrow of the channels) gives the same result.
   torch::Tensor wide = torch::randn({2, 9, 20});

@@ -18,6 +18,10 @@ spec:
       ports:
         - protocol: TCP
           port: 50051
+        # The dashboard and /metrics; a Prometheus in another namespace needs
+        # a namespaceSelector entry (components/monitoring adds one).
+        - protocol: TCP
+          port: 8080
 ---
 apiVersion: networking.k8s.io/v1
 kind: NetworkPolicy

@@ -10,6 +10,13 @@ metadata:
   name: e2eaff-server
   labels:
     app.kubernetes.io/name: e2eaff-server
+  # For annotation-driven Prometheus setups. /metrics needs the bearer token
+  # (the Secret e2eaff-token), which such scrape configs must be given; the
+  # ServiceMonitor of components/monitoring carries it.
+  annotations:
+    prometheus.io/scrape: "true"
+    prometheus.io/port: "8080"
+    prometheus.io/path: /metrics
 spec:
   type: ClusterIP
   selector:
@@ -20,6 +27,12 @@ spec:
       targetPort: grpc
       protocol: TCP
       appProtocol: grpc
+    # Dashboard, JSON API and /metrics (kubectl port-forward svc/e2eaff-server 8080).
+    - name: http
+      port: 8080
+      targetPort: http
+      protocol: TCP
+      appProtocol: http
 ---
 # The governing Service the StatefulSet requires for its pods' stable DNS
 # names (e2eaff-server-0.e2eaff-server-pods); not used by workers.

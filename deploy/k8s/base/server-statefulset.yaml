@@ -52,9 +52,16 @@ spec:
             - 0.0.0.0:50051
             - --token-file
             - /etc/e2eaff/token/token
+            # The dashboard, its JSON API and /metrics (Prometheus), guarded
+            # by the same token (docs/DASHBOARD.md).
+            - --http
+            - 0.0.0.0:8080
           ports:
             - name: grpc
               containerPort: 50051
+              protocol: TCP
+            - name: http
+              containerPort: 8080
               protocol: TCP
           env:
             # LibTorch and OpenBLAS size their thread pools from the host's

@@ -24,3 +24,7 @@ images:
 patches:
   - path: server-resources.yaml
   - path: worker-resources.yaml
+
+# Prometheus Operator scraping of /metrics (needs the operator's CRDs).
+components:
+  - ../../components/monitoring
