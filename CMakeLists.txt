@@ -66,6 +66,8 @@ find_package(Torch REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(prometheus-cpp CONFIG REQUIRED)
+# Mesh import for queries of any common format (cli/mesh_import.h).
+find_package(assimp CONFIG REQUIRED)
 if(E2EAFF_BUILD_TESTS)
   find_package(GTest CONFIG REQUIRED)
   enable_testing()

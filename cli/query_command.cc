@@ -1,14 +1,17 @@
-// `e2eaffctl query-affordance MESH.obj`: the affordance map of any mesh from
-// a running e2eaff-server (docs/QUERIES.md).
+// `e2eaffctl query-affordance INPUT`: the affordance map of any mesh or point
+// cloud from a running e2eaff-server (docs/QUERIES.md).
 //
-// Pipeline: read the OBJ (geometry/obj_io: polygons fan-triangulated,
-// zero-area faces dropped and counted), map it into the query frame (metres,
+// Pipeline for a mesh: read it (OBJ with geometry/obj_io: polygons
+// fan-triangulated, zero-area faces dropped and counted; every other format
+// through assimp, cli/mesh_import.h), map it into the query frame (metres,
 // z up, front +x: --units, --scale, --up, --front, then --transform), sample
-// its surface area-weighted (oversample x N points) and FPS to N points (the
-// catalogue's recipe without hidden-point removal), mark the points of the
-// target part (--part: an OBJ group / object name; default the whole mesh),
-// send them to Affordance.Query and write the answer in the mesh's ORIGINAL
-// coordinates: a PLY (score and mask as vertex properties, turbo colours), a
+// its surface area-weighted (oversample x N points), keep what --view sees
+// (hidden-point removal: "front" = the training's three viewpoints), FPS to
+// N points, mark the points of the target part (--part: a group / object /
+// mesh name; default the whole mesh). A point cloud (PCD, vertex-only PLY)
+// is taken as already partial: mapped, non-finite points dropped, FPS to N.
+// Then send them to Affordance.Query and write the answer in the input's
+// ORIGINAL coordinates: a PLY (score and mask as vertex properties, turbo colours), a
 // JSON document and a multi-view PNG; print a summary.
 // Exit codes: 0 done, 1 bad input data / server error, 2 usage.
 #include <sys/stat.h>
@@ -36,7 +39,10 @@
 #include "geometry/aabb.h"
 #include "geometry/fps.h"
 #include "geometry/obj_io.h"
+#include "geometry/pcd_io.h"
 #include "geometry/ply_io.h"
+#include "geometry/visibility.h"
+#include "cli/mesh_import.h"
 #include "geometry/sampling.h"
 #include "viz/colormap.h"
 #include "viz/png.h"
@@ -66,6 +72,7 @@ struct QueryOptions {
   double max_mesh_mb = 512;
   int64_t max_triangles = 20'000'000;
   int panel_px = 360;
+  std::string view;  // empty, "front" or "X,Y,Z"
 };
 
 int Fail(int code, const std::string& what) {
@@ -170,6 +177,206 @@ std::string Whereabouts(const geometry::Aabb& box, const Eigen::Vector3d& p) {
                       word(f.x(), "back", "front"));
 }
 
+
+// What is sent: points in the query frame, the target mask, and the mesh in
+// that frame for the picture (empty for a point cloud).
+struct QueryCloud {
+  std::string kind;  // "mesh" or "point cloud"
+  geometry::Points points;
+  std::vector<uint8_t> mask;
+  int part_points = 0;
+  geometry::TriangleMesh mesh;
+};
+
+// --view: none (the whole surface), "front" (the three viewpoints the
+// training's canonical clouds were seen from) or "X,Y,Z" (one camera
+// position in the query frame, metres).
+struct ViewSpec {
+  bool on = false;
+  bool front = false;
+  Eigen::Vector3d camera = Eigen::Vector3d::Zero();
+};
+
+absl::StatusOr<ViewSpec> ParseView(const std::string& v) {
+  ViewSpec out;
+  if (v.empty()) return out;
+  out.on = true;
+  if (v == "front") {
+    out.front = true;
+    return out;
+  }
+  std::vector<std::string> parts = absl::StrSplit(v, ',', absl::SkipEmpty());
+  if (parts.size() != 3) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--view '", v, "' is neither 'front' nor a camera position X,Y,Z (metres, query frame)"));
+  }
+  for (int k = 0; k < 3; ++k) {
+    char* end = nullptr;
+    out.camera[k] = std::strtod(parts[k].c_str(), &end);
+    if (end == parts[k].c_str() || *end != '\0' || !std::isfinite(out.camera[k])) {
+      return absl::InvalidArgumentError(absl::StrCat("--view coordinate '", parts[k], "' is not a finite number"));
+    }
+  }
+  return out;
+}
+
+// The viewpoints of --view in the query frame (front +x, z up): for "front"
+// those of assets/canonical_cloud.cc around the box's centre, at one box
+// diagonal.
+std::vector<Eigen::Vector3d> Viewpoints(const ViewSpec& v, const geometry::Aabb& box) {
+  if (!v.front) return {v.camera};
+  const Eigen::Vector3d c = 0.5 * (box.min + box.max);
+  const double d = box.Diagonal();
+  return {c + Eigen::Vector3d(d, 0, d), c + Eigen::Vector3d(d, d, d), c + Eigen::Vector3d(d, -d, d)};
+}
+
+absl::StatusOr<std::vector<NamedMesh>> MeshGroupsOf(const QueryOptions& o, InputKind kind) {
+  if (kind != InputKind::kObj) return ImportMeshGroups(o.mesh_path);
+  auto model = geometry::ReadObjFile(o.mesh_path);
+  if (!model.ok()) return model.status();
+  if (model->degenerate_triangles_dropped > 0) {
+    std::cerr << absl::StrFormat("e2eaffctl query-affordance: note: dropped %d zero-area faces (first at line %d)\n",
+                                 model->degenerate_triangles_dropped, model->first_degenerate_line);
+  }
+  std::vector<NamedMesh> groups;
+  for (auto& g : model->groups) groups.push_back({g.name, std::move(g.mesh)});
+  return groups;
+}
+
+void WarnOfSize(const QueryOptions& o, double diag, const char* what) {
+  if (diag < 0.02 || diag > 50) {
+    std::cerr << absl::StrFormat(
+        "e2eaffctl query-affordance: warning: the %s is %.3g m across after --units %s --scale %g; the method's "
+        "objects are 0.3-2 m (is --units right?)\n",
+        what, diag, o.units, o.scale);
+  }
+}
+
+absl::StatusOr<QueryCloud> MeshInput(const QueryOptions& o, InputKind kind, const Eigen::Matrix4d& to_query,
+                                     const ViewSpec& view) {
+  auto groups = MeshGroupsOf(o, kind);
+  if (!groups.ok()) return groups.status();
+  // Merge groups, remembering which triangles belong to the part.
+  geometry::TriangleMesh mesh;
+  std::vector<uint8_t> tri_on_part;
+  bool part_found = o.part.empty();
+  double part_area = 0;
+  std::vector<std::string> names;
+  for (const auto& g : *groups) {
+    names.push_back(g.name);
+    const bool on = o.part.empty() || g.name == o.part;
+    part_found |= on;
+    geometry::AppendMesh(g.mesh, &mesh);
+    tri_on_part.insert(tri_on_part.end(), g.mesh.triangles.size(), on ? 1 : 0);
+    if (on) part_area += geometry::SurfaceArea(g.mesh);
+  }
+  if (!part_found) {
+    return absl::InvalidArgumentError(absl::StrCat("--part '", o.part, "' is not a group or object of ", o.mesh_path,
+                                                   "; it has: ", absl::StrJoin(names, ", ")));
+  }
+  if (static_cast<int64_t>(mesh.triangles.size()) > o.max_triangles) {
+    return absl::InvalidArgumentError(absl::StrCat(o.mesh_path, " has ", mesh.triangles.size(),
+                                                   " triangles, above --max-triangles ", o.max_triangles));
+  }
+  if (!(part_area > 0)) return absl::InvalidArgumentError(absl::StrCat("--part '", o.part, "' has no surface area"));
+  // Into the query frame; sample there (area weights of the mapped mesh).
+  QueryCloud out;
+  out.kind = "mesh";
+  out.mesh = mesh;
+  for (auto& v : out.mesh.vertices) v = to_query.topLeftCorner<3, 3>() * v + to_query.topRightCorner<3, 1>();
+  if (auto st = geometry::ValidateMesh(out.mesh); !st.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(o.mesh_path, ": ", st.message()));
+  }
+  const geometry::Aabb q_box = geometry::ComputeAabb(out.mesh);
+  const double diag = q_box.Diagonal();
+  if (!(diag > 0) || !std::isfinite(diag)) return absl::InvalidArgumentError(absl::StrCat(o.mesh_path, ": the mesh has no extent"));
+  WarnOfSize(o, diag, "mesh");
+  const int64_t n_samples = std::max<int64_t>(static_cast<int64_t>(o.points) * o.oversample, o.points);
+  auto samples = geometry::SampleSurface(out.mesh, n_samples, o.seed);
+  if (!samples.ok()) return absl::InvalidArgumentError(absl::StrCat(o.mesh_path, ": ", samples.status().message()));
+  // --view: only what a camera there sees (hidden-point removal, as the
+  // training's clouds), then FPS among the visible samples.
+  std::vector<int32_t> candidates(samples->points.size());
+  std::iota(candidates.begin(), candidates.end(), 0);
+  if (view.on) {
+    auto vis = geometry::VisiblePointIndicesUnion(samples->points, Viewpoints(view, q_box));
+    if (!vis.ok()) return absl::InvalidArgumentError(absl::StrCat("--view: ", vis.status().message()));
+    if (static_cast<int>(vis->size()) < o.points) {
+      return absl::InvalidArgumentError(absl::StrCat("--view ", o.view, ": only ", vis->size(), " of ", n_samples,
+                                                     " samples are visible, fewer than --points ", o.points,
+                                                     " (raise --oversample or move the camera)"));
+    }
+    candidates = *vis;
+  }
+  const geometry::Points visible = geometry::Gather(samples->points, candidates);
+  auto sel = geometry::FarthestPointSample(visible, o.points);
+  if (!sel.ok()) return sel.status();
+  out.points = geometry::Gather(visible, *sel);
+  out.mask.resize(out.points.size());
+  for (size_t i = 0; i < sel->size(); ++i) {
+    out.mask[i] = tri_on_part[samples->triangle_index[candidates[(*sel)[i]]]];
+    out.part_points += out.mask[i];
+  }
+  if (out.part_points == 0) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "--part '%s' got none of the %d points (%.2g%% of the surface%s); raise --points", o.part, o.points,
+        100.0 * part_area / geometry::SurfaceArea(mesh), view.on ? ", or it is hidden from --view" : ""));
+  }
+  return out;
+}
+
+// A point cloud is taken as already partial (what a depth camera saw): no
+// sampling and no hidden-point removal; FPS to --points when it has more.
+absl::StatusOr<QueryCloud> PointCloudInput(const QueryOptions& o, InputKind kind, const Eigen::Matrix4d& to_query,
+                                           const ViewSpec& view) {
+  if (!o.part.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat("--part needs a mesh with named groups; ", o.mesh_path,
+                                                   " is a point cloud (the whole cloud is scored)"));
+  }
+  if (view.on) {
+    return absl::InvalidArgumentError(absl::StrCat("--view applies to meshes; ", o.mesh_path,
+                                                   " is a point cloud, taken as already seen from its camera"));
+  }
+  geometry::Points raw;
+  if (kind == InputKind::kPcdCloud) {
+    auto pcd = geometry::ReadPcdFile(o.mesh_path);
+    if (!pcd.ok()) return pcd.status();
+    if (pcd->dropped_nonfinite > 0) {
+      std::cerr << "e2eaffctl query-affordance: note: dropped " << pcd->dropped_nonfinite
+                << " points without a finite position (pixels without depth)\n";
+    }
+    raw = std::move(pcd->points);
+  } else {
+    auto ply = geometry::ReadPlyFile(o.mesh_path);
+    if (!ply.ok()) return ply.status();
+    for (const auto& p : ply->points)
+      if (p.allFinite()) raw.push_back(p);
+    if (raw.size() < ply->points.size()) {
+      std::cerr << "e2eaffctl query-affordance: note: dropped " << ply->points.size() - raw.size()
+                << " points without a finite position\n";
+    }
+  }
+  if (static_cast<int>(raw.size()) < 16) {
+    return absl::InvalidArgumentError(absl::StrCat(o.mesh_path, ": ", raw.size(),
+                                                   " points with a finite position; the service needs at least 16"));
+  }
+  QueryCloud out;
+  out.kind = "point cloud";
+  for (auto& p : raw) p = Apply(to_query, p);
+  const geometry::Aabb box = geometry::ComputeAabb(raw);
+  WarnOfSize(o, box.Diagonal(), "cloud");
+  if (static_cast<int>(raw.size()) > o.points) {
+    auto sel = geometry::FarthestPointSample(raw, o.points);
+    if (!sel.ok()) return sel.status();
+    out.points = geometry::Gather(raw, *sel);
+  } else {
+    out.points = std::move(raw);
+  }
+  out.mask.assign(out.points.size(), 1);
+  out.part_points = static_cast<int>(out.points.size());
+  return out;
+}
+
 int RunQuery(const QueryOptions& o) {
   // ---- options
   auto task = ParseTaskName(o.task);
@@ -184,74 +391,29 @@ int RunQuery(const QueryOptions& o) {
   const Eigen::Matrix4d to_query = *frame;
   const Eigen::Matrix4d to_mesh = to_query.inverse();
 
-  // ---- mesh
+  // ---- input: a mesh (its surface sampled) or a point cloud (taken as it is)
   std::error_code ec;
-  if (!fs::exists(o.mesh_path, ec)) return Fail(kExitFailure, absl::StrCat("mesh '", o.mesh_path, "' does not exist"));
-  if (!fs::is_regular_file(o.mesh_path, ec)) return Fail(kExitFailure, absl::StrCat("mesh '", o.mesh_path, "' is not a file"));
+  if (!fs::exists(o.mesh_path, ec)) return Fail(kExitFailure, absl::StrCat("input '", o.mesh_path, "' does not exist"));
+  if (!fs::is_regular_file(o.mesh_path, ec)) return Fail(kExitFailure, absl::StrCat("input '", o.mesh_path, "' is not a file"));
   const double mb = static_cast<double>(fs::file_size(o.mesh_path, ec)) / (1 << 20);
   if (mb > o.max_mesh_mb) {
-    return Fail(kExitFailure, absl::StrFormat("mesh '%s' is %.1f MiB, above --max-mesh-mb %.0f", o.mesh_path, mb,
+    return Fail(kExitFailure, absl::StrFormat("input '%s' is %.1f MiB, above --max-mesh-mb %.0f", o.mesh_path, mb,
                                               o.max_mesh_mb));
   }
-  auto model = geometry::ReadObjFile(o.mesh_path);
-  if (!model.ok()) return Fail(kExitFailure, std::string(model.status().message()));
-  if (model->degenerate_triangles_dropped > 0) {
-    std::cerr << absl::StrFormat("e2eaffctl query-affordance: note: dropped %d zero-area faces (first at line %d)\n",
-                                 model->degenerate_triangles_dropped, model->first_degenerate_line);
-  }
-  // Merge groups, remembering which triangles belong to the part.
-  geometry::TriangleMesh mesh;
-  std::vector<uint8_t> tri_on_part;
-  bool part_found = o.part.empty();
-  double part_area = 0;
-  std::vector<std::string> names;
-  for (const auto& g : model->groups) {
-    names.push_back(g.name);
-    const bool on = o.part.empty() || g.name == o.part;
-    part_found |= on;
-    geometry::AppendMesh(g.mesh, &mesh);
-    tri_on_part.insert(tri_on_part.end(), g.mesh.triangles.size(), on ? 1 : 0);
-    if (on) part_area += geometry::SurfaceArea(g.mesh);
-  }
-  if (!part_found) {
-    return Fail(kExitFailure, absl::StrCat("--part '", o.part, "' is not a group or object of ", o.mesh_path,
-                                           "; it has: ", absl::StrJoin(names, ", ")));
-  }
-  if (static_cast<int64_t>(mesh.triangles.size()) > o.max_triangles) {
-    return Fail(kExitFailure, absl::StrCat(o.mesh_path, " has ", mesh.triangles.size(), " triangles, above --max-triangles ",
-                                           o.max_triangles));
-  }
-  if (!(part_area > 0)) return Fail(kExitFailure, absl::StrCat("--part '", o.part, "' has no surface area"));
-  // Into the query frame; sample there (area weights of the mapped mesh).
-  geometry::TriangleMesh q_mesh = mesh;
-  for (auto& v : q_mesh.vertices) v = to_query.topLeftCorner<3, 3>() * v + to_query.topRightCorner<3, 1>();
-  if (auto st = geometry::ValidateMesh(q_mesh); !st.ok()) return Fail(kExitFailure, absl::StrCat(o.mesh_path, ": ", st.message()));
-  const geometry::Aabb q_box = geometry::ComputeAabb(q_mesh);
-  const double diag = q_box.Diagonal();
-  if (!(diag > 0) || !std::isfinite(diag)) return Fail(kExitFailure, absl::StrCat(o.mesh_path, ": the mesh has no extent"));
-  if (diag < 0.02 || diag > 50) {
-    std::cerr << absl::StrFormat(
-        "e2eaffctl query-affordance: warning: the mesh is %.3g m across after --units %s --scale %g; the method's "
-        "objects are 0.3-2 m (is --units right?)\n",
-        diag, o.units, o.scale);
-  }
-  const int64_t n_samples = std::max<int64_t>(static_cast<int64_t>(o.points) * o.oversample, o.points);
-  auto samples = geometry::SampleSurface(q_mesh, n_samples, o.seed);
-  if (!samples.ok()) return Fail(kExitFailure, absl::StrCat(o.mesh_path, ": ", samples.status().message()));
-  auto sel = geometry::FarthestPointSample(samples->points, o.points);
-  if (!sel.ok()) return Fail(kExitFailure, std::string(sel.status().message()));
-  geometry::Points q_points = geometry::Gather(samples->points, *sel);
-  std::vector<uint8_t> mask(q_points.size());
-  int n_part = 0;
-  for (size_t i = 0; i < sel->size(); ++i) {
-    mask[i] = tri_on_part[samples->triangle_index[(*sel)[i]]];
-    n_part += mask[i];
-  }
-  if (n_part == 0) {
-    return Fail(kExitFailure, absl::StrFormat("--part '%s' got none of the %d points (%.2g%% of the surface); "
-                                              "raise --points",
-                                              o.part, o.points, 100.0 * part_area / geometry::SurfaceArea(mesh)));
-  }
+  auto kind = InputKindOf(o.mesh_path);
+  if (!kind.ok()) return Fail(kExitFailure, std::string(kind.status().message()));
+  auto view = ParseView(o.view);
+  if (!view.ok()) return Fail(kExitUsage, std::string(view.status().message()));
+  QueryCloud input;
+  absl::StatusOr<QueryCloud> loaded = (*kind == InputKind::kPcdCloud || *kind == InputKind::kPlyCloud)
+                                          ? PointCloudInput(o, *kind, to_query, *view)
+                                          : MeshInput(o, *kind, to_query, *view);
+  if (!loaded.ok()) return Fail(kExitFailure, std::string(loaded.status().message()));
+  input = std::move(*loaded);
+  const geometry::Points& q_points = input.points;
+  const std::vector<uint8_t>& mask = input.mask;
+  const int n_part = input.part_points;
+  const geometry::TriangleMesh& q_mesh = input.mesh;
 
   // ---- query
   auto channel = MakeClientChannel(o.client);
@@ -326,6 +488,8 @@ int RunQuery(const QueryOptions& o) {
   {
     nlohmann::json j;
     j["mesh"] = o.mesh_path;
+    j["input"] = input.kind;  // "mesh" or "point cloud"
+    j["view"] = o.view.empty() ? nlohmann::json(nullptr) : nlohmann::json(o.view);
     j["task"] = TaskLabel(resp.task());
     j["model_version"] = resp.model_version();
     j["num_points"] = q_points.size();
@@ -357,15 +521,17 @@ int RunQuery(const QueryOptions& o) {
   {
     MapPictureOptions po;
     po.panel_px = o.panel_px;
-    if (q_mesh.triangles.size() <= 2'000'000) po.mesh = &q_mesh;
+    if (!q_mesh.triangles.empty() && q_mesh.triangles.size() <= 2'000'000) po.mesh = &q_mesh;
     po.title = absl::StrCat(fs::path(o.mesh_path).filename().string(), " ", TaskLabel(resp.task()), " CP V",
                             resp.model_version());
     auto img = RenderMapViews(q_points, scores, mask, po);
     if (!img.ok()) return Fail(kExitFailure, std::string(img.status().message()));
     if (auto w = viz::WritePng(png_path, *img); !w.ok()) return Fail(kExitFailure, std::string(w.message()));
   }
-  std::cout << absl::StrFormat("%s: %d points (%d on %s), task %s, model version %d\n", o.mesh_path, q_points.size(),
-                               n_part, o.part.empty() ? "the whole mesh" : "part '" + o.part + "'",
+  std::cout << absl::StrFormat("%s (%s%s): %d points (%d on %s), task %s, model version %d\n", o.mesh_path, input.kind,
+                               o.view.empty() ? "" : ", view " + o.view, q_points.size(), n_part,
+                               o.part.empty() ? (input.kind == "mesh" ? "the whole mesh" : "the whole cloud")
+                                              : "part '" + o.part + "'",
                                TaskLabel(resp.task()), resp.model_version());
   std::cout << absl::StrFormat("scores: max %.3f, mean on part %.3f; top %d points around (%.4g, %.4g, %.4g) [mesh "
                                "units], %s of the object\n",
@@ -380,8 +546,14 @@ int RunQuery(const QueryOptions& o) {
 void RegisterQueryCommand(CLI::App& app, Action* action) {
   auto o = std::make_shared<QueryOptions>();
   CLI::App* q = app.add_subcommand("query-affordance",
-                                   "Affordance map of a mesh (OBJ) from a running server: PLY, JSON and PNG");
-  q->add_option("MESH", o->mesh_path, "Wavefront OBJ mesh")->required();
+                                   "Affordance map of a mesh or point cloud from a running server: PLY, JSON and PNG");
+  q->add_option("MESH", o->mesh_path,
+                "mesh (OBJ; STL, PLY with faces, glTF 2/GLB, COLLADA, FBX, 3MF, OFF, ... through assimp) or point "
+                "cloud (PCD ascii/binary, PLY with vertices only)")
+      ->required();
+  q->add_option("--view", o->view,
+                "meshes only: keep what is visible from 'front' (the training's three viewpoints) or from a camera "
+                "at X,Y,Z (metres, query frame); default: the whole surface");
   AddClientOptions(q, &o->client);
   q->add_option("--task", o->task, "close_door, open_door, push_drawer or pull_drawer (default: the server's)");
   q->add_option("--points", o->points, "points sampled on the mesh and scored")->capture_default_str();

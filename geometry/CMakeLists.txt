@@ -5,6 +5,7 @@ e2eaff_library(e2eaff_geometry
     fps.cc
     mesh.cc
     obj_io.cc
+    pcd_io.cc
     ply_io.cc
     radius_count.cc
     sampling.cc

@@ -10,7 +10,7 @@ PACKAGES=(
   libtorch-dev libopenblas0-pthread
   libgtest-dev googletest
   nlohmann-json3-dev libcli11-dev zlib1g-dev
-  libcpp-httplib-dev prometheus-cpp-dev
+  libcpp-httplib-dev prometheus-cpp-dev libassimp-dev
   chromium
   openssl iproute2 procps
   python3 python3-yaml

@@ -158,6 +158,25 @@ for name, text in steps.items():
     put("worker_step", name + ".pb", encode("WorkerStep", "learner.proto", text))
 put("worker_step", "garbage.pb", b"\xff\xff\xff\x0f\x1a\x05")
 
+# --- pcd_reader --------------------------------------------------------------
+pcd_head = ("# .PCD v0.7\nVERSION 0.7\nFIELDS {f}\nSIZE {s}\nTYPE {t}\nCOUNT {c}\nWIDTH {w}\nHEIGHT {h}\n"
+            "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA {d}\n")
+put("pcd_reader", "ascii.pcd", pcd_head.format(f="x y z", s="4 4 4", t="F F F", c="1 1 1", w=3, h=1, n=3, d="ascii")
+    + "0 0 0\n1 2 3\nnan nan nan\n")
+put("pcd_reader", "ascii_rgb_normal.pcd",
+    pcd_head.format(f="x y z rgb normal_x", s="4 4 4 4 4", t="F F F U F", c="1 1 1 1 3", w=2, h=1, n=2, d="ascii")
+    + "0.1 0.2 0.3 4278190080 0 0 1\n-1 0.25 3 7 1 0 0\n")
+put("pcd_reader", "binary_organised.pcd",
+    pcd_head.format(f="x y z intensity", s="4 4 4 2", t="F F F U", c="1 1 1 1", w=2, h=2, n=4, d="binary").encode()
+    + b"".join(struct.pack("<fffH", i, -i, 2.0 * i, i) for i in range(3)) + struct.pack("<fffH", float("nan"), 0, 0, 0))
+put("pcd_reader", "binary_double.pcd",
+    pcd_head.format(f="x y z", s="8 8 8", t="F F F", c="1 1 1", w=1, h=1, n=1, d="binary").encode()
+    + struct.pack("<ddd", 1.25, 2.5, -3.75))
+put("pcd_reader", "compressed.pcd", pcd_head.format(f="x y z", s="4 4 4", t="F F F", c="1 1 1", w=1, h=1, n=1,
+                                                    d="binary_compressed"))
+put("pcd_reader", "short_binary.pcd",
+    pcd_head.format(f="x y z", s="4 4 4", t="F F F", c="1 1 1", w=5, h=1, n=5, d="binary").encode() + b"\0" * 20)
+
 # --- query_request -----------------------------------------------------------
 def cloud(n, v="0.1"):
     """A text-format FloatArray of n points, every coordinate v."""

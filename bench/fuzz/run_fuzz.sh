@@ -5,8 +5,8 @@
 # tests/fuzz/corpus/<target>/ (read only; new inputs go to
 # build-fuzz/fuzz-corpus/<target>/, crash inputs to build-fuzz/fuzz-artifacts/).
 #   bench/fuzz/run_fuzz.sh [RUNS]        (default 100000)
-# Environment: TARGETS (default "obj_reader ply_reader partnet_urdf run_config
-# worker_step query_request", and query_handler with FUZZ_TORCH=1), MAX_SECONDS
+# Environment: TARGETS (default "obj_reader ply_reader pcd_reader partnet_urdf
+# run_config worker_step query_request", and query_handler with FUZZ_TORCH=1), MAX_SECONDS
 # (a per-target time cap, default none), E2EAFF_JOBS (build jobs, default 2),
 # BUILD (default build-fuzz), FUZZ_TORCH (default 1: also build LibTorch, the
 # learner and the query service under ASan + UBSan for the query_handler
@@ -18,7 +18,7 @@ set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 runs=${1:-100000}
 fuzz_torch=${FUZZ_TORCH:-1}
-default_targets="obj_reader ply_reader partnet_urdf run_config worker_step query_request"
+default_targets="obj_reader ply_reader pcd_reader partnet_urdf run_config worker_step query_request"
 [ "$fuzz_torch" = 1 ] && default_targets="$default_targets query_handler"
 targets=${TARGETS:-$default_targets}
 build=${BUILD:-$root/build-fuzz}

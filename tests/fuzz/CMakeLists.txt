@@ -6,6 +6,7 @@ e2eaff_library(e2eaff_fuzz_targets
     fuzz_targets.cc
     obj_reader_target.cc
     ply_reader_target.cc
+    pcd_reader_target.cc
     partnet_urdf_target.cc
     run_config_target.cc
     worker_step_target.cc
@@ -27,6 +28,7 @@ if(E2EAFF_FUZZ)
   endif()
   e2eaff_fuzzer(fuzz_obj_reader ENTRY ObjReaderTarget DEPS e2eaff_fuzz_targets)
   e2eaff_fuzzer(fuzz_ply_reader ENTRY PlyReaderTarget DEPS e2eaff_fuzz_targets)
+  e2eaff_fuzzer(fuzz_pcd_reader ENTRY PcdReaderTarget DEPS e2eaff_fuzz_targets)
   e2eaff_fuzzer(fuzz_partnet_urdf ENTRY PartNetUrdfTarget DEPS e2eaff_fuzz_targets)
   e2eaff_fuzzer(fuzz_run_config ENTRY RunConfigTarget DEPS e2eaff_fuzz_targets)
   e2eaff_fuzzer(fuzz_worker_step ENTRY WorkerStepTarget DEPS e2eaff_fuzz_targets)

@@ -32,6 +32,8 @@ int PlyReaderTarget(const uint8_t* data, size_t size);
 // assets::LoadPartNetObject on the bytes as mobility.urdf in an object
 // directory with fixed small meshes (partnet_urdf_target.cc).
 int PartNetUrdfTarget(const uint8_t* data, size_t size);
+// geometry::ParsePcd, then an ascii rewrite parsed again (pcd_reader_target.cc).
+int PcdReaderTarget(const uint8_t* data, size_t size);
 // server::ApplyOverride + RunConfigFromJson on JSON text (run_config_target.cc).
 int RunConfigTarget(const uint8_t* data, size_t size);
 // server::ValidateEnvStep on a serialized v1::WorkerStep (worker_step_target.cc).

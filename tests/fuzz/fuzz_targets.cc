@@ -11,6 +11,7 @@ const std::vector<FuzzTarget>& AllFuzzTargets() {
       {"obj_reader", &ObjReaderTarget},     {"ply_reader", &PlyReaderTarget},
       {"partnet_urdf", &PartNetUrdfTarget}, {"run_config", &RunConfigTarget},
       {"worker_step", &WorkerStepTarget},   {"query_request", &QueryRequestTarget},
+      {"pcd_reader", &PcdReaderTarget},
   };
   return kTargets;
 }

@@ -34,6 +34,7 @@
 
 #include "e2eaff/v1/affordance.grpc.pb.h"
 #include "e2eaff/v1/learner.grpc.pb.h"
+#include "geometry/obj_io.h"
 #include "geometry/ply_io.h"
 #include "rpc/credentials.h"
 #include "tests/integration/server_harness.h"
@@ -605,6 +606,110 @@ TEST_F(QueryTest, QueryAffordanceOnAForeignMesh) {
   ASSERT_TRUE(whole.ok());
   EXPECT_EQ(whole->points.size(), 256u);
   for (uint8_t m : whole->uchar_properties[0].values) EXPECT_EQ(m, 1);
+}
+
+// The cabinet of CabinetObjMm (metres, z up, front +x) as an ASCII STL, one
+// solid, and its front half-space points as a PCD scan with `nans` pixels
+// without depth (ascii or binary body).
+std::string CabinetStl() {
+  auto model = geometry::ParseObj(CabinetObjMm(true), "cabinet");
+  std::string stl = "solid cabinet\n";
+  for (const auto& g : model->groups) {
+    for (const auto& t : g.mesh.triangles) {
+      stl += " facet normal 0 0 0\n  outer loop\n";
+      for (int k = 0; k < 3; ++k) {
+        const auto& v = g.mesh.vertices[t[k]];
+        stl += "   vertex " + std::to_string(v.x()) + " " + std::to_string(v.y()) + " " + std::to_string(v.z()) + "\n";
+      }
+      stl += "  endloop\n endfacet\n";
+    }
+  }
+  return stl + "endsolid cabinet\n";
+}
+
+std::string ScanPcd(int n, int nans, bool binary) {
+  std::string h = "VERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F U\nCOUNT 1 1 1 1\nWIDTH " +
+                  std::to_string(n + nans) + "\nHEIGHT 1\nPOINTS " + std::to_string(n + nans) + "\nDATA " +
+                  (binary ? "binary" : "ascii") + "\n";
+  for (int i = 0; i < n + nans; ++i) {
+    float p[3] = {0.3f, -0.3f + 0.6f * static_cast<float>((i * 37) % 101) / 100.f,
+                  0.8f * static_cast<float>((i * 11) % 97) / 96.f};
+    if (i >= n) p[0] = p[1] = p[2] = std::nanf("");
+    const uint32_t rgb = 0x808080;
+    if (binary) {
+      h.append(reinterpret_cast<const char*>(p), 12);
+      h.append(reinterpret_cast<const char*>(&rgb), 4);
+    } else {
+      char line[96];
+      std::snprintf(line, sizeof line, "%.9g %.9g %.9g 8421504\n", p[0], p[1], p[2]);  // exact floats
+      h += i >= n ? std::string("nan nan nan 8421504\n") : std::string(line);
+    }
+  }
+  return h;
+}
+
+TEST_F(QueryTest, QueryAffordanceFromOtherFormatsAndViews) {
+  const std::string dir = Tmp("cli-formats");
+  const std::string srv = " --server " + train_->address();
+  const std::string stl = WriteFile(dir + "/cabinet.stl", CabinetStl());
+  // A mesh through assimp, the whole surface: as the OBJ of the same cabinet.
+  CmdResult r = Ctl("query-affordance " + stl + srv + " --points 256 --out " + dir + "/stl");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("(mesh)"), std::string::npos) << r.out;
+  auto j = nlohmann::json::parse(ReadFile(dir + "/stl.json"), nullptr, false);
+  ASSERT_FALSE(j.is_discarded());
+  EXPECT_EQ(j["input"], "mesh");
+  EXPECT_EQ(j["points"].size(), 256u);
+  // --view from a camera in front: only points facing it (none on the back, x < 0).
+  r = Ctl("query-affordance " + stl + srv + " --points 256 --view 3,0,0.4 --out " + dir + "/cam");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  auto jc = nlohmann::json::parse(ReadFile(dir + "/cam.json"), nullptr, false);
+  double min_x_cam = 1e9, min_x_all = 1e9;
+  for (const auto& p : jc["points"]) min_x_cam = std::min(min_x_cam, p[0].get<double>());
+  for (const auto& p : j["points"]) min_x_all = std::min(min_x_all, p[0].get<double>());
+  EXPECT_LT(min_x_all, -0.2) << "the whole surface reaches the back";
+  EXPECT_GT(min_x_cam, 0.0) << "a camera in front sees no back";
+  r = Ctl("query-affordance " + stl + srv + " --points 256 --view front --out " + dir + "/front");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("view front"), std::string::npos) << r.out;
+  // Point clouds: ascii and binary PCD give the same points; NaN pixels are dropped.
+  r = Ctl("query-affordance " + WriteFile(dir + "/scan.pcd", ScanPcd(400, 30, false)) + srv +
+          " --points 300 --out " + dir + "/pcd");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("(point cloud)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("dropped 30 points"), std::string::npos) << r.out;
+  r = Ctl("query-affordance " + WriteFile(dir + "/scanb.pcd", ScanPcd(400, 30, true)) + srv +
+          " --points 300 --out " + dir + "/pcdb");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  auto ja = nlohmann::json::parse(ReadFile(dir + "/pcd.json"), nullptr, false);
+  auto jb = nlohmann::json::parse(ReadFile(dir + "/pcdb.json"), nullptr, false);
+  ASSERT_EQ(ja["points"].size(), 300u);
+  ASSERT_EQ(jb["points"].size(), 300u);
+  for (int i = 0; i < 300; ++i) EXPECT_NEAR(ja["points"][i][1].get<double>(), jb["points"][i][1].get<double>(), 1e-5);
+  // A cloud smaller than --points is sent whole.
+  r = Ctl("query-affordance " + WriteFile(dir + "/small.pcd", ScanPcd(40, 0, false)) + srv + " --out " + dir + "/small");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("40 points"), std::string::npos) << r.out;
+  // Errors, each naming the problem.
+  struct Case {
+    std::string args;
+    int rc;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {dir + "/scan.pcd --view front", 1, "applies to meshes"},
+      {dir + "/scan.pcd --part door", 1, "point cloud"},
+      {stl + " --view 1,2", 2, "neither 'front' nor"},
+      {WriteFile(dir + "/garbage.stl", "not a mesh at all"), 1, "assimp"},
+      {WriteFile(dir + "/few.pcd", ScanPcd(10, 5, false)), 1, "at least 16"},
+      {WriteFile(dir + "/zipped.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nHEIGHT 1\nDATA binary_compressed\n"), 1,
+       "binary_compressed"},
+  };
+  for (const Case& c : cases) {
+    r = Ctl("query-affordance " + c.args + srv + " --out " + dir + "/e");
+    EXPECT_EQ(r.rc, c.rc) << c.args << ": " << r.out;
+    EXPECT_NE(r.out.find(c.message), std::string::npos) << c.args << ": " << r.out;
+  }
 }
 
 TEST_F(QueryTest, QueryAffordanceBadInputFailsClearly) {
