@@ -6,7 +6,8 @@
 // table (N rows, sortable by a header click), the workers table and the
 // configuration are present; clicking an object opens its affordance map in
 // a WebGL view that is drawn (not blank). Screenshots: DIR/dashboard.png,
-// DIR/map.png. Prints one line per check; exit 0 only if all pass.
+// DIR/map.png. Prints one line per check; exit 0 only if all pass, 77 when
+// Chromium cannot start.
 import { chromium } from "playwright-core";
 import { mkdirSync } from "node:fs";
 
@@ -53,14 +54,22 @@ async function drawnShare(page, selector) {
   }, selector);
 }
 
-const browser = await chromium.launch({
+let browser;
+try {
+  browser = await chromium.launch({
   executablePath: chromiumPath,
   headless: true,
   // As root and with no network beyond loopback (docs/DASHBOARD.md): no
   // sandbox, no background networking; WebGL through SwiftShader (no GPU).
   args: ["--no-sandbox", "--disable-quic", "--no-first-run", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"],
-});
+  });
+} catch (e) {
+  // Exit 77: the caller reports a skip (Chromium missing or unable to start
+  // here), not a failure of the page.
+  console.log(`SKIP chromium at ${chromiumPath} cannot start: ${String(e.message || e).split("\n")[0]}`);
+  process.exit(77);
+}
 let code = 1;
 const consoleErrors = [];
 try {

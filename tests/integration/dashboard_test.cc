@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <fstream>
 #include <regex>
+#include <set>
+#include <sstream>
 
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
@@ -200,7 +202,39 @@ TEST_F(DashboardTest, MetricsInPrometheusTextFormat) {
                            "e2eaff_queries_total{code=\"OK\"} 1", "e2eaff_query_latency_seconds_count 1",
                            "e2eaff_object_success_rate{object_id=", "e2eaff_object_buffer_capacity{object_id="})
     EXPECT_NE(m.find(line), std::string::npos) << line << "\n" << m;
+  // Line by line: comments are HELP/TYPE of a family before its samples;
+  // every sample is NAME{labels} VALUE with a family declared and a number.
+  const std::regex sample(R"(^([a-zA-Z_:][a-zA-Z0-9_:]*)(\{[^}]*\})? (-?[0-9.eE+-]+|NaN|\+Inf|-Inf)$)");
+  const std::regex type_line(R"(^# TYPE ([a-zA-Z_:][a-zA-Z0-9_:]*) (counter|gauge|histogram|summary|untyped)$)");
+  std::set<std::string> families, helped;
+  std::istringstream lines(m);
+  std::string line;
+  int samples = 0;
   std::smatch sm;
+  while (std::getline(lines, line)) {
+    if (line.empty()) continue;
+    if (line.rfind("# HELP ", 0) == 0) {
+      helped.insert(line.substr(7, line.find(' ', 7) - 7));
+      continue;
+    }
+    if (std::regex_match(line, sm, type_line)) {
+      families.insert(sm[1]);
+      continue;
+    }
+    ASSERT_TRUE(std::regex_match(line, sm, sample)) << "not a sample line: " << line;
+    std::string family = sm[1];
+    for (const char* suffix : {"_bucket", "_sum", "_count"}) {
+      const std::string sfx = suffix;
+      if (families.count(family) == 0 && family.size() > sfx.size() &&
+          family.compare(family.size() - sfx.size(), sfx.size(), sfx) == 0) {
+        family = family.substr(0, family.size() - sfx.size());
+      }
+    }
+    EXPECT_TRUE(families.count(family) == 1 && helped.count(family) == 1) << "sample before its HELP/TYPE: " << line;
+    EXPECT_EQ(family.rfind("e2eaff_", 0), 0u) << line;
+    ++samples;
+  }
+  EXPECT_GT(samples, 40);
   ASSERT_TRUE(std::regex_search(m, sm, std::regex("e2eaff_inference_latency_seconds_count ([0-9]+)")));
   EXPECT_GT(std::stoll(sm[1]), 0);
   ASSERT_TRUE(std::regex_search(m, sm, std::regex("\ne2eaff_iteration ([0-9]+)")));
@@ -235,6 +269,7 @@ TEST_F(DashboardTest, BrowserRendersCurvesTablesAndTheMap) {
                           log + " 2>&1";
   const int rc = std::system(cmd.c_str());
   const std::string text = ReadFile(log);
+  if (WIFEXITED(rc) && WEXITSTATUS(rc) == 77) GTEST_SKIP() << text;  // Chromium cannot start here
   EXPECT_EQ(rc, 0) << text;
   EXPECT_NE(text.find("PASS"), std::string::npos) << text;
   EXPECT_TRUE(fs::exists(out + "/dashboard.png") && fs::exists(out + "/map.png")) << text;

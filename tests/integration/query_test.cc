@@ -712,6 +712,135 @@ TEST_F(QueryTest, QueryAffordanceFromOtherFormatsAndViews) {
   }
 }
 
+// The same cabinet as a glTF 2 file with an embedded (base64) buffer: one
+// mesh, float positions, uint32 indices; the coordinates as CabinetObjMm's
+// metre version (glTF's own y-up convention is not applied by the importer).
+std::string Base64(const std::string& in) {
+  static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    const uint32_t v = (uint8_t(in[i]) << 16) | (uint8_t(in[i + 1]) << 8) | uint8_t(in[i + 2]);
+    for (int s = 18; s >= 0; s -= 6) out += k[(v >> s) & 63];
+  }
+  if (i < in.size()) {
+    uint32_t v = uint8_t(in[i]) << 16;
+    if (i + 1 < in.size()) v |= uint8_t(in[i + 1]) << 8;
+    out += k[(v >> 18) & 63];
+    out += k[(v >> 12) & 63];
+    out += i + 1 < in.size() ? k[(v >> 6) & 63] : '=';
+    out += '=';
+  }
+  return out;
+}
+
+std::string CabinetGltf() {
+  auto model = geometry::ParseObj(CabinetObjMm(true), "cabinet");
+  geometry::TriangleMesh m = model->Merged();
+  std::string pos, idx;
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e9f), hi = -lo;
+  for (const auto& v : m.vertices) {
+    const Eigen::Vector3f f = v.cast<float>();
+    lo = lo.cwiseMin(f);
+    hi = hi.cwiseMax(f);
+    pos.append(reinterpret_cast<const char*>(f.data()), 12);
+  }
+  for (const auto& t : m.triangles)
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t i = static_cast<uint32_t>(t[k]);
+      idx.append(reinterpret_cast<const char*>(&i), 4);
+    }
+  nlohmann::json g = {
+      {"asset", {{"version", "2.0"}}},
+      {"scene", 0},
+      {"scenes", {{{"nodes", {0}}}}},
+      {"nodes", {{{"mesh", 0}, {"name", "cabinet"}}}},
+      {"meshes", {{{"name", "cabinet"}, {"primitives", {{{"attributes", {{"POSITION", 0}}}, {"indices", 1}}}}}}},
+      {"buffers", {{{"byteLength", pos.size() + idx.size()},
+                    {"uri", "data:application/octet-stream;base64," + Base64(pos + idx)}}}},
+      {"bufferViews", {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", pos.size()}, {"target", 34962}},
+                       {{"buffer", 0}, {"byteOffset", pos.size()}, {"byteLength", idx.size()}, {"target", 34963}}}},
+      {"accessors", {{{"bufferView", 0}, {"componentType", 5126}, {"count", m.vertices.size()}, {"type", "VEC3"},
+                      {"min", {lo.x(), lo.y(), lo.z()}}, {"max", {hi.x(), hi.y(), hi.z()}}},
+                     {{"bufferView", 1}, {"componentType", 5125}, {"count", 3 * m.triangles.size()},
+                      {"type", "SCALAR"}}}},
+  };
+  return g.dump();
+}
+
+// Every point of `a` has a point of `b` within `tol_m` whose score differs by
+// at most `tol_score`; returns how many do not.
+int Unmatched(const nlohmann::json& a, const nlohmann::json& b, double tol_m, double tol_score) {
+  int bad = 0;
+  for (size_t i = 0; i < a["points"].size(); ++i) {
+    double best = 1e9;
+    size_t bj = 0;
+    for (size_t j = 0; j < b["points"].size(); ++j) {
+      double d = 0;
+      for (int k = 0; k < 3; ++k) d += std::pow(a["points"][i][k].get<double>() - b["points"][j][k].get<double>(), 2);
+      if (d < best) { best = d; bj = j; }
+    }
+    if (std::sqrt(best) > tol_m ||
+        std::abs(a["scores"][i].get<double>() - b["scores"][bj].get<double>()) > tol_score) {
+      ++bad;
+    }
+  }
+  return bad;
+}
+
+TEST_F(QueryTest, TheSameObjectInEveryFormatGivesTheSameMap) {
+  const std::string dir = Tmp("cli-same");
+  const std::string srv = " --server " + train_->address();
+  auto query = [&](const std::string& input, const std::string& name) {
+    CmdResult r = Ctl("query-affordance " + input + srv + " --points 256 --seed 3 --out " + dir + "/" + name);
+    EXPECT_EQ(r.rc, 0) << name << ": " << r.out;
+    return nlohmann::json::parse(ReadFile(dir + "/" + name + ".json"), nullptr, false);
+  };
+  const nlohmann::json obj = query(WriteFile(dir + "/cabinet.obj", CabinetObjMm(true)), "obj");
+  const nlohmann::json stl = query(WriteFile(dir + "/cabinet.stl", CabinetStl()), "stl");
+  const nlohmann::json gltf = query(WriteFile(dir + "/cabinet.gltf", CabinetGltf()), "gltf");
+  ASSERT_FALSE(obj.is_discarded() || stl.is_discarded() || gltf.is_discarded());
+  // Sampling differs between readers (vertex welding, triangle order), so
+  // the maps are compared point by point within 4 cm and 0.1 in score.
+  EXPECT_LE(Unmatched(stl, obj, 0.04, 0.1), 8) << "STL vs OBJ";
+  EXPECT_LE(Unmatched(gltf, obj, 0.04, 0.1), 8) << "glTF vs OBJ";
+  EXPECT_NEAR(stl["summary"]["mean_score_on_part"].get<double>(), obj["summary"]["mean_score_on_part"].get<double>(), 0.05);
+  EXPECT_NEAR(gltf["summary"]["mean_score_on_part"].get<double>(), obj["summary"]["mean_score_on_part"].get<double>(), 0.05);
+  // The OBJ's own sampled points as a PLY point cloud: the same points, so
+  // the same scores.
+  std::string ply = "ply\nformat ascii 1.0\nelement vertex 256\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  for (const auto& p : obj["points"]) {
+    char line[96];
+    std::snprintf(line, sizeof line, "%.9g %.9g %.9g\n", p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+    ply += line;
+  }
+  const nlohmann::json cloud = query(WriteFile(dir + "/cloud.ply", ply), "cloud");
+  ASSERT_FALSE(cloud.is_discarded());
+  EXPECT_EQ(cloud["input"], "point cloud");
+  EXPECT_EQ(Unmatched(cloud, obj, 1e-5, 1e-4), 0) << "PLY cloud of the OBJ's points vs the OBJ";
+  // Clear errors: an empty glTF, a binary STL whose header counts more
+  // triangles than it holds, a PCD of nothing but NaN pixels.
+  std::string bin_stl(80, ' ');
+  const uint32_t claimed = 100;
+  bin_stl.append(reinterpret_cast<const char*>(&claimed), 4);
+  bin_stl.append(std::string(2 * 50, '\0'));
+  struct Case {
+    std::string file, message;
+  };
+  const std::vector<Case> cases = {
+      {WriteFile(dir + "/empty.gltf", R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": []}]})"),
+       "empty.gltf"},
+      {WriteFile(dir + "/short.stl", bin_stl), "short.stl"},
+      {WriteFile(dir + "/nan.pcd", ScanPcd(0, 40, false)), "0 points with a finite position"},
+  };
+  for (const Case& c : cases) {
+    CmdResult r = Ctl("query-affordance " + c.file + srv + " --out " + dir + "/e");
+    EXPECT_EQ(r.rc, 1) << c.file << ": " << r.out;
+    EXPECT_NE(r.out.find(c.message), std::string::npos) << c.file << ": " << r.out;
+    EXPECT_EQ(r.out.find("Segmentation"), std::string::npos) << c.file;
+  }
+}
+
 TEST_F(QueryTest, QueryAffordanceBadInputFailsClearly) {
   const std::string dir = Tmp("cli-bad");
   const std::string srv = " --server " + train_->address();
