@@ -121,6 +121,12 @@ absl::StatusOr<PcdCloud> ParsePcd(std::string_view bytes_in, std::string_view so
   }
   if (fields.empty()) return Bad(src, "no FIELDS line");
   if (!have_size || !have_type) return Bad(src, "the header needs SIZE and TYPE lines");
+  // (Found by the pcd_reader fuzzer: TYPE F with SIZE 2 read 8 bytes.)
+  for (const Field& f : fields) {
+    if (f.type == 'F' && f.size != 4 && f.size != 8) {
+      return Bad(src, absl::StrCat("field ", f.name, ": TYPE F needs SIZE 4 or 8, not ", f.size));
+    }
+  }
   if (width < 0 || height < 0) return Bad(src, "the header needs WIDTH and HEIGHT lines");
   if (width * height > kMaxPoints) return Bad(src, "WIDTH x HEIGHT is too large");
   if (points >= 0 && points != width * height) {

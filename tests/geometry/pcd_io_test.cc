@@ -73,6 +73,7 @@ TEST(Pcd, DefectsAreNamed) {
       {"bad type", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F Q\n", "'Q'"},
       {"points differ", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 1\nPOINTS 3\nDATA ascii\n", "POINTS 3"},
       {"integer x", Header("x y z", "4 4 4", "I F F", 1, "ascii") + "1 2 3\n", "TYPE F"},
+      {"half float", Header("x y z", "2 4 4", "F F F", 1, "binary") + std::string(10, '\0'), "SIZE 4 or 8"},
       {"not pcd", "ply\nformat ascii 1.0\n", "unknown header keyword"},
       {"no data", "FIELDS x y z\n", "without a DATA line"},
   };
