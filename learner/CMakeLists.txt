@@ -10,6 +10,9 @@ e2eaff_library(e2eaff_checkpoint_file
 
 e2eaff_library(e2eaff_learner
   SOURCES config.cc observation.cc contact_buffer.cc
-          point_ops.cc point_mlp_pool.cc networks.cc ppo.cc rollout_storage.cc demo_replay.cc
+          point_ops.cc point_index.cc point_mlp_pool.cc networks.cc ppo.cc rollout_storage.cc demo_replay.cc
           trainer.cc trainer_update.cc trainer_checkpoint.cc trainer_query.cc policy_export.cc
   DEPS e2eaff_checkpoint_file e2eaff_geometry absl::status absl::statusor absl::strings absl::str_format Eigen3::Eigen nlohmann_json::nlohmann_json torch)
+# The index loops promise the scalar definitions' results bit for bit: no
+# fused multiply-add in their distances (point_index.h).
+set_source_files_properties(point_index.cc PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")

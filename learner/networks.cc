@@ -33,6 +33,19 @@ std::vector<torch::Tensor> SharedMlpImpl::Biases() const {
 }
 
 torch::Tensor SharedMlpImpl::forward(torch::Tensor x) {
+  if (!norms_.empty() && !is_training() && !torch::GradMode::is_enabled()) {
+    // Inference: the batch norm's affine map folded into the layer's weights
+    // (one GEMM + one ReLU pass per layer instead of three passes; equal up
+    // to float rounding).
+    for (size_t i = 0; i < linears_.size(); ++i) {
+      const auto& bn = norms_[i];
+      const torch::Tensor scale = bn->weight / (bn->running_var + bn->options.eps()).sqrt();
+      const torch::Tensor shift = bn->bias - bn->running_mean * scale;
+      x = torch::addmm(shift, x, (linears_[i]->weight * scale.unsqueeze(1)).t());
+      x = torch::relu_(x);
+    }
+    return x;
+  }
   for (size_t i = 0; i < linears_.size(); ++i) {
     x = linears_[i]->forward(x);
     if (!norms_.empty()) x = norms_[i]->forward(x);
@@ -103,7 +116,7 @@ torch::Tensor ContactPredictorImpl::forward(const torch::Tensor& points) {
     torch::Tensor g = torch::cat({gxyz, gfeat}, -1);
     const int64_t cin = g.size(3);
     torch::Tensor h = sa_mlps_[i]->forward(g.view({-1, cin}));
-    h = std::get<0>(h.view({B * sa.npoint, sa.k, h.size(1)}).max(1)).view({B, sa.npoint, -1});
+    h = MaxMeanPool(h.view({B * sa.npoint, sa.k, h.size(1)}), h.size(1)).view({B, sa.npoint, -1});  // all max
     lxyz.push_back(cxyz.contiguous());
     lfeat.push_back(h);
   }

@@ -1,8 +1,11 @@
 #include "learner/point_ops.h"
 
+#include "learner/point_index.h"
+
 #include <ATen/Parallel.h>
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <vector>
 
@@ -11,6 +14,19 @@ namespace {
 
 constexpr double kIdwEps = 1e-8;
 
+// Runs body(b, lo, hi) over [lo, hi) slices of each batch element's rows,
+// cut where at::parallel_for's chunks cross a batch boundary.
+template <typename Body>
+void ForBatchRows(int64_t B, int64_t rows, int64_t grain, const Body& body) {
+  at::parallel_for(0, B * rows, grain, [&](int64_t j0, int64_t j1) {
+    for (int64_t j = j0; j < j1;) {
+      const int64_t b = j / rows, lo = j - b * rows, hi = std::min(rows, lo + (j1 - j));
+      body(b, lo, hi);
+      j += hi - lo;
+    }
+  });
+}
+
 torch::Tensor CpuFps(const torch::Tensor& xyz_in, int64_t S) {
   torch::Tensor xyz = xyz_in.contiguous();
   const int64_t B = xyz.size(0), N = xyz.size(1);
@@ -18,25 +34,7 @@ torch::Tensor CpuFps(const torch::Tensor& xyz_in, int64_t S) {
   const float* p = xyz.data_ptr<float>();
   int64_t* o = out.data_ptr<int64_t>();
   at::parallel_for(0, B, 1, [&](int64_t b0, int64_t b1) {
-    std::vector<float> dist(N);
-    for (int64_t b = b0; b < b1; ++b) {
-      const float* q = p + b * N * 3;
-      std::fill(dist.begin(), dist.end(), std::numeric_limits<float>::max());
-      int64_t far = 0;
-      for (int64_t s = 0; s < S; ++s) {
-        o[b * S + s] = far;
-        const float cx = q[far * 3], cy = q[far * 3 + 1], cz = q[far * 3 + 2];
-        float best = -1.f;
-        int64_t best_i = 0;
-        for (int64_t i = 0; i < N; ++i) {
-          const float dx = q[i * 3] - cx, dy = q[i * 3 + 1] - cy, dz = q[i * 3 + 2] - cz;
-          const float d = dx * dx + dy * dy + dz * dz;
-          if (d < dist[i]) dist[i] = d;
-          if (dist[i] > best) { best = dist[i]; best_i = i; }
-        }
-        far = best_i;
-      }
-    }
+    for (int64_t b = b0; b < b1; ++b) point_index::FarthestPoints(p + b * N * 3, N, S, o + b * S);
   });
   return out;
 }
@@ -49,20 +47,8 @@ torch::Tensor CpuBallQuery(const torch::Tensor& xyz_in, const torch::Tensor& c_i
   const float* c = cen.data_ptr<float>();
   int64_t* o = out.data_ptr<int64_t>();
   const float r2 = radius * radius;
-  at::parallel_for(0, B * S, 64, [&](int64_t j0, int64_t j1) {
-    for (int64_t j = j0; j < j1; ++j) {
-      const int64_t b = j / S;
-      const float* q = p + b * N * 3;
-      const float cx = c[j * 3], cy = c[j * 3 + 1], cz = c[j * 3 + 2];
-      int64_t* row = o + j * k;
-      int64_t cnt = 0;
-      for (int64_t i = 0; i < N && cnt < k; ++i) {
-        const float dx = q[i * 3] - cx, dy = q[i * 3 + 1] - cy, dz = q[i * 3 + 2] - cz;
-        if (dx * dx + dy * dy + dz * dz < r2) row[cnt++] = i;
-      }
-      const int64_t fill = cnt > 0 ? row[0] : 0;
-      for (int64_t t = cnt; t < k; ++t) row[t] = fill;
-    }
+  ForBatchRows(B, S, 64, [&](int64_t b, int64_t lo, int64_t hi) {
+    point_index::BallQuery(p + b * N * 3, N, c + (b * S + lo) * 3, hi - lo, r2, k, o + (b * S + lo) * k);
   });
   return out;
 }
@@ -77,26 +63,17 @@ std::pair<torch::Tensor, torch::Tensor> CpuThreeNN(const torch::Tensor& d_in, co
   const float* sp = sparse.data_ptr<float>();
   int64_t* io = idx.data_ptr<int64_t>();
   float* wo = w.data_ptr<float>();
-  at::parallel_for(0, B * N, 256, [&](int64_t j0, int64_t j1) {
-    for (int64_t j = j0; j < j1; ++j) {
-      const int64_t b = j / N;
-      const float* q = sp + b * S * 3;
-      const float x = dp[j * 3], y = dp[j * 3 + 1], z = dp[j * 3 + 2];
-      float bd[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
-                     std::numeric_limits<float>::max()};
-      int64_t bi[3] = {0, 0, 0};
-      for (int64_t i = 0; i < S; ++i) {
-        const float dx = q[i * 3] - x, dy = q[i * 3 + 1] - y, dz = q[i * 3 + 2] - z;
-        const float d = dx * dx + dy * dy + dz * dz;
-        if (d < bd[m - 1]) {  // strict: ties keep the lower index
-          int64_t t = m - 1;
-          while (t > 0 && d < bd[t - 1]) { bd[t] = bd[t - 1]; bi[t] = bi[t - 1]; --t; }
-          bd[t] = d; bi[t] = i;
-        }
-      }
+  ForBatchRows(B, N, 256, [&](int64_t b, int64_t lo, int64_t hi) {
+    const int64_t j0 = b * N + lo;
+    std::vector<float> d2((hi - lo) * m);
+    point_index::NearestThree(sp + b * S * 3, S, dp + j0 * 3, hi - lo, io + j0 * m, d2.data());
+    for (int64_t r = 0; r < hi - lo; ++r) {
       double wr[3], sum = 0;
-      for (int64_t t = 0; t < m; ++t) { wr[t] = 1.0 / (std::sqrt(static_cast<double>(bd[t])) + kIdwEps); sum += wr[t]; }
-      for (int64_t t = 0; t < m; ++t) { io[j * m + t] = bi[t]; wo[j * m + t] = static_cast<float>(wr[t] / sum); }
+      for (int64_t t = 0; t < m; ++t) {
+        wr[t] = 1.0 / (std::sqrt(static_cast<double>(d2[r * m + t])) + kIdwEps);
+        sum += wr[t];
+      }
+      for (int64_t t = 0; t < m; ++t) wo[(j0 + r) * m + t] = static_cast<float>(wr[t] / sum);
     }
   });
   return {idx, w};

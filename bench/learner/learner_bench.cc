@@ -9,7 +9,9 @@
 // Usage: learner_bench [--config configs/learner_method.json] [--threads 2]
 //                      [--envs 88] [--minibatch 176] [--objects 44]
 //                      [--cp_batch 22] [--reps 3] [--retain_heap 1] [--micro_batch N]
-//                      [--ppo_update_only 1]
+//                      [--ppo_update_only 1] [--profile_cp SECONDS]
+// --profile_cp runs only the CP forward over --cp_batch clouds in a loop for
+// that long (for perf record), then exits.
 // --retain_heap 0 leaves glibc's malloc as it starts (freed large blocks go
 // back to the kernel) until the last item, which creates a Trainer: it
 // measures what learner::RetainFreedHeapMemory is worth.
@@ -61,6 +63,7 @@ int main(int argc, char** argv) {
   std::string config_path = "configs/learner_method.json";
   int threads = 2, envs = 88, minibatch = 176, objects = 44, cp_batch = 22, reps = 3, micro_batch = -1;
   bool retain_heap = true, ppo_update_only = false;  // the latter: for perf record
+  double profile_cp_s = 0;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i];
     const char* v = argv[i + 1];
@@ -73,6 +76,7 @@ int main(int argc, char** argv) {
     else if (k == "--reps") reps = std::atoi(v);
     else if (k == "--micro_batch") micro_batch = std::atoi(v);
     else if (k == "--ppo_update_only") ppo_update_only = std::atoi(v) != 0;
+    else if (k == "--profile_cp") profile_cp_s = std::atof(v);
     else if (k == "--retain_heap") retain_heap = std::atoi(v) != 0;
     else { std::fprintf(stderr, "unknown flag %s\n", k.c_str()); return 2; }
   }
@@ -93,6 +97,17 @@ int main(int argc, char** argv) {
   std::printf("config %s: %d object + %d finger points, backbone %d wide, threads %d\n", config_path.c_str(), N,
               2 * cfg.observation.finger_points, cfg.actor_critic.point_mlp.back(), threads);
 
+  if (profile_cp_s > 0) {
+    torch::NoGradGuard ng;
+    ContactPredictor cp(cfg.contact_predictor);
+    cp->eval();
+    torch::Tensor pts = torch::cat({torch::rand({cp_batch, N, 3}), (torch::rand({cp_batch, N, 1}) > 0.5).to(torch::kFloat)}, -1);
+    const double t0 = Now();
+    int64_t n = 0;
+    for (; Now() - t0 < profile_cp_s; ++n) cp->forward(pts);
+    std::printf("cp forward over %d clouds: %lld passes, %.4f s each\n", cp_batch, static_cast<long long>(n), (Now() - t0) / n);
+    return 0;
+  }
   double peak = 0;
   for (int n : {1024, 2048}) {
     const double r = MatmulRate(n, reps);

@@ -203,6 +203,31 @@ TEST(ContactPredictor, OutputsPermuteWithInputs) {
   EXPECT_GT((a.max() - a.min()).item<float>(), 0.f);  // not a constant map
 }
 
+TEST(ContactPredictor, InferenceWithFoldedBatchNormEqualsTheModulePath) {
+  // Without grad, eval mode folds each batch norm into its layer's weights;
+  // with grad it runs the BatchNorm modules. Moved running statistics and
+  // non-trivial affine parameters, so the fold has something to fold.
+  torch::manual_seed(6);
+  ContactPredictor cp(SmallCp(16));
+  torch::Tensor pts = torch::cat({torch::rand({2, 64, 3}), (torch::rand({2, 64, 1}) > 0.5).to(torch::kFloat)}, -1);
+  {
+    torch::NoGradGuard ng;
+    for (auto& kv : cp->named_parameters())
+      if (kv.key().find(".bn") != std::string::npos) kv.value().uniform_(0.5, 1.5);
+    cp->train();
+    for (int i = 0; i < 5; ++i) cp->forward(pts * (1.0 + 0.3 * i));
+  }
+  cp->eval();
+  torch::Tensor module_path = cp->forward(pts).detach();
+  torch::Tensor folded;
+  {
+    torch::NoGradGuard ng;
+    folded = cp->forward(pts);
+  }
+  EXPECT_TRUE(torch::allclose(folded, module_path, 1e-5, 1e-6)) << (folded - module_path).abs().max().item<float>();
+  EXPECT_GT((module_path.max() - module_path.min()).item<float>(), 1e-3f);
+}
+
 // A small actor-critic (the method's shape, narrow widths).
 ActorCriticConfig SmallAc() {
   ActorCriticConfig acc;
