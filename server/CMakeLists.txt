@@ -56,7 +56,7 @@ e2eaff_library(e2eaff_server
     trainer_backend.cc
     worker_supervisor.cc
   DEPS e2eaff_http e2eaff_query_service e2eaff_eval_metrics e2eaff_episode_diagnostics e2eaff_task_names e2eaff_sim_config e2eaff_rpc e2eaff_proto e2eaff_learner e2eaff_assets e2eaff_robot_model
-       e2eaff_run_config e2eaff_step_validation e2eaff_query_validation
+       e2eaff_run_config e2eaff_step_validation e2eaff_query_validation e2eaff_platform
        gRPC::grpc++_reflection nlohmann_json::nlohmann_json
        absl::status absl::statusor absl::strings absl::str_format Threads::Threads)
 

@@ -21,6 +21,7 @@
 #include <algorithm>
 
 #include "absl/strings/str_cat.h"
+#include "platform/heap_usage.h"
 #include "server/rollout_hub.h"
 
 namespace e2eaff::server {
@@ -113,6 +114,10 @@ absl::StatusOr<nlohmann::json> RolloutHub::IterationRowLocked(nlohmann::json met
   row["workers"] = AttachedWorkersLocked();
   row["policy_version"] = backend_->policy_version();
   row["schedule"] = ScheduleName(overlapped_ ? Schedule::kOverlapped : Schedule::kSync);
+  const platform::HeapUsage heap = platform::SampleHeapUsage();
+  row["heap_in_use_mb"] = heap.in_use_mb;
+  row["heap_free_mb"] = heap.free_mb;
+  row["rss_mb"] = heap.resident_mb;
   AddTimingLocked(secs, &row);
   diagnostics_.WriteAndReset(&row);
   timing_ = IterationTiming{};

@@ -9,9 +9,10 @@
 // Usage: learner_bench [--config configs/learner_method.json] [--threads 2]
 //                      [--envs 88] [--minibatch 176] [--objects 44]
 //                      [--cp_batch 22] [--reps 3] [--retain_heap 1] [--micro_batch N]
-//                      [--ppo_update_only 1] [--profile_cp SECONDS]
-// --profile_cp runs only the CP forward over --cp_batch clouds in a loop for
-// that long (for perf record), then exits.
+//                      [--ppo_update_only 1] [--profile_cp SECONDS] [--profile_ppo SECONDS]
+// --profile_cp / --profile_ppo run only the CP forward over --cp_batch
+// clouds / the whole PpoUpdate at the config's settings on one thread, in a
+// loop for that long (for perf record), then exit.
 // --retain_heap 0 leaves glibc's malloc as it starts (freed large blocks go
 // back to the kernel) until the last item, which creates a Trainer: it
 // measures what learner::RetainFreedHeapMemory is worth.
@@ -63,7 +64,7 @@ int main(int argc, char** argv) {
   std::string config_path = "configs/learner_method.json";
   int threads = 2, envs = 88, minibatch = 176, objects = 44, cp_batch = 22, reps = 3, micro_batch = -1;
   bool retain_heap = true, ppo_update_only = false;  // the latter: for perf record
-  double profile_cp_s = 0;
+  double profile_cp_s = 0, profile_ppo_s = 0;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i];
     const char* v = argv[i + 1];
@@ -77,6 +78,7 @@ int main(int argc, char** argv) {
     else if (k == "--micro_batch") micro_batch = std::atoi(v);
     else if (k == "--ppo_update_only") ppo_update_only = std::atoi(v) != 0;
     else if (k == "--profile_cp") profile_cp_s = std::atof(v);
+    else if (k == "--profile_ppo") profile_ppo_s = std::atof(v);
     else if (k == "--retain_heap") retain_heap = std::atoi(v) != 0;
     else { std::fprintf(stderr, "unknown flag %s\n", k.c_str()); return 2; }
   }
@@ -108,8 +110,9 @@ int main(int argc, char** argv) {
     std::printf("cp forward over %d clouds: %lld passes, %.4f s each\n", cp_batch, static_cast<long long>(n), (Now() - t0) / n);
     return 0;
   }
+  if (profile_ppo_s > 0) ppo_update_only = true;
   double peak = 0;
-  for (int n : {1024, 2048}) {
+  for (int n : profile_ppo_s > 0 ? std::vector<int>{} : std::vector<int>{1024, 2048}) {
     const double r = MatmulRate(n, reps);
     std::printf("dense fp32 matmul n=%d: %.1f GFLOP/s\n", n, r / 1e9);
     peak = std::max(peak, r);
@@ -263,6 +266,13 @@ int main(int argc, char** argv) {
     double lr = 3e-4;
     const double flops = static_cast<double>(M) * (cfg.ppo.epochs * (3 * fwd - first_layer) + fwd);  // + the proximal forward
     // Alternating micro-batch sizes and thread counts, the first round a warm-up.
+    if (profile_ppo_s > 0) {
+      const double t0 = Now();
+      int64_t n = 0;
+      for (; Now() - t0 < profile_ppo_s; ++n) PpoUpdate(cfg.ppo, *ac, opt, rb, &lr, rng, torch::kCPU, 1.f, 0, 0.f, {});
+      std::printf("whole PpoUpdate, 1 thread: %lld updates, %.4f s each\n", static_cast<long long>(n), (Now() - t0) / n);
+      return 0;
+    }
     const std::vector<int> micros = {cfg.ppo.micro_batch, 8, 16, 32};
     std::vector<std::array<double, 2>> best(micros.size(), {1e30, 1e30});
     for (int r = 0; r <= reps; ++r) {

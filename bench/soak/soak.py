@@ -45,10 +45,14 @@ Checks (each printed with its figures; the last line is PASS or FAIL):
   rss         per server process that ran >= 10 minutes: the least-squares
               slope of its RSS after its first 3 minutes, times one hour, is
               under --rss-growth-limit of its mean (flat); curve in rss.csv;
+  heap        the same for the heap in use (glibc's count of allocated,
+              unfreed bytes, from metrics.jsonl's heap_in_use_mb): a leak
+              grows it, while memory the allocator keeps after frees (RSS
+              above it) does not; curve in heap.csv;
   queries     no failed query while a server was up (from its first answered
               query to its kill), p50 / p99 latency of those queries printed.
 Everything goes to --out (default /tmp/e2eaff-soak): server-<n>.log,
-worker logs, probe.txt, rss.csv, status.jsonl, events.jsonl, summary.json.
+worker logs, probe.txt, rss.csv, heap.csv, status.jsonl, events.jsonl, summary.json.
 """
 import argparse
 import glob
@@ -486,6 +490,34 @@ class Soak:
             if abs(per_hour) > self.args.rss_growth_limit * mr:
                 self.fail("rss: server %d grows %.1f MB/hour (> %.0f %% of its mean %.0f MB)" %
                           (inc, per_hour, 100 * self.args.rss_growth_limit, mr))
+        # heap in use, from the server's own per-iteration rows
+        summary["heap"] = []
+        order = sorted(starts)
+        heap_rows = [(float(r["time"]) - self.t0, float(r["heap_in_use_mb"]), float(r.get("heap_free_mb", -1)),
+                      float(r.get("rss_mb", -1)))
+                     for r in self.metrics_rows() if r.get("heap_in_use_mb", -1) >= 0 and "time" in r]
+        with open(os.path.join(self.out, "heap.csv"), "w") as f:
+            f.write("t_s,heap_in_use_mb,heap_free_mb,rss_mb\n")
+            for t, u, fr, rs in heap_rows:
+                f.write("%.1f,%.1f,%.1f,%.1f\n" % (t, u, fr, rs))
+        for k, inc in enumerate(order):
+            end = starts[order[k + 1]] if k + 1 < len(order) else float("inf")
+            pts = [(t, u) for t, u, _, _ in heap_rows if starts[inc] + 180 <= t < end]
+            if len(pts) < 2 or pts[-1][0] - starts[inc] < 600:
+                continue
+            n = len(pts)
+            mu = sum(u for _, u in pts) / n
+            per_hour = rss_slope_mb_per_hour(pts)
+            late = pts[n // 2:]
+            late_per_hour = rss_slope_mb_per_hour(late) if len(late) >= 2 else float("nan")
+            summary["heap"].append(dict(incarnation=inc, mean_in_use_mb=round(mu, 1), slope_mb_per_hour=round(per_hour, 2),
+                                        second_half_slope_mb_per_hour=round(late_per_hour, 2),
+                                        first_mb=pts[0][1], last_mb=pts[-1][1], samples=n))
+            print("heap         server %d: in use mean %.0f MB, %.1f -> %.1f MB, slope %+.2f MB/hour "
+                  "(second half %+.2f; %d iterations)" % (inc, mu, pts[0][1], pts[-1][1], per_hour, late_per_hour, n))
+            if abs(per_hour) > self.args.rss_growth_limit * mu:
+                self.fail("heap: server %d's heap in use grows %.1f MB/hour (> %.0f %% of its mean %.0f MB)" %
+                          (inc, per_hour, 100 * self.args.rss_growth_limit, mu))
         # queries
         calls = []
         with open(os.path.join(self.out, "probe.txt")) as f:

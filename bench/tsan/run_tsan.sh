@@ -9,6 +9,9 @@
 # A deliberate race (race_canary.cc) is built and classified first: the run
 # fails if it is not seen as a project race.
 #   bench/tsan/run_tsan.sh            (all five integration tests)
+#   TESTS='^(security|query)_test$' bench/tsan/run_tsan.sh   (some of them;
+#                                      only their binaries are built)
+# CI (.ci/run) runs it on four of the five after the test suite.
 # Environment: TESTS (ctest regex, default the five integration tests),
 # BUILD (default build-tsan), E2EAFF_JOBS (build jobs, default 2).
 # The last line is PASS (tests passed, no project race) or FAIL.
@@ -21,8 +24,11 @@ cd "$root"
 mkdir -p "$build"
 
 start=$(date +%s)
-# Only what the tests run: the three programs and the five test binaries.
-targets="e2eaff-server sim_worker e2eaffctl training_faults_test query_test security_test evaluation_test multihost_test"
+# Only what the tests run: the three programs and the test binaries TESTS names.
+targets="e2eaff-server sim_worker e2eaffctl"
+for t in training_faults_test query_test security_test evaluation_test multihost_test; do
+  if [[ $t =~ $tests ]]; then targets="$targets $t"; fi
+done
 if ! { cmake -S "$root" -B "$build" -G Ninja -DE2EAFF_TSAN=ON -DE2EAFF_BUILD_BENCH=OFF \
          -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" &&
        cmake --build "$build" -j "${E2EAFF_JOBS:-2}" --target $targets; } >"$build/tsan-build.log" 2>&1; then

@@ -1,5 +1,5 @@
 # OpenBLAS kernel choice (decision function and the three real programs) and
-# child-exit descriptions (issue 17, item 8).
+# child-exit descriptions (issue 17, item 8), the heap sample.
 e2eaff_test(platform_test
   SOURCES platform_test.cc
   DEPS e2eaff_platform

@@ -2,18 +2,22 @@
 // from CPU flags, and the three real programs started with OPENBLAS_CORETYPE
 // unset / bad, which must report (--version) the family they chose after
 // re-executing themselves. Child-exit descriptions
-// (platform/exit_status.h) on real child processes killed by signals.
+// (platform/exit_status.h) on real child processes killed by signals. The
+// heap sample (platform/heap_usage.h) following a real allocation.
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <memory>
 #include <string>
 
 #include <gtest/gtest.h>
 
 #include "platform/exit_status.h"
+#include "platform/heap_usage.h"
 #include "platform/openblas_core.h"
 
 namespace e2eaff::platform {
@@ -163,6 +167,21 @@ TEST(ExitStatus, SignalDeathsAreNamed) {
   EXPECT_EQ(DescribeWaitStatus(status), "exited with code 3");
   EXPECT_EQ(DescribeExitCode(132), ill) << "132 = 128 + SIGILL";
   EXPECT_EQ(DescribeExitCode(2), "exited with code 2");
+}
+
+TEST(HeapUsage, FollowsAnAllocationAndItsFree) {
+  const HeapUsage before = SampleHeapUsage();
+  ASSERT_GE(before.in_use_mb, 0);
+  ASSERT_GT(before.resident_mb, 0);
+  constexpr size_t kBytes = 64u << 20;
+  std::unique_ptr<char[]> block(new char[kBytes]);
+  std::memset(block.get(), 1, kBytes);  // resident, not only reserved
+  const HeapUsage held = SampleHeapUsage();
+  EXPECT_NEAR(held.in_use_mb - before.in_use_mb, 64.0, 2.0);
+  EXPECT_GT(held.resident_mb - before.resident_mb, 60.0);
+  block.reset();
+  const HeapUsage after = SampleHeapUsage();
+  EXPECT_NEAR(after.in_use_mb, before.in_use_mb, 2.0);
 }
 
 }  // namespace
