@@ -1,7 +1,7 @@
 # The learner server: gRPC services, rollout hub, worker supervision.
 # AR / MP arithmetic and result tables, shared with e2eaffctl (no LibTorch).
 e2eaff_library(e2eaff_eval_metrics
-  SOURCES eval_metrics.cc
+  SOURCES eval_metrics.cc seed_statistics.cc
   DEPS nlohmann_json::nlohmann_json absl::status absl::statusor absl::strings absl::str_format)
 
 # Task names and task lists, shared with e2eaffctl (no LibTorch).

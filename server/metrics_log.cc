@@ -1,5 +1,8 @@
 #include "server/metrics_log.h"
 
+#include <filesystem>
+#include <fstream>
+
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 
@@ -25,6 +28,38 @@ absl::Status MetricsLog::Append(const nlohmann::json& row) {
     return absl::DataLossError(absl::StrCat("cannot write metrics file '", path_, "'"));
   }
   return absl::OkStatus();
+}
+
+absl::StatusOr<int> RewindMetricsFile(const std::string& path, int64_t last_iteration) {
+  std::ifstream in(path);
+  if (!in) return 0;
+  std::string kept, line;
+  int removed = 0;
+  while (std::getline(in, line)) {
+    const nlohmann::json row = nlohmann::json::parse(line, nullptr, false);
+    if (row.is_discarded() || !row.is_object()) {  // a partial line: readers skip it, and it is never completed
+      ++removed;
+      continue;
+    }
+    auto it = row.find("iteration");
+    if (it != row.end() && it->is_number_integer() && it->get<int64_t>() > last_iteration) {
+      ++removed;
+      continue;
+    }
+    kept += line + "\n";
+  }
+  in.close();
+  if (removed == 0) return 0;
+  const std::string tmp = path + ".rewind";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << kept;
+    if (!out.flush()) return absl::DataLossError(absl::StrCat("cannot write '", tmp, "'"));
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) return absl::DataLossError(absl::StrCat("cannot replace '", path, "': ", ec.message()));
+  return removed;
 }
 
 namespace {

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/status/status.h"
+#include "absl/status/statusor.h"
 
 namespace e2eaff::server {
 
@@ -31,6 +32,14 @@ class MetricsLog {
   std::FILE* file_ = nullptr;
   std::string path_;
 };
+
+// A resumed run's metrics.jsonl rewound to its checkpoint: rows of
+// iterations after `last_iteration` (written before a stop that came ahead
+// of their checkpoint, and about to be trained again) and a partial last
+// line are removed, by writing the kept lines to a temporary beside it and
+// renaming it over. Returns the number of rows removed (0: the file is left
+// untouched); a missing file is 0.
+absl::StatusOr<int> RewindMetricsFile(const std::string& path, int64_t last_iteration);
 
 // "it 12 | steps 67.6k | 812 steps/s | success 0.31 | reward -0.4 | cp loss 0.0123 | buffer 37% |
 //  workers 2 | episodes 32 (41% reached) | near 90% grasp 12% moved 40%"

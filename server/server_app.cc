@@ -606,6 +606,12 @@ int RunServer(const ServerFlags& flags) {
       std::cerr << "[server] resumed from " << loaded->path << " (iteration " << trainer->iteration()
                 << ", " << trainer->env_steps() << " env steps, mean training success "
                 << absl::StrFormat("%.6f", mean_success) << ", " << records << " contact-buffer records)\n";
+      // Rows of the iterations the stop lost are trained again: one row per iteration.
+      auto rewound = RewindMetricsFile((fs::path(flags.run_dir) / "metrics.jsonl").string(), trainer->iteration());
+      if (!rewound.ok()) return Fail(kExitFailure, rewound.status());
+      if (*rewound > 0)
+        std::cerr << "[server] metrics.jsonl: " << *rewound << " row(s) after iteration " << trainer->iteration()
+                  << " removed (written before the stop, ahead of their checkpoint)\n";
     } else if (loaded.status().code() == absl::StatusCode::kFailedPrecondition) {
       return Fail(kExitBadInput, loaded.status());  // the run directory holds another run
     } else if (loaded.status().code() != absl::StatusCode::kNotFound) {

@@ -6,9 +6,12 @@
 #include <sys/wait.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <regex>
+#include <thread>
+#include <tuple>
 
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
@@ -284,7 +287,7 @@ TEST_F(Evaluation, TinyExperimentProducesTablesAndFigures) {
             0)
       << ReadFile(dir + "/stderr.txt");
   for (const std::string m : {"rlafford", "two_stage"}) {
-    const nlohmann::json r = ReadJson(out + "/" + m + "/push_drawer/result.json");
+    const nlohmann::json r = ReadJson(out + "/" + m + "/push_drawer/s1/result.json");
     ASSERT_FALSE(r.is_discarded()) << m << ReadFile(dir + "/stderr.txt");
     EXPECT_EQ(r["iterations"], 2) << m;
     for (const std::string split : {"train", "test"}) {
@@ -323,6 +326,113 @@ TEST_F(Evaluation, TinyExperimentProducesTablesAndFigures) {
   EXPECT_EQ(ReadFile(out + "/tables.md"), md);
 }
 
+// metrics.jsonl's rows as (iteration, value loss, mean reward): what a run's
+// learning did, to compare runs.
+std::vector<std::tuple<int64_t, double, double>> LearningRows(const std::string& run_dir) {
+  std::vector<std::tuple<int64_t, double, double>> rows;
+  std::ifstream in(run_dir + "/metrics.jsonl");
+  std::string line;
+  while (std::getline(in, line)) {
+    const nlohmann::json r = nlohmann::json::parse(line, nullptr, false);
+    if (r.is_object())
+      rows.emplace_back(r.value("iteration", int64_t{0}), r.value("value_loss", 0.0), r.value("mean_reward", 0.0));
+  }
+  return rows;
+}
+
+// A grid of two seeds killed (runner, server and workers: the whole process
+// group, as a session ending does) in the middle of its first cell's
+// training: `experiment status` shows the cell interrupted and the other not
+// started; a rerun resumes the cell from its checkpoint (its iterations up
+// to the checkpoint kept, not retrained) and finishes the grid with tables
+// of both seeds. The cell that ran after the interruption learns exactly as
+// in an uninterrupted grid. The resumed cell continues rather than repeats:
+// the workers are stateless, so the episodes in flight at the kill start
+// again from reset (docs/EVALUATION.md, "Experiment grids").
+TEST_F(Evaluation, InterruptedGridResumesCellByCell) {
+  const std::string dir = fs::temp_directory_path() / ("e2eaff-grid-" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  nlohmann::json base = EvalConfig(catalogue_);
+  base["server"]["max_iterations"] = 6;
+  base["server"]["schedule"] = "sync";  // one worker, no policy lag: a resumed run equals an uninterrupted one
+  std::ofstream(dir + "/base.json") << base.dump(2);
+  const nlohmann::json preset = {{"base_config", "base.json"},
+                                 {"workers", 1},
+                                 {"seeds", {1, 2}},
+                                 {"eval", {{"rounds", 1}, {"replicas", 1}, {"workers", 1}}},
+                                 {"methods", {{"rlafford", nlohmann::json::array()}}}};
+  std::ofstream(dir + "/preset.json") << preset.dump(2);
+  const std::string ctl = BinaryPath("cli/e2eaffctl");
+  auto run = [&](const std::string& out) {
+    return ctl + " experiment run --preset " + dir + "/preset.json --method rlafford --task push_drawer --no-figures" +
+           " --out " + out;
+  };
+  ASSERT_EQ(RunCommand(run(dir + "/whole") + " > /dev/null 2> " + dir + "/whole.txt"), 0) << ReadFile(dir + "/whole.txt");
+  const std::string whole = ReadFile(dir + "/whole/tables.md");
+
+  // The interrupted grid: its own session (process group) so that one kill takes it all.
+  const std::string cut = dir + "/cut";
+  ASSERT_EQ(RunCommand("setsid sh -c 'echo $$ > " + dir + "/pgid; exec " + run(cut) + "' > /dev/null 2> " + dir +
+                       "/cut1.txt &"),
+            0);
+  const std::string metrics = cut + "/rlafford/push_drawer/s1/train/metrics.jsonl";
+  auto rows = [&] {
+    std::ifstream in(metrics);
+    std::string line;
+    int n = 0;
+    while (std::getline(in, line)) n += line.empty() ? 0 : 1;
+    return n;
+  };
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(static_cast<int>(180 * TimeScale()));
+  while (rows() < 3 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const int pgid = std::atoi(ReadFile(dir + "/pgid").c_str());
+  ASSERT_GT(pgid, 1);
+  ASSERT_GE(rows(), 3) << ReadFile(dir + "/cut1.txt");
+  ASSERT_LT(rows(), 6) << "the first cell finished before the kill";
+  kill(-pgid, SIGKILL);
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  EXPECT_FALSE(fs::exists(cut + "/rlafford/push_drawer/s1/result.json"));
+
+  ASSERT_EQ(RunCommand(ctl + " experiment status " + cut + " > " + dir + "/status.txt 2>&1"), 0);
+  const std::string status = ReadFile(dir + "/status.txt");
+  EXPECT_TRUE(std::regex_search(status, std::regex(R"(rlafford +push_drawer +1 +interrupted +iteration [3-5] of 6)")))
+      << status;
+  EXPECT_TRUE(std::regex_search(status, std::regex(R"(rlafford +push_drawer +2 +not started)"))) << status;
+  EXPECT_NE(status.find("2 cells: 0 done, 0 running, 1 interrupted, 1 not started"), std::string::npos) << status;
+
+  ASSERT_EQ(RunCommand(run(cut) + " > /dev/null 2> " + dir + "/cut2.txt"), 0) << ReadFile(dir + "/cut2.txt");
+  std::smatch resumed_at;
+  const std::string log1 = ReadFile(cut + "/rlafford/push_drawer/s1/train/server.log");
+  ASSERT_TRUE(std::regex_search(log1, resumed_at, std::regex(R"(resumed from \S+ \(iteration ([0-9]+),)"))) << log1;
+  const size_t checkpoint = std::stoul(resumed_at[1].str());
+  EXPECT_GE(checkpoint, 1u);
+  EXPECT_LT(checkpoint, 6u);
+  for (int seed : {1, 2}) {
+    const std::string cell = "/rlafford/push_drawer/s" + std::to_string(seed) + "/result.json";
+    EXPECT_EQ(ReadJson(cut + cell)["iterations"], 6) << seed;
+    EXPECT_EQ(ReadJson(cut + cell)["seed"], seed);
+    EXPECT_EQ(ReadJson(cut + cell)["env_steps"], ReadJson(dir + "/whole" + cell)["env_steps"]) << seed;
+  }
+  const std::string cell_dir = "/rlafford/push_drawer/s";
+  const auto whole1 = LearningRows(dir + "/whole" + cell_dir + "1/train"), cut1 = LearningRows(cut + cell_dir + "1/train");
+  ASSERT_EQ(whole1.size(), 6u);
+  ASSERT_EQ(cut1.size(), 6u) << "one row per iteration: none lost, none repeated";
+  for (size_t i = 0; i < checkpoint; ++i) EXPECT_EQ(cut1[i], whole1[i]) << "iteration " << i + 1 << ", kept";
+  for (size_t i = 0; i < 6; ++i) EXPECT_EQ(std::get<0>(cut1[i]), static_cast<int64_t>(i + 1));
+  EXPECT_EQ(LearningRows(cut + cell_dir + "2/train"), LearningRows(dir + "/whole" + cell_dir + "2/train"));
+  const std::string resumed = ReadFile(cut + "/tables.md");
+  for (const std::string* md : {&whole, &resumed}) {
+    EXPECT_TRUE(std::regex_search(*md, std::regex(R"(\| this method \| push_drawer \| train \| 1,2 \|)"))) << *md;
+    EXPECT_TRUE(std::regex_search(*md, std::regex(R"(\| this method \| push_drawer \| test \| 1,2 \|)"))) << *md;
+    EXPECT_TRUE(std::regex_search(*md, std::regex(R"(\| rlafford \| push_drawer \| 2 \| 0 \| [0-9]+ \| 6 \| 96 \|)")))
+        << *md;
+  }
+  ASSERT_EQ(RunCommand(ctl + " experiment status " + cut + " > " + dir + "/status2.txt 2>&1"), 0);
+  EXPECT_NE(ReadFile(dir + "/status2.txt").find("2 cells: 2 done"), std::string::npos) << ReadFile(dir + "/status2.txt");
+}
+
 // Multi-task PPO: one training over two tasks (a door and a drawer task, so
 // workers run two env specs side by side, neither the base config's task),
 // evaluated on each task's objects; the other tasks of --task all are
@@ -346,7 +456,7 @@ TEST_F(Evaluation, MultiTaskExperimentTrainsOnePolicyForEveryTask) {
                           "/preset.json --method multi_task --no-figures --out " + out;
   ASSERT_EQ(RunCommand(run + " --task all > " + dir + "/stdout.txt 2> " + dir + "/stderr.txt"), 0)
       << ReadFile(dir + "/stderr.txt");
-  const std::string train = out + "/multi_task/all_tasks/train";
+  const std::string train = out + "/multi_task/all_tasks/s1/train";
   EXPECT_EQ(ReadJson(train + "/config.json")["task"], "close_door") << "the first of the method's tasks";
   // 2 tasks x (1 train + 1 test object): one environment each, both tasks' rates logged.
   std::ifstream metrics(train + "/metrics.jsonl");
@@ -359,7 +469,7 @@ TEST_F(Evaluation, MultiTaskExperimentTrainsOnePolicyForEveryTask) {
   EXPECT_TRUE(fs::exists(train + "/env_config_pull_drawer.json"));
   std::string checkpoint;
   for (const std::string task : {"close_door", "pull_drawer"}) {
-    const nlohmann::json r = ReadJson(out + "/multi_task/" + task + "/result.json");
+    const nlohmann::json r = ReadJson(out + "/multi_task/" + task + "/s1/result.json");
     ASSERT_FALSE(r.is_discarded()) << task << ReadFile(dir + "/stderr.txt");
     EXPECT_EQ(r["iterations"], 2) << task;
     if (checkpoint.empty()) checkpoint = r["checkpoint"];
@@ -375,12 +485,12 @@ TEST_F(Evaluation, MultiTaskExperimentTrainsOnePolicyForEveryTask) {
   }
   for (const char* skipped : {"open_door", "push_drawer"}) EXPECT_FALSE(fs::exists(out + "/multi_task/" + skipped));
   // A rerun with one task's result gone evaluates it on the recorded training.
-  fs::remove(out + "/multi_task/pull_drawer/result.json");
+  fs::remove(out + "/multi_task/pull_drawer/s1/result.json");
   ASSERT_EQ(RunCommand(run + " --task pull_drawer > /dev/null 2> " + dir + "/stderr2.txt"), 0)
       << ReadFile(dir + "/stderr2.txt");
   EXPECT_NE(ReadFile(dir + "/stderr2.txt").find("records the finished training"), std::string::npos)
       << ReadFile(dir + "/stderr2.txt");
-  EXPECT_EQ(ReadJson(out + "/multi_task/pull_drawer/result.json")["checkpoint"], checkpoint);
+  EXPECT_EQ(ReadJson(out + "/multi_task/pull_drawer/s1/result.json")["checkpoint"], checkpoint);
 
   // `e2eaffctl eval --task` picks one of the run's tasks, and only one of
   // them; the evaluation runs the environment spec the training recorded for

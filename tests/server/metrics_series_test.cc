@@ -1,11 +1,14 @@
 // The dashboard's curve store (server/metrics_series.h): columns per field,
-// missing values, re-logged iterations, thinning, errors, reading a log.
+// missing values, re-logged iterations, thinning, errors, reading a log; and
+// a resumed run's metrics.jsonl rewound to its checkpoint (metrics_log.h).
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <vector>
 
 #include <gtest/gtest.h>
 
+#include "server/metrics_log.h"
 #include "server/metrics_series.h"
 
 namespace e2eaff::server {
@@ -90,6 +93,31 @@ TEST(MetricsSeries, LoadJsonlSkipsAPartialLastLine) {
   EXPECT_EQ(*skipped, 2);
   EXPECT_EQ(s.rows(), 2u);
   EXPECT_FALSE(s.LoadJsonl(path + ".missing").ok());
+  std::remove(path.c_str());
+}
+
+TEST(MetricsLog, RewindDropsRowsAfterTheCheckpointAndAPartialLine) {
+  const std::string path = testing::TempDir() + "/rewind-metrics.jsonl";
+  {
+    std::ofstream out(path, std::ios::trunc);
+    for (int it = 1; it <= 5; ++it) out << Row(it, 0.1 * it).dump() << "\n";
+    out << "{\"iteration\": 6, \"mean_succ";  // the stop cut this line
+  }
+  auto removed = RewindMetricsFile(path, 3);
+  ASSERT_TRUE(removed.ok()) << removed.status();
+  EXPECT_EQ(*removed, 3);  // iterations 4 and 5, and the partial line
+  std::ifstream in(path);
+  std::string line;
+  std::vector<int64_t> its;
+  while (std::getline(in, line)) its.push_back(nlohmann::json::parse(line)["iteration"].get<int64_t>());
+  EXPECT_EQ(its, (std::vector<int64_t>{1, 2, 3}));
+  // Nothing after the checkpoint: the file is left as it is.
+  auto again = RewindMetricsFile(path, 3);
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(*again, 0);
+  auto missing = RewindMetricsFile(path + ".none", 3);
+  ASSERT_TRUE(missing.ok());
+  EXPECT_EQ(*missing, 0);
   std::remove(path.c_str());
 }
 
