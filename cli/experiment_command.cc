@@ -14,12 +14,14 @@
 //   OUT/<method>/all_tasks/s<seed>/train/     a multi-task method's one training per seed (its overrides
 //                                        name tasks=); each OUT/<method>/<task>/s<seed>/ then holds only
 //                                        that task's evaluations
-//   OUT/tables.md, OUT/fig4_affordance_maps.png, OUT/fig5_vs_two_stage.png
+//   OUT/tables.md, OUT/fig4_affordance_maps.png, OUT/fig5_vs_two_stage.png,
+//   OUT/curves_<task>.png                training success vs env steps, mean over seeds with a min-max band
 // A rerun skips cells with a result.json and continues the others from their
 // training's last checkpoint (the server resumes a run directory), so a grid
 // longer than one sitting is finished cell by cell. Results of the layout
 // before seeds (OUT/<method>/<task>/result.json) are read as seed 1.
 #include <algorithm>
+#include <cmath>
 #include <cerrno>
 #include <chrono>
 #include <ctime>
@@ -46,6 +48,7 @@
 #include "server/task_names.h"
 #include "viz/cloud_picture.h"
 #include "viz/draw.h"
+#include "viz/plot.h"
 #include "viz/png.h"
 
 namespace e2eaff::cli {
@@ -748,6 +751,100 @@ std::string RowTasks(const std::vector<std::string>& tasks) {
   return s;
 }
 
+// The training run directories of a cell's seeds (s<seed>/train, and the
+// layout before seeds as seed 1; a multi-task method's shared training).
+std::vector<fs::path> SeedTrainDirs(const std::string& dir, const std::string& method, const std::string& task) {
+  std::vector<fs::path> out;
+  std::error_code ec;
+  for (const fs::path& base : {fs::path(dir) / method / task, fs::path(dir) / method / "all_tasks"}) {
+    if (fs::exists(base / "train" / "metrics.jsonl")) out.push_back(base / "train");
+    std::vector<std::pair<int, fs::path>> seeds;
+    for (const auto& sd : fs::directory_iterator(base, ec)) {
+      const std::string name = sd.path().filename().string();
+      int k = -1;
+      if (sd.is_directory() && name.size() > 1 && name[0] == 's' && absl::SimpleAtoi(name.substr(1), &k) &&
+          fs::exists(sd.path() / "train" / "metrics.jsonl"))
+        seeds.push_back({k, sd.path() / "train"});
+    }
+    std::sort(seeds.begin(), seeds.end());
+    for (const auto& [k, p] : seeds) out.push_back(p);
+    if (!out.empty()) break;
+  }
+  return out;
+}
+
+// (env steps, training success EMA of `task`) per iteration of one run.
+std::vector<std::pair<double, double>> SuccessCurve(const fs::path& train_dir, const std::string& task) {
+  std::vector<std::pair<double, double>> out;
+  std::ifstream in(train_dir / "metrics.jsonl");
+  std::string line;
+  while (std::getline(in, line)) {
+    const nlohmann::json r = nlohmann::json::parse(line, nullptr, false);
+    if (!r.is_object()) continue;
+    double y = r.value("mean_success_train", 0.0);
+    if (r.contains("mean_success_by_task") && r["mean_success_by_task"].is_object())
+      y = r["mean_success_by_task"].value(task, y);
+    out.push_back({r.value("env_steps", 0.0), y});
+  }
+  return out;
+}
+
+// Per task, curves_<task>.png: each method's training success EMA against
+// env steps, the mean over its seeds with the min–max band.
+int WriteCurves(const std::string& dir) {
+  int written = 0;
+  for (const auto& t : kTasks) {
+    std::vector<viz::LineSeries> series;
+    for (const auto& m : kMethods) {
+      std::vector<std::vector<std::pair<double, double>>> curves;
+      for (const fs::path& p : SeedTrainDirs(dir, m, t)) {
+        auto c = SuccessCurve(p, t);
+        if (!c.empty()) curves.push_back(std::move(c));
+      }
+      if (curves.empty()) continue;
+      viz::LineSeries ls;
+      ls.name = absl::StrCat(MethodLabel(m), " (", curves.size(), curves.size() == 1 ? " seed)" : " seeds)");
+      size_t n = 0;
+      for (const auto& c : curves) n = std::max(n, c.size());
+      for (size_t i = 0; i < n; ++i) {  // iteration i of every seed that reached it
+        double x = 0, y = 0, lo = INFINITY, hi = -INFINITY;
+        int k = 0;
+        for (const auto& c : curves) {
+          if (i >= c.size()) continue;
+          x += c[i].first;
+          y += c[i].second;
+          lo = std::min(lo, c[i].second);
+          hi = std::max(hi, c[i].second);
+          ++k;
+        }
+        ls.x.push_back(x / k);
+        ls.y.push_back(y / k);
+        ls.band_low.push_back(lo);
+        ls.band_high.push_back(hi);
+      }
+      series.push_back(std::move(ls));
+    }
+    if (series.empty()) continue;
+    viz::LinePlotOptions o;
+    o.width = 900;
+    o.height = 500;
+    o.title = t + ": training success (EMA), mean over seeds, band min-max";
+    o.x_label = "environment steps";
+    o.y_label = "success";
+    o.y_min = 0;
+    o.y_max = 1;
+    auto img = viz::RenderLinePlot(series, o);
+    const std::string path = (fs::path(dir) / ("curves_" + t + ".png")).string();
+    if (!img.ok() || !viz::WritePng(path, *img).ok()) {
+      std::cerr << "[experiment] no " << path << (img.ok() ? "" : ": " + std::string(img.status().message())) << "\n";
+      continue;
+    }
+    std::cerr << "[experiment] " << path << "\n";
+    ++written;
+  }
+  return written;
+}
+
 int WriteFigures(const std::string& dir) {
   // The lowest seed's maps (test split, else train); the layout before seeds too.
   auto maps_of = [&](const std::string& method, const std::string& task) {
@@ -804,6 +901,7 @@ int WriteFigures(const std::string& dir) {
   } else {
     std::cerr << "[experiment] no Fig. 5: " << st.message() << "\n";
   }
+  WriteCurves(dir);
   return rc;
 }
 

@@ -48,6 +48,12 @@ absl::StatusOr<Image> RenderLinePlot(const std::vector<LineSeries>& series, cons
                                                      series[s].x.size(), " x and ", series[s].y.size(),
                                                      " y values"));
     }
+    const bool band = !series[s].band_low.empty() || !series[s].band_high.empty();
+    if (band && (series[s].band_low.size() != series[s].x.size() || series[s].band_high.size() != series[s].x.size())) {
+      return absl::InvalidArgumentError(absl::StrCat("plot series ", s, " ('", series[s].name, "') has ",
+                                                     series[s].x.size(), " x and a band of ", series[s].band_low.size(),
+                                                     " / ", series[s].band_high.size(), " values"));
+    }
     for (size_t i = 0; i < series[s].x.size(); ++i) {
       const double x = series[s].x[i], y = series[s].y[i];
       if (!std::isfinite(x) || !std::isfinite(y)) continue;
@@ -55,6 +61,10 @@ absl::StatusOr<Image> RenderLinePlot(const std::vector<LineSeries>& series, cons
       xmax = std::max(xmax, x);
       ymin = std::min(ymin, y);
       ymax = std::max(ymax, y);
+      if (band && std::isfinite(series[s].band_low[i]) && std::isfinite(series[s].band_high[i])) {
+        ymin = std::min(ymin, series[s].band_low[i]);
+        ymax = std::max(ymax, series[s].band_high[i]);
+      }
     }
   }
   if (!std::isfinite(xmin)) return absl::InvalidArgumentError("plot: no series has a finite point");
@@ -97,6 +107,31 @@ absl::StatusOr<Image> RenderLinePlot(const std::vector<LineSeries>& series, cons
   Image area(pw, ph, kWhite);
   for (int y = 0; y < ph; ++y) {
     for (int x = 0; x < pw; ++x) area.Set(x, y, img.at(left + x, top + y));
+  }
+  // Bands first, under every line: per pixel column between two points,
+  // the interpolated span in a tint of the series' colour.
+  const double yclamp_lo = ymin - (ymax - ymin), yclamp_hi = ymax + (ymax - ymin);
+  for (size_t s = 0; s < series.size(); ++s) {
+    const LineSeries& ls = series[s];
+    if (ls.band_low.empty()) continue;
+    const Rgb c = ls.color.value_or(kPalette[s % 8]);
+    const Rgb tint{static_cast<uint8_t>(c.r / 4 + 191), static_cast<uint8_t>(c.g / 4 + 191),
+                   static_cast<uint8_t>(c.b / 4 + 191)};
+    for (size_t i = 0; i + 1 < ls.x.size(); ++i) {
+      const double x0 = ls.x[i], x1 = ls.x[i + 1];
+      const double lo0 = ls.band_low[i], lo1 = ls.band_low[i + 1], hi0 = ls.band_high[i], hi1 = ls.band_high[i + 1];
+      if (!std::isfinite(x0) || !std::isfinite(x1) || !std::isfinite(lo0) || !std::isfinite(lo1) ||
+          !std::isfinite(hi0) || !std::isfinite(hi1))
+        continue;
+      const int X0 = px(x0) - left, X1 = px(x1) - left;
+      for (int X = std::min(X0, X1); X <= std::max(X0, X1); ++X) {
+        const double f = X1 == X0 ? 0.0 : static_cast<double>(X - X0) / (X1 - X0);
+        const int ya = py(std::clamp(lo0 + f * (lo1 - lo0), yclamp_lo, yclamp_hi)) - top;
+        const int yb = py(std::clamp(hi0 + f * (hi1 - hi0), yclamp_lo, yclamp_hi)) - top;
+        for (int Y = std::max(0, std::min(ya, yb)); Y <= std::min(ph - 1, std::max(ya, yb)); ++Y)
+          if (X >= 0 && X < pw) area.Set(X, Y, tint);
+      }
+    }
   }
   for (size_t s = 0; s < series.size(); ++s) {
     const Rgb c = series[s].color.value_or(kPalette[s % 8]);

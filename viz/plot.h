@@ -1,11 +1,13 @@
 // Line plots rendered to an Image (for training curves: `e2eaffctl plot`).
 //
 // Contract: each series is drawn as a polyline through its (x, y) points
-// (non-finite points break the line); axes span the data range (or the given
+// (non-finite points break the line), over its band when it has one (a
+// tint of its colour between band_low and band_high at each x, e.g. the
+// spread over seeds); axes span the data range, bands included (or the given
 // limits) with "nice" ticks (1, 2, 5 x 10^k), tick labels, axis labels, a
 // title and a legend box listing the series names with their colours.
-// Errors: InvalidArgument for no series with a finite point, x/y size
-// mismatch, or a size smaller than 200x150.
+// Errors: InvalidArgument for no series with a finite point, x/y (or band)
+// size mismatch, or a size smaller than 200x150.
 // Thread-compatible.
 #pragma once
 
@@ -22,6 +24,7 @@ struct LineSeries {
   std::string name;
   std::vector<double> x, y;
   std::optional<Rgb> color;  // default: a fixed palette by series index.
+  std::vector<double> band_low, band_high;  // empty, or one per x
 };
 
 struct LinePlotOptions {

@@ -316,7 +316,7 @@ TEST_F(Evaluation, TinyExperimentProducesTablesAndFigures) {
     ++rows;
   }
   EXPECT_EQ(rows, 3 + 3 + 4 + 4);
-  for (const char* png : {"/fig4_affordance_maps.png", "/fig5_vs_two_stage.png"}) {
+  for (const char* png : {"/fig4_affordance_maps.png", "/fig5_vs_two_stage.png", "/curves_push_drawer.png"}) {
     const std::string bytes = ReadFile(out + png);
     ASSERT_GT(bytes.size(), 1000u) << png;
     EXPECT_EQ(bytes.substr(1, 3), "PNG") << png;

@@ -244,6 +244,28 @@ TEST(PlotTest, RendersSeriesAndRejectsBadInput) {
   EXPECT_FALSE(RenderLinePlot({s1}, o).ok());
 }
 
+TEST(PlotTest, BandsAreTintedUnderTheLineAndChecked) {
+  LineSeries s{"mean", {0, 1, 2}, {0.5, 0.5, 0.5}, Rgb{0, 0, 255}, {0.2, 0.2, 0.2}, {0.8, 0.8, 0.8}};
+  LinePlotOptions o;
+  o.y_min = 0;
+  o.y_max = 1;
+  absl::StatusOr<Image> img = RenderLinePlot({s}, o);
+  ASSERT_TRUE(img.ok()) << img.status();
+  const Rgb tint{191, 191, 254};  // a quarter of the colour over white
+  int tinted = 0, blue = 0;
+  for (int y = 0; y < img->height(); ++y) {
+    for (int x = 0; x < img->width(); ++x) {
+      tinted += img->at(x, y) == tint;
+      blue += img->at(x, y) == Rgb{0, 0, 255};
+    }
+  }
+  // The band covers 60 % of the plot's height over its whole width; the line stays on top.
+  EXPECT_GT(tinted, 0.5 * 0.6 * (800 - 90) * (500 - 70));
+  EXPECT_GT(blue, 500);
+  s.band_high.pop_back();
+  EXPECT_FALSE(RenderLinePlot({s}, o).ok());
+}
+
 }  // namespace
 }  // namespace e2eaff::viz
 
