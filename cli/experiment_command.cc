@@ -16,6 +16,7 @@
 //                                        that task's evaluations
 //   OUT/tables.md, OUT/fig4_affordance_maps.png, OUT/fig5_vs_two_stage.png,
 //   OUT/curves_<task>.png                training success vs env steps, mean over seeds with a min-max band
+//   OUT/exports/<task>-<method>-s<seed>.e2ck  each cell's policy-only export (for results/checkpoints/)
 // A rerun skips cells with a result.json and continues the others from their
 // training's last checkpoint (the server resumes a run directory), so a grid
 // longer than one sitting is finished cell by cell. Results of the layout
@@ -423,6 +424,13 @@ int RunExperiment(const RunFlags& f) {
         }
         const std::string& ckpt = trained->first;
         nlohmann::json result = trained->second;
+        // The cell's policy-only export, named for results/checkpoints/ (a few MB).
+        const fs::path export_path = fs::path(f.out) / "exports" / absl::StrCat(t, "-", m, "-s", seed, ".e2ck");
+        if (auto st = ExportPolicyLocally(ckpt, export_path.string(), (dir / "export.log").string()); st.ok()) {
+          result["policy_export"] = export_path.string();
+        } else {
+          std::cerr << "[experiment] " << cell << ": no policy export: " << st.message() << "\n";
+        }
         result["method"] = m;
         result["task"] = t;
         result["seed"] = seed;

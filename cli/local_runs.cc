@@ -356,4 +356,23 @@ absl::StatusOr<std::string> RunLocalTraining(const LocalTrainOptions& o) {
   return NewestCheckpoint((fs::path(o.run_dir) / "checkpoints").string());
 }
 
+absl::Status ExportPolicyLocally(const std::string& checkpoint, const std::string& out, const std::string& log) {
+  std::error_code ec;
+  fs::create_directories(fs::path(out).parent_path(), ec);
+  Child child;
+  if (auto st = child.Start({SiblingBinary("server", "e2eaff-server"), "--export-policy", checkpoint, "--out", out}, log);
+      !st.ok())
+    return st;
+  int code = 0;
+  if (!child.WaitExit(600, &code)) {
+    child.Stop();
+    return absl::DeadlineExceededError(absl::StrCat("the export of ", checkpoint, " did not finish in 600 s; log ", log));
+  }
+  if (code != 0) {
+    return absl::InternalError(absl::StrCat("the export of ", checkpoint, ": e2eaff-server ", child.How(), "; log ",
+                                            log, ":\n", child.LogTail()));
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace e2eaff::cli

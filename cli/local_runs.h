@@ -78,6 +78,10 @@ struct LocalTrainOptions {
 // <run_dir>/server.log. Returns the newest checkpoint's path.
 absl::StatusOr<std::string> RunLocalTraining(const LocalTrainOptions& options);
 
+// `e2eaff-server --export-policy CHECKPOINT --out OUT` as a child (its output
+// appended to `log`): a policy-only export (learner/policy_export.h).
+absl::Status ExportPolicyLocally(const std::string& checkpoint, const std::string& out, const std::string& log);
+
 // The newest ckpt-*.e2ck of dir (NotFound when none).
 absl::StatusOr<std::string> NewestCheckpoint(const std::string& dir);
 

@@ -414,6 +414,9 @@ TEST_F(Evaluation, InterruptedGridResumesCellByCell) {
     EXPECT_EQ(ReadJson(cut + cell)["iterations"], 6) << seed;
     EXPECT_EQ(ReadJson(cut + cell)["seed"], seed);
     EXPECT_EQ(ReadJson(cut + cell)["env_steps"], ReadJson(dir + "/whole" + cell)["env_steps"]) << seed;
+    const std::string exported = cut + "/exports/push_drawer-rlafford-s" + std::to_string(seed) + ".e2ck";
+    EXPECT_EQ(ReadJson(cut + cell)["policy_export"], exported);
+    EXPECT_TRUE(fs::exists(exported) && fs::file_size(exported) > 1000u) << exported;
   }
   const std::string cell_dir = "/rlafford/push_drawer/s";
   const auto whole1 = LearningRows(dir + "/whole" + cell_dir + "1/train"), cut1 = LearningRows(cut + cell_dir + "1/train");
