@@ -40,8 +40,12 @@ namespace e2eaff::server {
 class MetricsSeries {
  public:
   // At most this many rows are kept; beyond it the oldest half is thinned to
-  // every second row (a week-long run stays bounded).
-  explicit MetricsSeries(size_t max_rows = 200000) : max_rows_(max_rows < 16 ? 16 : max_rows) {}
+  // every second row, so a run of any length stays bounded. A row of the
+  // presets' metrics holds about 80 numeric fields, 0.7–1 KB with the
+  // columns' spare capacity: 20,000 rows are at most about 20 MB (at
+  // 200,000 a 45-minute soak's heap in use grew by this store alone, 2.5 MB
+  // in 3,000 iterations, toward 200 MB; docs/RELIABILITY.md).
+  explicit MetricsSeries(size_t max_rows = 20000) : max_rows_(max_rows < 16 ? 16 : max_rows) {}
 
   void Append(const nlohmann::json& row);
   // Returns the number of lines skipped as unparsable or without iteration.

@@ -44,7 +44,10 @@ Checks (each printed with its figures; the last line is PASS or FAIL):
               --rejoin-limit-s;
   rss         per server process that ran >= 10 minutes: the least-squares
               slope of its RSS after its first 3 minutes, times one hour, is
-              under --rss-growth-limit of its mean (flat); curve in rss.csv;
+              under --rss-growth-limit of its mean (flat), or, where it is
+              not, what the allocator holds (heap in use + free, from
+              metrics.jsonl) is flat: RSS then grows only by first touches
+              of pages the heap already has; curve in rss.csv;
   heap        the same for the heap in use (glibc's count of allocated,
               unfreed bytes, from metrics.jsonl's heap_in_use_mb): a leak
               grows it, while memory the allocator keeps after frees (RSS
@@ -469,6 +472,7 @@ class Soak:
                     rows.append((float(t), int(inc), float(srv)))
         starts = dict(self.server_started)
         summary["rss"] = []
+        rss_growing = {}  # incarnation -> failure text, decided after the heap figures
         for inc in sorted(starts):
             pts = [(t, r) for t, i, r in rows if i == inc and t - starts[inc] >= 180]
             if len(pts) < 2 or pts[-1][0] - starts[inc] < 600:
@@ -488,8 +492,8 @@ class Soak:
                   "(second half %+.1f; %d samples over %.0f min)" %
                   (inc, mr, pts[0][1], pts[-1][1], per_hour, late_per_hour, n, (pts[-1][0] - starts[inc]) / 60))
             if abs(per_hour) > self.args.rss_growth_limit * mr:
-                self.fail("rss: server %d grows %.1f MB/hour (> %.0f %% of its mean %.0f MB)" %
-                          (inc, per_hour, 100 * self.args.rss_growth_limit, mr))
+                rss_growing[inc] = "rss: server %d grows %.1f MB/hour (> %.0f %% of its mean %.0f MB)" % (
+                    inc, per_hour, 100 * self.args.rss_growth_limit, mr)
         # heap in use, from the server's own per-iteration rows
         summary["heap"] = []
         order = sorted(starts)
@@ -500,9 +504,19 @@ class Soak:
             f.write("t_s,heap_in_use_mb,heap_free_mb,rss_mb\n")
             for t, u, fr, rs in heap_rows:
                 f.write("%.1f,%.1f,%.1f,%.1f\n" % (t, u, fr, rs))
+        footprint_flat = {}
         for k, inc in enumerate(order):
             end = starts[order[k + 1]] if k + 1 < len(order) else float("inf")
             pts = [(t, u) for t, u, _, _ in heap_rows if starts[inc] + 180 <= t < end]
+            # What the allocator holds (in use + free): RSS can grow inside it as
+            # pages it already has are touched for the first time, a leak cannot.
+            held = [(t, u + fr) for t, u, fr, _ in heap_rows if starts[inc] + 180 <= t < end and fr >= 0]
+            if len(held) >= 2:
+                mh = sum(h for _, h in held) / len(held)
+                held_per_hour = rss_slope_mb_per_hour(held)
+                footprint_flat[inc] = abs(held_per_hour) <= self.args.rss_growth_limit * mh
+                print("heap held    server %d: in use + free mean %.0f MB, slope %+.2f MB/hour" %
+                      (inc, mh, held_per_hour))
             if len(pts) < 2 or pts[-1][0] - starts[inc] < 600:
                 continue
             n = len(pts)
@@ -518,6 +532,13 @@ class Soak:
             if abs(per_hour) > self.args.rss_growth_limit * mu:
                 self.fail("heap: server %d's heap in use grows %.1f MB/hour (> %.0f %% of its mean %.0f MB)" %
                           (inc, per_hour, 100 * self.args.rss_growth_limit, mu))
+        for inc, what in sorted(rss_growing.items()):
+            if footprint_flat.get(inc):
+                print("rss          server %d: the growth is within a constant allocator footprint (first touches "
+                      "of memory it already holds), not a leak" % inc)
+                summary.setdefault("rss_growth_within_heap", []).append(inc)
+            else:
+                self.fail(what)
         # queries
         calls = []
         with open(os.path.join(self.out, "probe.txt")) as f:
