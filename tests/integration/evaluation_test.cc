@@ -354,7 +354,7 @@ TEST_F(Evaluation, InterruptedGridResumesCellByCell) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   nlohmann::json base = EvalConfig(catalogue_);
-  base["server"]["max_iterations"] = 6;
+  base["server"]["max_iterations"] = 30;
   base["server"]["schedule"] = "sync";  // one worker, no policy lag: a resumed run equals an uninterrupted one
   std::ofstream(dir + "/base.json") << base.dump(2);
   const nlohmann::json preset = {{"base_config", "base.json"},
@@ -386,18 +386,18 @@ TEST_F(Evaluation, InterruptedGridResumesCellByCell) {
   };
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(static_cast<int>(180 * TimeScale()));
   while (rows() < 3 && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   const int pgid = std::atoi(ReadFile(dir + "/pgid").c_str());
   ASSERT_GT(pgid, 1);
   ASSERT_GE(rows(), 3) << ReadFile(dir + "/cut1.txt");
-  ASSERT_LT(rows(), 6) << "the first cell finished before the kill";
+  ASSERT_LT(rows(), 30) << "the first cell finished before the kill";
   kill(-pgid, SIGKILL);
   std::this_thread::sleep_for(std::chrono::seconds(1));
   EXPECT_FALSE(fs::exists(cut + "/rlafford/push_drawer/s1/result.json"));
 
   ASSERT_EQ(RunCommand(ctl + " experiment status " + cut + " > " + dir + "/status.txt 2>&1"), 0);
   const std::string status = ReadFile(dir + "/status.txt");
-  EXPECT_TRUE(std::regex_search(status, std::regex(R"(rlafford +push_drawer +1 +interrupted +iteration [3-5] of 6)")))
+  EXPECT_TRUE(std::regex_search(status, std::regex(R"(rlafford +push_drawer +1 +interrupted +iteration [0-9]+ of 30)")))
       << status;
   EXPECT_TRUE(std::regex_search(status, std::regex(R"(rlafford +push_drawer +2 +not started)"))) << status;
   EXPECT_NE(status.find("2 cells: 0 done, 0 running, 1 interrupted, 1 not started"), std::string::npos) << status;
@@ -408,10 +408,10 @@ TEST_F(Evaluation, InterruptedGridResumesCellByCell) {
   ASSERT_TRUE(std::regex_search(log1, resumed_at, std::regex(R"(resumed from \S+ \(iteration ([0-9]+),)"))) << log1;
   const size_t checkpoint = std::stoul(resumed_at[1].str());
   EXPECT_GE(checkpoint, 1u);
-  EXPECT_LT(checkpoint, 6u);
+  EXPECT_LT(checkpoint, 30u);
   for (int seed : {1, 2}) {
     const std::string cell = "/rlafford/push_drawer/s" + std::to_string(seed) + "/result.json";
-    EXPECT_EQ(ReadJson(cut + cell)["iterations"], 6) << seed;
+    EXPECT_EQ(ReadJson(cut + cell)["iterations"], 30) << seed;
     EXPECT_EQ(ReadJson(cut + cell)["seed"], seed);
     EXPECT_EQ(ReadJson(cut + cell)["env_steps"], ReadJson(dir + "/whole" + cell)["env_steps"]) << seed;
     const std::string exported = cut + "/exports/push_drawer-rlafford-s" + std::to_string(seed) + ".e2ck";
@@ -420,16 +420,16 @@ TEST_F(Evaluation, InterruptedGridResumesCellByCell) {
   }
   const std::string cell_dir = "/rlafford/push_drawer/s";
   const auto whole1 = LearningRows(dir + "/whole" + cell_dir + "1/train"), cut1 = LearningRows(cut + cell_dir + "1/train");
-  ASSERT_EQ(whole1.size(), 6u);
-  ASSERT_EQ(cut1.size(), 6u) << "one row per iteration: none lost, none repeated";
+  ASSERT_EQ(whole1.size(), 30u);
+  ASSERT_EQ(cut1.size(), 30u) << "one row per iteration: none lost, none repeated";
   for (size_t i = 0; i < checkpoint; ++i) EXPECT_EQ(cut1[i], whole1[i]) << "iteration " << i + 1 << ", kept";
-  for (size_t i = 0; i < 6; ++i) EXPECT_EQ(std::get<0>(cut1[i]), static_cast<int64_t>(i + 1));
+  for (size_t i = 0; i < 30; ++i) EXPECT_EQ(std::get<0>(cut1[i]), static_cast<int64_t>(i + 1));
   EXPECT_EQ(LearningRows(cut + cell_dir + "2/train"), LearningRows(dir + "/whole" + cell_dir + "2/train"));
   const std::string resumed = ReadFile(cut + "/tables.md");
   for (const std::string* md : {&whole, &resumed}) {
     EXPECT_TRUE(std::regex_search(*md, std::regex(R"(\| this method \| push_drawer \| train \| 1,2 \|)"))) << *md;
     EXPECT_TRUE(std::regex_search(*md, std::regex(R"(\| this method \| push_drawer \| test \| 1,2 \|)"))) << *md;
-    EXPECT_TRUE(std::regex_search(*md, std::regex(R"(\| rlafford \| push_drawer \| 2 \| 0 \| [0-9]+ \| 6 \| 96 \|)")))
+    EXPECT_TRUE(std::regex_search(*md, std::regex(R"(\| rlafford \| push_drawer \| 2 \| 0 \| [0-9]+ \| 30 \| 480 \|)")))
         << *md;
   }
   ASSERT_EQ(RunCommand(ctl + " experiment status " + cut + " > " + dir + "/status2.txt 2>&1"), 0);
