@@ -3,12 +3,13 @@
 
     python3 bench/eval/learning_curves.py EXPERIMENT_DIR [--every 80]
 
-For every METHOD/TASK/train/metrics.jsonl under EXPERIMENT_DIR: the
+For every METHOD/TASK/s<seed>/train/metrics.jsonl under EXPERIMENT_DIR (a
+row per seed; METHOD/TASK/train of the layout before seeds too): the
 training-object success EMA (final step of each episode, stochastic actions)
 every N iterations, the first iteration and env-step count at which it
 reached 0.1 and 0.25, its maximum, and the share of episodes that succeeded
 at the final step / at some step over the last 10 % of iterations. A
-multi-task run (METHOD/all_tasks) gets a row per task from its
+multi-task run (METHOD/all_tasks[/s<seed>]) gets a row per task from its
 mean_success_by_task besides its overall row.
 """
 import argparse
@@ -45,11 +46,18 @@ def main():
         if not os.path.isdir(mdir):
             continue
         for task in sorted(os.listdir(mdir)):
-            train_dir = os.path.join(mdir, task, "train")
-            if os.path.exists(os.path.join(train_dir, "metrics.jsonl")):
-                runs.append((method, task, load(train_dir)))
+            tdir = os.path.join(mdir, task)
+            if not os.path.isdir(tdir):
+                continue
+            # TASK/s<seed>/train (one row per seed), or the layout before seeds, TASK/train.
+            seeds = sorted((int(d[1:]), d) for d in os.listdir(tdir)
+                           if d[:1] == "s" and d[1:].isdigit() and os.path.isdir(os.path.join(tdir, d)))
+            for label, train_dir in [(task, os.path.join(tdir, "train"))] + [
+                    (f"{task} s{k}", os.path.join(tdir, d, "train")) for k, d in seeds]:
+                if os.path.exists(os.path.join(train_dir, "metrics.jsonl")):
+                    runs.append((method, label, load(train_dir)))
     if not runs:
-        sys.exit(f"{a.dir}: no METHOD/TASK/train/metrics.jsonl")
+        sys.exit(f"{a.dir}: no METHOD/TASK/s<seed>/train/metrics.jsonl (or METHOD/TASK/train)")
     last_it = max(r[-1]["iteration"] for _, _, r in runs if r)
     marks = list(range(a.every, last_it + 1, a.every))
     head = ["method", "task"] + [f"EMA @{m}" for m in marks] + [
