@@ -12,7 +12,11 @@ namespace {
 // clones picked at load time (as in point_mlp_pool.cc). The lanes are GCC
 // vector types: one zmm register on AVX-512, two ymm on AVX2, four xmm on
 // the baseline.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+// Not under a sanitizer: the clones' ifunc resolver runs during relocation,
+// before the sanitizer's runtime is up, and its instrumented entry crashes
+// the program at load (TSan: SIGSEGV in the resolver before main).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__) && \
+    !defined(__SANITIZE_ADDRESS__)
 #define E2EAFF_VECTOR_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 #else
 #define E2EAFF_VECTOR_CLONES

@@ -13,7 +13,11 @@ using torch::autograd::tensor_list;
 // The build targets baseline x86-64 (SSE2); these loops get AVX2 and
 // AVX-512 clones, picked at load time for the CPU at hand (torch's own
 // kernels dispatch the same way).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+// Not under a sanitizer: the clones' ifunc resolver runs during relocation,
+// before the sanitizer's runtime is up, and its instrumented entry crashes
+// the program at load (TSan: SIGSEGV in the resolver before main).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__) && \
+    !defined(__SANITIZE_ADDRESS__)
 #define E2EAFF_VECTOR_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 #else
 #define E2EAFF_VECTOR_CLONES
