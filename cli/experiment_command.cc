@@ -515,6 +515,20 @@ std::optional<std::pair<SeedResult, nlohmann::json>> ReadResult(const fs::path& 
   return std::make_pair(std::move(r), std::move(j));
 }
 
+// The seed directories s<seed> (seed >= 0) of a cell's directory, by seed.
+std::vector<std::pair<int, fs::path>> SeedDirs(const fs::path& cell) {
+  std::vector<std::pair<int, fs::path>> out;
+  std::error_code ec;
+  for (const auto& sd : fs::directory_iterator(cell, ec)) {
+    const std::string name = sd.path().filename().string();
+    int k = -1;
+    if (sd.is_directory() && name.size() > 1 && name[0] == 's' && absl::SimpleAtoi(name.substr(1), &k) && k >= 0)
+      out.push_back({k, sd.path()});
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 std::map<std::string, std::map<std::string, Cell>> ReadResults(const std::string& dir, nlohmann::json* meta) {
   std::map<std::string, std::map<std::string, Cell>> cells;  // method -> task
   std::error_code ec;
@@ -530,15 +544,7 @@ std::map<std::string, std::map<std::string, Cell>> ReadResults(const std::string
     for (const fs::path& t : task_dirs) {
       // s<seed>/result.json, and the layout before seeds (result.json here) as seed 1.
       std::vector<std::pair<fs::path, int>> files = {{t / "result.json", 1}};
-      std::vector<std::pair<int, fs::path>> seed_dirs;
-      for (const auto& sd : fs::directory_iterator(t, ec)) {
-        const std::string name = sd.path().filename().string();
-        int k = -1;
-        if (sd.is_directory() && name.size() > 1 && name[0] == 's' && absl::SimpleAtoi(name.substr(1), &k) && k >= 0)
-          seed_dirs.push_back({k, sd.path()});
-      }
-      std::sort(seed_dirs.begin(), seed_dirs.end());
-      for (const auto& [k, p] : seed_dirs) files.push_back({p / "result.json", k});
+      for (const auto& [k, p] : SeedDirs(t)) files.push_back({p / "result.json", k});
       for (const auto& [file, default_seed] : files) {
         auto r = ReadResult(file, default_seed);
         if (!r) continue;
@@ -763,19 +769,10 @@ std::string RowTasks(const std::vector<std::string>& tasks) {
 // layout before seeds as seed 1; a multi-task method's shared training).
 std::vector<fs::path> SeedTrainDirs(const std::string& dir, const std::string& method, const std::string& task) {
   std::vector<fs::path> out;
-  std::error_code ec;
   for (const fs::path& base : {fs::path(dir) / method / task, fs::path(dir) / method / "all_tasks"}) {
     if (fs::exists(base / "train" / "metrics.jsonl")) out.push_back(base / "train");
-    std::vector<std::pair<int, fs::path>> seeds;
-    for (const auto& sd : fs::directory_iterator(base, ec)) {
-      const std::string name = sd.path().filename().string();
-      int k = -1;
-      if (sd.is_directory() && name.size() > 1 && name[0] == 's' && absl::SimpleAtoi(name.substr(1), &k) &&
-          fs::exists(sd.path() / "train" / "metrics.jsonl"))
-        seeds.push_back({k, sd.path() / "train"});
-    }
-    std::sort(seeds.begin(), seeds.end());
-    for (const auto& [k, p] : seeds) out.push_back(p);
+    for (const auto& [k, p] : SeedDirs(base))
+      if (fs::exists(p / "train" / "metrics.jsonl")) out.push_back(p / "train");
     if (!out.empty()) break;
   }
   return out;
@@ -858,14 +855,7 @@ int WriteFigures(const std::string& dir) {
   auto maps_of = [&](const std::string& method, const std::string& task) {
     const fs::path cell = fs::path(dir) / method / task;
     std::vector<std::pair<int, fs::path>> candidates = {{-1, cell}};
-    std::error_code ec;
-    for (const auto& sd : fs::directory_iterator(cell, ec)) {
-      const std::string name = sd.path().filename().string();
-      int k = -1;
-      if (sd.is_directory() && name.size() > 1 && name[0] == 's' && absl::SimpleAtoi(name.substr(1), &k))
-        candidates.push_back({k, sd.path()});
-    }
-    std::sort(candidates.begin(), candidates.end());
+    for (auto& seed_dir : SeedDirs(cell)) candidates.push_back(std::move(seed_dir));
     for (size_t i = 1; i <= candidates.size(); ++i) {
       const fs::path& c = candidates[i % candidates.size()].second;  // the seeds first, the old layout last
       auto m = ReadMaps(c / "eval_test" / "maps_test.json");

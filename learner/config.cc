@@ -263,6 +263,11 @@ absl::Status ParseVariant(const json& j, VariantConfig* c) {
   E2_RETURN_IF_ERROR(r.Num("demo_replay_capacity", &c->demo_replay_capacity, 0, 1 << 24));
   E2_RETURN_IF_ERROR(r.Num("demo_replay_coef", &c->demo_replay_coef, 0, kBig));
   E2_RETURN_IF_ERROR(r.Num("demo_replay_batch", &c->demo_replay_batch, 1, 1 << 20));
+  E2_RETURN_IF_ERROR(r.Num("warm_start_replay_batch", &c->warm_start_replay_batch, 0, 1 << 20));
+  if (c->warm_start_replay_batch > 0 && c->demo_replay_capacity == 0) {
+    return absl::InvalidArgumentError(
+        "variant.warm_start_replay_batch: needs demo_replay_capacity > 0 (its rows come from the replay)");
+  }
   if (c->demo_replay_capacity > 0 && c->warm_start_iterations == 0) {
     return absl::InvalidArgumentError(
         "variant.demo_replay_capacity: needs warm_start_iterations > 0 (the replay holds the warm start's samples)");
@@ -373,6 +378,7 @@ json VariantJson(const VariantConfig& v) {
       j["demo_replay_capacity"] = v.demo_replay_capacity;
       j["demo_replay_coef"] = v.demo_replay_coef;
       j["demo_replay_batch"] = v.demo_replay_batch;
+      if (v.warm_start_replay_batch > 0) j["warm_start_replay_batch"] = v.warm_start_replay_batch;
     }
   }
   return j;

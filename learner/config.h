@@ -212,6 +212,13 @@ struct VariantConfig {
   int demo_replay_capacity = 0;
   float demo_replay_coef = 1.f;
   int demo_replay_batch = 32;
+  // warm_start_replay_batch > 0 (with demo_replay_capacity): every
+  // behaviour-cloning minibatch step of the warm start also trains
+  // demo_replay_coef x the same squared error on that many rows drawn from
+  // the replay, i.e. on the whole demonstration set so far rather than
+  // only on the iteration's own batch, whose 16 steps of 32 episodes the
+  // warm start's epochs otherwise fit and then forget. 0: off.
+  int warm_start_replay_batch = 0;
 };
 
 struct CheckpointConfig {

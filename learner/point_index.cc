@@ -5,22 +5,13 @@
 #include <limits>
 #include <vector>
 
+#include "platform/vector_clones.h"
+
 namespace e2eaff::learner::point_index {
 namespace {
 
-// The build targets baseline x86-64; these loops get AVX-512 and AVX2
-// clones picked at load time (as in point_mlp_pool.cc). The lanes are GCC
-// vector types: one zmm register on AVX-512, two ymm on AVX2, four xmm on
-// the baseline.
-// Not under a sanitizer: the clones' ifunc resolver runs during relocation,
-// before the sanitizer's runtime is up, and its instrumented entry crashes
-// the program at load (TSan: SIGSEGV in the resolver before main).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__) && \
-    !defined(__SANITIZE_ADDRESS__)
-#define E2EAFF_VECTOR_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
-#else
-#define E2EAFF_VECTOR_CLONES
-#endif
+// Loops over GCC vector types (platform/vector_clones.h): one zmm register
+// on AVX-512, two ymm on AVX2, four xmm on the baseline.
 
 constexpr int64_t kLanes = 16;
 typedef float Floats __attribute__((vector_size(kLanes * sizeof(float))));

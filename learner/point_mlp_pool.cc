@@ -4,24 +4,15 @@
 
 #include <algorithm>
 
+#include "platform/vector_clones.h"
+
 namespace e2eaff::learner {
 namespace {
 
 using torch::autograd::AutogradContext;
 using torch::autograd::tensor_list;
 
-// The build targets baseline x86-64 (SSE2); these loops get AVX2 and
-// AVX-512 clones, picked at load time for the CPU at hand (torch's own
-// kernels dispatch the same way).
-// Not under a sanitizer: the clones' ifunc resolver runs during relocation,
-// before the sanitizer's runtime is up, and its instrumented entry crashes
-// the program at load (TSan: SIGSEGV in the resolver before main).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__) && \
-    !defined(__SANITIZE_ADDRESS__)
-#define E2EAFF_VECTOR_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
-#else
-#define E2EAFF_VECTOR_CLONES
-#endif
+// The pooling loops get AVX2 and AVX-512 clones (platform/vector_clones.h).
 
 // rows[r][c] = max(rows[r][c] + bias[c], 0) for r in [0, n).
 E2EAFF_VECTOR_CLONES void BiasRelu(float* rows, const float* bias, int64_t n, int64_t C) {

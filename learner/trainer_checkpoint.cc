@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <functional>
 #include <sstream>
+#include <string_view>
 
 #include "absl/strings/str_cat.h"
 #include "learner/trainer_impl.h"
@@ -135,9 +136,12 @@ absl::StatusOr<nlohmann::json> Trainer::Impl::CheckCheckpoint(const Sections& se
     const int64_t n_own = own.value("warm_start_iterations", int64_t{0});
     if (n_theirs > 0 && n_own > 0 && at <= std::min(n_theirs, n_own) && !theirs.value("warm_start_dagger", false) &&
         !own.value("warm_start_dagger", false)) {
+      // demo_replay_coef weighs the warm start's replayed rows when either side clones from the replay.
+      const bool replay_cloning =
+          theirs.value("warm_start_replay_batch", 0) > 0 || own.value("warm_start_replay_batch", 0) > 0;
       for (const char* k : {"warm_start_iterations", "handoff_lr", "handoff_critic_iterations", "handoff_minibatches",
                             "handoff_epochs", "bc_aux_coef", "demo_replay_coef", "demo_replay_batch"})
-        if (own.contains(k)) theirs[k] = own[k];
+        if (own.contains(k) && !(replay_cloning && std::string_view(k) == "demo_replay_coef")) theirs[k] = own[k];
       // PPO settings that only PPO samples use: the warm start's scripted
       // minibatches have KL 0 (the lr rule leaves lr as it is) and no ratio.
       if (fc.contains("ppo") && fc["ppo"].is_object() && mine.contains("ppo") && mine["ppo"].is_object()) {

@@ -136,10 +136,14 @@ void Trainer::Impl::Run(PendingUpdate& u) {
       ppo_lr = cfg.variant.handoff_lr;
     }
     if (demo_replay) {
-      if (any_scripted) {
-        demo_replay->Add(rb.cloud, rb.state, rb.actions, rb.scripted, learn_rng);
-      } else if (u.iteration >= ppo_start && demo_replay->size() > 0) {
-        const int64_t rows = int64_t{var.demo_replay_batch} * ppo_cfg.epochs * ppo_cfg.minibatches;
+      if (any_scripted) demo_replay->Add(rb.cloud, rb.state, rb.actions, rb.scripted, learn_rng);
+      // Replayed rows: in PPO's steps after the handoff, and in the warm
+      // start's cloning steps with warm_start_replay_batch.
+      const bool cloning = any_scripted && var.warm_start_replay_batch > 0;
+      if ((cloning || (!any_scripted && u.iteration >= ppo_start)) && demo_replay->size() > 0) {
+        const int epochs = cloning && var.warm_start_epochs > 0 ? var.warm_start_epochs : ppo_cfg.epochs;
+        const int64_t per_step = cloning ? var.warm_start_replay_batch : var.demo_replay_batch;
+        const int64_t rows = per_step * epochs * ppo_cfg.minibatches;
         demo_replay->Sample(rows, learn_rng, &rb.demo_cloud, &rb.demo_state, &rb.demo_label);
         rb.demo_coef = var.demo_replay_coef;
       }

@@ -104,6 +104,16 @@ def rss_slope_mb_per_hour(pts):
     return 3600 * sum((t - mt) * (r - mr) for t, r in pts) / max(1e-9, sum((t - mt) ** 2 for t, _ in pts))
 
 
+def memory_trend(pts):
+    """(mean, slope, second-half slope) of (t_s, mb) points; slopes in MB per hour.
+    The second half alone matters because the allocator's warm-up is over by
+    then, so growth that remains there is the leak signature."""
+    n = len(pts)
+    late = pts[n // 2:]
+    return (sum(v for _, v in pts) / n, rss_slope_mb_per_hour(pts),
+            rss_slope_mb_per_hour(late) if len(late) >= 2 else float("nan"))
+
+
 class Soak:
     def __init__(self, args, topo):
         self.args, self.topo = args, topo
@@ -478,12 +488,7 @@ class Soak:
             if len(pts) < 2 or pts[-1][0] - starts[inc] < 600:
                 continue
             n = len(pts)
-            mr = sum(r for _, r in pts) / n
-            per_hour = rss_slope_mb_per_hour(pts)
-            # The second half alone: the allocator's warm-up is over by then,
-            # so growth that remains there is the leak signature.
-            late = pts[n // 2:]
-            late_per_hour = rss_slope_mb_per_hour(late) if len(late) >= 2 else float("nan")
+            mr, per_hour, late_per_hour = memory_trend(pts)
             summary["rss"].append(dict(incarnation=inc, mean_mb=round(mr, 1), slope_mb_per_hour=round(per_hour, 2),
                                        second_half_slope_mb_per_hour=round(late_per_hour, 2),
                                        minutes=round((pts[-1][0] - starts[inc]) / 60, 1),
@@ -520,10 +525,7 @@ class Soak:
             if len(pts) < 2 or pts[-1][0] - starts[inc] < 600:
                 continue
             n = len(pts)
-            mu = sum(u for _, u in pts) / n
-            per_hour = rss_slope_mb_per_hour(pts)
-            late = pts[n // 2:]
-            late_per_hour = rss_slope_mb_per_hour(late) if len(late) >= 2 else float("nan")
+            mu, per_hour, late_per_hour = memory_trend(pts)
             summary["heap"].append(dict(incarnation=inc, mean_in_use_mb=round(mu, 1), slope_mb_per_hour=round(per_hour, 2),
                                         second_half_slope_mb_per_hour=round(late_per_hour, 2),
                                         first_mb=pts[0][1], last_mb=pts[-1][1], samples=n))

@@ -22,9 +22,10 @@ Process::~Process() {
   }
 }
 
-Process::Process(Process&& o) noexcept : pid_(o.pid_) { o.pid_ = 0; }
+Process::Process(Process&& o) noexcept : pid_(o.pid_), reaped_status_(o.reaped_status_) { o.pid_ = 0; }
 Process& Process::operator=(Process&& o) noexcept {
   std::swap(pid_, o.pid_);
+  std::swap(reaped_status_, o.reaped_status_);
   return *this;
 }
 
@@ -47,6 +48,7 @@ bool Process::Start(const std::vector<std::string>& argv, const std::string& log
   }
   setpgid(pid, pid);
   pid_ = pid;
+  reaped_status_ = -1;
   return true;
 }
 
@@ -55,7 +57,7 @@ void Process::Signal(int sig) {
 }
 
 int Process::Wait(std::chrono::milliseconds timeout) {
-  if (pid_ <= 0) return -1;
+  if (pid_ <= 0) return reaped_status_;
   auto deadline = std::chrono::steady_clock::now() + Scaled(timeout);
   while (std::chrono::steady_clock::now() < deadline) {
     int status = 0;
@@ -75,7 +77,9 @@ bool Process::Running() {
   int status = 0;
   pid_t r = waitpid(pid_, &status, WNOHANG);
   if (r == pid_) {
+    kill(-pid_, SIGKILL);  // children of the group, if any
     pid_ = 0;
+    reaped_status_ = status;
     return false;
   }
   return true;

@@ -26,13 +26,15 @@ class Process {
 
   bool Start(const std::vector<std::string>& argv, const std::string& log_path);
   void Signal(int sig);
-  // Waits for exit; returns the wait status or -1 on timeout.
+  // Waits for exit; returns the wait status or -1 on timeout (or when never
+  // started). After Running() has seen the exit, Wait returns that status.
   int Wait(std::chrono::milliseconds timeout);
   bool Running();
   pid_t pid() const { return pid_; }
 
  private:
   pid_t pid_ = 0;
+  int reaped_status_ = -1;  // the wait status of the last exit Running() reaped
 };
 
 int FreePort();

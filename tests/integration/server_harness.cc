@@ -3,6 +3,7 @@
 #include <signal.h>
 #include <sys/wait.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
@@ -136,12 +137,25 @@ bool ServerHarness::Status(v1::StatusResponse* out, const std::string& token_in)
 }
 
 bool ServerHarness::WaitForIteration(int64_t iteration, std::chrono::milliseconds timeout) {
-  return WaitFor(
+  // A server this harness started that has exited will not get there: stop
+  // at once (the timeout is scaled 10x under TSan) and show why.
+  bool exited = false;
+  const bool reached = WaitFor(
       [&] {
         v1::StatusResponse s;
-        return Status(&s) && s.iteration() >= iteration;
+        if (Status(&s) && s.iteration() >= iteration) return true;
+        exited = server_starts_ > 0 && !server_.Running();
+        return exited;
       },
       timeout);
+  if (exited) {
+    const std::string log = server_log();
+    std::fprintf(stderr, "server exited while the test waited for iteration %lld; the end of %s/server.log:\n%s\n",
+                 static_cast<long long>(iteration), run_dir_.c_str(),
+                 log.substr(log.size() > 2000 ? log.size() - 2000 : 0).c_str());
+    return false;
+  }
+  return reached;
 }
 
 std::vector<nlohmann::json> ServerHarness::Metrics() const {

@@ -1146,6 +1146,39 @@ TEST(Trainer, DemoReplayKeepsTheWarmStartsSamplesForPpo) {
   EXPECT_NE(parsed.status().message().find("demo_replay_capacity"), std::string::npos) << parsed.status();
 }
 
+// variant.warm_start_replay_batch: the warm start's cloning steps also
+// train rows drawn from the replay (the whole demonstration set so far),
+// counted and weighed like PPO's replayed rows; the option needs the replay.
+TEST(Trainer, WarmStartClonesFromTheReplayWhenAsked) {
+  LearnerConfig c = testing::TinyConfig();
+  c.variant.warm_start_iterations = 2;
+  c.variant.warm_start_epochs = 3;
+  c.variant.demo_replay_capacity = 6;
+  c.variant.warm_start_replay_batch = 2;
+  auto tr = MakeTrainer(c);
+  Driver d = ScriptedDriver({0, 0});
+  ASSERT_TRUE(d.RunIterations(*tr, 2).ok());
+  for (const UpdateStats& u : d.updates) {
+    EXPECT_GT(u.scripted_samples, 0);
+    EXPECT_EQ(u.demo_samples, c.variant.warm_start_replay_batch * c.variant.warm_start_epochs * c.ppo.minibatches);
+    EXPECT_GT(u.demo_loss, 0);
+  }
+  // The replayed rows change what is learned: a warm start without them ends elsewhere.
+  LearnerConfig plain = c;
+  plain.variant.warm_start_replay_batch = 0;
+  auto tp = MakeTrainer(plain);
+  Driver dp = ScriptedDriver({0, 0});
+  ASSERT_TRUE(dp.RunIterations(*tp, 2).ok());
+  EXPECT_EQ(dp.updates.back().demo_samples, 0);
+  EXPECT_NE(dp.updates.back().bc_loss, d.updates.back().bc_loss);
+  nlohmann::json bad = c.ToJson();
+  bad["variant"].erase("demo_replay_capacity");
+  bad["variant"]["warm_start_replay_batch"] = 2;
+  auto parsed = LearnerConfig::FromJson(bad);
+  ASSERT_FALSE(parsed.ok());
+  EXPECT_NE(parsed.status().message().find("warm_start_replay_batch"), std::string::npos) << parsed.status();
+}
+
 // variant.warm_start_weight_ema: the networks PPO starts from are the
 // average of the warm start's updates. With tau near 1 the average stays at
 // its start, the first update's parameters, so after a 3-iteration warm start
