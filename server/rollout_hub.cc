@@ -323,7 +323,23 @@ bool RolloutHub::AssignSlotsLocked() {
   return !changed.empty();
 }
 
+void RolloutHub::ForgetUnopenedJoinsLocked() {
+  const auto now = Clock::now();
+  for (auto it = workers_.begin(); it != workers_.end();) {
+    const Worker& w = *it->second;
+    // Not attached: no ServeStream holds it, and it has no slots (those come after its hello).
+    if (!w.attached && !w.dropped && now - w.last_heard > options_.worker_timeout) {
+      std::cerr << "[hub] worker " << w.id << " (" << w.name << "@" << w.hostname
+                << ") joined but opened no stream within " << options_.worker_timeout.count() << " ms: forgotten\n";
+      it = workers_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+}
+
 void RolloutHub::CheckTimeoutsLocked() {
+  ForgetUnopenedJoinsLocked();
   const auto now = Clock::now();
   for (auto& [id, w] : workers_) {
     if (w->dropped || !w->attached || !w->awaiting_report) continue;

@@ -24,7 +24,10 @@
 // field), or that does not answer within `worker_timeout` is dropped: its
 // slots' partial segments are discarded (PolicyBackend::DropSlots) and the
 // iteration completes with the others. Nothing of an invalid message reaches
-// the backend.
+// the backend. A Join not followed by its Rollout stream within
+// `worker_timeout` (the reply lost, the caller gone) is forgotten: it would
+// otherwise stay in Status forever, one entry per failed attempt; a stream
+// that comes later for it is answered NOT_FOUND, and the worker joins again.
 //
 // Threading: Join/ServeStream run on gRPC threads; Run() is the single
 // training thread, the only caller of the backend. Thread-safe.
@@ -161,6 +164,7 @@ class RolloutHub {
   bool AssignSlotsLocked();
   v1::Assignment MakeAssignmentLocked(const Worker& w) const;
   void CheckTimeoutsLocked();
+  void ForgetUnopenedJoinsLocked();
   void SendLocked(Worker& w, v1::ServerMessage msg);
   void FlushPendingLocked();
   void ApplyDropsLocked(std::unique_lock<std::mutex>& lock);

@@ -222,6 +222,7 @@ absl::Status RolloutHub::Run(const std::function<bool(const nlohmann::json&)>& o
     for (const auto& [id, w] : workers_) attached += (w->attached && w->ready && !w->dropped) ? 1 : 0;
     if (attached >= options_.min_workers_to_start) break;
     if (attached > 0 && Clock::now() - wait_start > options_.start_grace) break;
+    ForgetUnopenedJoinsLocked();
     hub_cv_.wait_for(lock, std::chrono::milliseconds(50));
   }
   StartIterationClockLocked();

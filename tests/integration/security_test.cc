@@ -209,5 +209,54 @@ TEST(BadInput, MalformedWorkerMessagesAreRejectedAndTrainingContinues) {
   EXPECT_TRUE(h.WaitForIteration(2, seconds(120))) << h.server_log();
 }
 
+// Found by the TSan run on a starved machine: a worker whose Join reply
+// came after its own deadline joined again, and every such attempt stayed in
+// Status as a worker with no stream, for good. A Join without its stream is
+// forgotten after worker_timeout; a stream that comes later for it is told to
+// join again; training then starts with a real worker.
+TEST(BadInput, JoinsWithoutAStreamAreForgotten) {
+  const std::string catalogue = SharedCatalogueDir();
+  ASSERT_FALSE(catalogue.empty());
+  ServerHarness h("unopened_joins");
+  ASSERT_TRUE(h.StartServer(TinyRunConfig(catalogue)));
+  ASSERT_TRUE(WaitForServing(h)) << h.server_log();
+  auto stub = LearnerStub(h.address());
+  std::string first_id;
+  for (int i = 0; i < 3; ++i) {
+    grpc::ClientContext ctx;
+    v1::JoinRequest req;
+    req.set_protocol_version(v1::PROTOCOL_VERSION_1);
+    req.set_max_environments(2);
+    req.set_worker_name("joins-and-leaves");
+    v1::JoinResponse resp;
+    ASSERT_TRUE(stub->Join(&ctx, req, &resp).ok());
+    if (i == 0) first_id = resp.worker_id();
+  }
+  v1::StatusResponse s;
+  ASSERT_TRUE(h.Status(&s));
+  EXPECT_EQ(s.workers_size(), 3);
+  // worker_timeout_s is 5 s (scaled) in the tiny run.
+  EXPECT_TRUE(WaitFor([&] { return h.Status(&s) && s.workers_size() == 0; }, seconds(30)))
+      << s.workers_size() << " workers listed\n" << h.server_log();
+  EXPECT_NE(h.server_log().find("opened no stream"), std::string::npos);
+  {
+    grpc::ClientContext ctx;
+    auto stream = stub->Rollout(&ctx);
+    v1::WorkerMessage hello;
+    hello.set_worker_id(first_id);
+    hello.mutable_step();
+    stream->Write(hello);
+    stream->WritesDone();
+    v1::ServerMessage in;
+    while (stream->Read(&in)) {
+    }
+    grpc::Status st = stream->Finish();
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND) << st.error_message();
+    EXPECT_NE(st.error_message().find("call Join"), std::string::npos) << st.error_message();
+  }
+  ASSERT_TRUE(h.StartWorker());
+  EXPECT_TRUE(h.WaitForIteration(2, seconds(120))) << h.server_log();
+}
+
 }  // namespace
 }  // namespace e2eaff::testing
