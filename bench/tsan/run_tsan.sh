@@ -11,7 +11,7 @@
 #   bench/tsan/run_tsan.sh            (all five integration tests)
 #   TESTS='^(security|query)_test$' bench/tsan/run_tsan.sh   (some of them;
 #                                      only their binaries are built)
-# CI (.ci/run) runs it on four of the five after the test suite.
+# CI (.ci/run) runs it on all five after the test suite.
 # Environment: TESTS (ctest regex, default the five integration tests),
 # BUILD (default build-tsan), E2EAFF_JOBS (build jobs, default 2).
 # The last line is PASS (tests passed, no project race) or FAIL.
