@@ -89,9 +89,11 @@ struct TaskObject {
 
 // The target part's handle as diagnostics group it: "none" without a handle
 // mesh (has_handle false), "knob" when a target mesh named like a handle also
-// names a knob (the generator's "handle_knob"), "bar" for the generator's
-// "handle_bar" (vertical or horizontal), "other" for a handle whose mesh names
-// say neither (real PartNet-Mobility objects name them just "handle").
+// names a knob (the generator's "handle_knob"), "vertical_bar" or
+// "horizontal_bar" for a mesh named like a bar (the generator's "handle_bar"),
+// by its longer extent in the object frame at q = 0 (z up, y across the front
+// face; "bar" when the two are equal), "other" for a handle whose mesh names say
+// neither (real PartNet-Mobility objects name them just "handle").
 std::string HandleKindOf(const TaskObject& t);
 
 }  // namespace e2eaff::assets

@@ -627,8 +627,8 @@ std::string SubcategoriesMarkdown(const std::map<std::string, std::map<std::stri
       std::map<std::string, int> objects;
       for (const SeedResult& r : ci->second.seeds) {
         for (const auto& sub : r.split[1].by_subcategory) {
-          ar[sub.subcategory].push_back(100 * sub.average_success_rate);
-          objects[sub.subcategory] = sub.objects;
+          ar[sub.name].push_back(100 * sub.average_success_rate);
+          objects[sub.name] = sub.objects;
         }
       }
       for (const auto& [sub, v] : ar) {

@@ -158,6 +158,7 @@ server::EvalResult FromResponse(const v1::EvaluateResponse& r) {
     x.episodes = o.episodes();
     x.successes = o.successes();
     x.subcategory = o.subcategory();
+    x.handle_kind = o.handle_kind();
     out.objects.push_back(x);
   }
   server::FinalizeEvalResult(&out);

@@ -7,6 +7,7 @@
 
 #include "cli/command.h"
 #include "e2eaff/version.h"
+#include "platform/mutex_checks.h"
 #include "platform/openblas_core.h"
 
 int main(int argc, char** argv) {
@@ -14,6 +15,7 @@ int main(int argc, char** argv) {
   // family this CPU runs; the servers and workers it starts inherit the
   // choice (platform/openblas_core.h).
   e2eaff::platform::EnsureOpenblasCoretype(argv);
+  e2eaff::platform::ConfigureAbslDeadlockDetection();  // platform/mutex_checks.h
   CLI::App app{"e2eaffctl: command-line client of the e2eaff affordance service"};
   app.set_version_flag("--version", std::string("e2eaffctl ") + E2EAFF_VERSION + "\n" +
                                         e2eaff::platform::OpenblasCoreReport());

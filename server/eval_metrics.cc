@@ -27,28 +27,56 @@ double MasterPercentage(const std::vector<ObjectEvalResult>& objects, double thr
   return static_cast<double>(n) / static_cast<double>(objects.size());
 }
 
+namespace {
+
+// Groups by key(object) (empty keys left out), in order of first appearance.
+template <typename Key>
+std::vector<GroupEvalResult> GroupBy(const std::vector<ObjectEvalResult>& objects, double mp_threshold, Key key) {
+  std::vector<std::string> order;
+  std::map<std::string, std::vector<ObjectEvalResult>> groups;
+  for (const auto& o : objects) {
+    const std::string& k = key(o);
+    if (k.empty()) continue;
+    if (groups.find(k) == groups.end()) order.push_back(k);
+    groups[k].push_back(o);
+  }
+  std::vector<GroupEvalResult> out;
+  for (const std::string& name : order) {
+    const std::vector<ObjectEvalResult>& g = groups[name];
+    GroupEvalResult s;
+    s.name = name;
+    s.objects = static_cast<int>(g.size());
+    for (const auto& o : g) s.episodes += o.episodes, s.successes += o.successes;
+    s.average_success_rate = AverageSuccessRate(g);
+    s.master_percentage = MasterPercentage(g, mp_threshold);
+    out.push_back(s);
+  }
+  return out;
+}
+
+nlohmann::json GroupsToJson(const std::vector<GroupEvalResult>& groups, const char* name_key) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& s : groups) {
+    out.push_back({{name_key, s.name},
+                   {"objects", s.objects},
+                   {"episodes", s.episodes},
+                   {"successes", s.successes},
+                   {"AR", s.average_success_rate},
+                   {"MP", s.master_percentage}});
+  }
+  return out;
+}
+
+}  // namespace
+
 void FinalizeEvalResult(EvalResult* r) {
   for (auto& o : r->objects) o.success_rate = SuccessRate(o.successes, o.episodes);
   r->average_success_rate = AverageSuccessRate(r->objects);
   r->master_percentage = MasterPercentage(r->objects, r->mp_threshold);
-  r->by_subcategory.clear();
-  std::vector<std::string> order;
-  std::map<std::string, std::vector<ObjectEvalResult>> groups;
-  for (const auto& o : r->objects) {
-    if (o.subcategory.empty()) continue;
-    if (groups.find(o.subcategory) == groups.end()) order.push_back(o.subcategory);
-    groups[o.subcategory].push_back(o);
-  }
-  for (const std::string& name : order) {
-    const std::vector<ObjectEvalResult>& g = groups[name];
-    SubcategoryEvalResult s;
-    s.subcategory = name;
-    s.objects = static_cast<int>(g.size());
-    for (const auto& o : g) s.episodes += o.episodes, s.successes += o.successes;
-    s.average_success_rate = AverageSuccessRate(g);
-    s.master_percentage = MasterPercentage(g, r->mp_threshold);
-    r->by_subcategory.push_back(s);
-  }
+  r->by_subcategory =
+      GroupBy(r->objects, r->mp_threshold, [](const ObjectEvalResult& o) -> const std::string& { return o.subcategory; });
+  r->by_handle_kind =
+      GroupBy(r->objects, r->mp_threshold, [](const ObjectEvalResult& o) -> const std::string& { return o.handle_kind; });
 }
 
 nlohmann::json EvalResultToJson(const EvalResult& r) {
@@ -59,16 +87,8 @@ nlohmann::json EvalResultToJson(const EvalResult& r) {
                          {"successes", o.successes},
                          {"success_rate", o.success_rate}};
     if (!o.subcategory.empty()) jo["subcategory"] = o.subcategory;
+    if (!o.handle_kind.empty()) jo["handle_kind"] = o.handle_kind;
     objs.push_back(std::move(jo));
-  }
-  nlohmann::json subs = nlohmann::json::array();
-  for (const auto& s : r.by_subcategory) {
-    subs.push_back({{"subcategory", s.subcategory},
-                    {"objects", s.objects},
-                    {"episodes", s.episodes},
-                    {"successes", s.successes},
-                    {"AR", s.average_success_rate},
-                    {"MP", s.master_percentage}});
   }
   return {{"task", r.task},
           {"split", r.split},
@@ -80,7 +100,8 @@ nlohmann::json EvalResultToJson(const EvalResult& r) {
           {"AR", r.average_success_rate},
           {"MP", r.master_percentage},
           {"mp_threshold", r.mp_threshold},
-          {"by_subcategory", subs},
+          {"by_subcategory", GroupsToJson(r.by_subcategory, "subcategory")},
+          {"by_handle_kind", GroupsToJson(r.by_handle_kind, "handle_kind")},
           {"wall_seconds", r.wall_seconds},
           {"env_steps", r.env_steps}};
 }
@@ -123,7 +144,8 @@ absl::StatusOr<EvalResult> EvalResultFromJson(const nlohmann::json& j) {
     for (absl::Status st : {Field(o, where, "object_id", &out.object_id, true),
                             Field(o, where, "episodes", &out.episodes, true),
                             Field(o, where, "successes", &out.successes, true),
-                            Field(o, where, "subcategory", &out.subcategory, false)}) {
+                            Field(o, where, "subcategory", &out.subcategory, false),
+                            Field(o, where, "handle_kind", &out.handle_kind, false)}) {
       if (!st.ok()) return st;
     }
     if (out.episodes < 0 || out.successes < 0 || out.successes > out.episodes) {
@@ -151,9 +173,11 @@ std::string FormatEvalTable(const EvalResult& r) {
   absl::StrAppendFormat(&s, "AR %.1f %%  MP %.1f %%  (%zu objects, MP threshold %.2f)\n",
                         100.0 * r.average_success_rate, 100.0 * r.master_percentage, r.objects.size(),
                         r.mp_threshold);
-  for (const auto& b : r.by_subcategory) {
-    absl::StrAppendFormat(&s, "  %-*s  AR %5.1f %%  MP %5.1f %%  (%d objects)\n", static_cast<int>(ws),
-                          b.subcategory, 100.0 * b.average_success_rate, 100.0 * b.master_percentage, b.objects);
+  for (const auto* groups : {&r.by_subcategory, &r.by_handle_kind}) {
+    for (const auto& b : *groups) {
+      absl::StrAppendFormat(&s, "  %-*s  AR %5.1f %%  MP %5.1f %%  (%d objects)\n", static_cast<int>(ws), b.name,
+                            100.0 * b.average_success_rate, 100.0 * b.master_percentage, b.objects);
+    }
   }
   return s;
 }

@@ -226,10 +226,12 @@ int RunEvaluation(const ServerFlags& flags, const RunConfig& cfg, const RunObjec
   EvalResult result = backend->Result();
   for (ObjectEvalResult& o : result.objects) {
     for (const auto* c : run.objects) {
-      if (c->object.id == o.object_id) o.subcategory = assets::SubcategoryName(c->object.subcategory);
+      if (c->object.id != o.object_id) continue;
+      o.subcategory = assets::SubcategoryName(c->object.subcategory);
+      o.handle_kind = assets::HandleKindOf(c->object);
     }
   }
-  FinalizeEvalResult(&result);  // the per-subcategory rates need the names
+  FinalizeEvalResult(&result);  // the per-subcategory and per-handle rates need the names
   result.task = cfg.task_name;
   result.split = flags.eval_split;
   result.replicas = flags.eval_replicas;
@@ -795,6 +797,7 @@ int RunServer(const ServerFlags& flags) {
         out->set_successes(o.successes);
         out->set_success_rate(static_cast<float>(o.success_rate));
         out->set_subcategory(o.subcategory);
+        out->set_handle_kind(o.handle_kind);
       }
       resp.set_average_success_rate(static_cast<float>(eval_result.average_success_rate));
       resp.set_master_percentage(static_cast<float>(eval_result.master_percentage));

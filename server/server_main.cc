@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 
 #include "e2eaff/version.h"
+#include "platform/mutex_checks.h"
 #include "platform/openblas_core.h"
 #include "rpc/stop_signals.h"
 #include "server/server_app.h"
@@ -10,6 +11,7 @@ int main(int argc, char** argv) {
   // First: it may re-execute the program so OpenBLAS loads with a kernel
   // family this CPU runs (platform/openblas_core.h).
   e2eaff::platform::EnsureOpenblasCoretype(argv);
+  e2eaff::platform::ConfigureAbslDeadlockDetection();  // platform/mutex_checks.h
   e2eaff::rpc::InstallStopSignalHandlers();  // before anything starts threads
   CLI::App app{"e2eaff learner server: trains the contact predictor and the policy, serves affordance maps"};
   e2eaff::server::ServerFlags f;

@@ -14,6 +14,7 @@
 #include <CLI/CLI.hpp>
 
 #include "e2eaff/version.h"
+#include "platform/mutex_checks.h"
 #include "platform/openblas_core.h"
 #include "rpc/credentials.h"
 #include "rpc/stop_signals.h"
@@ -38,6 +39,7 @@ int main(int argc, char** argv) {
   // First: it may re-execute the program so OpenBLAS (Simbody's LAPACK) loads
   // with a kernel family this CPU runs (platform/openblas_core.h).
   e2eaff::platform::EnsureOpenblasCoretype(argv);
+  e2eaff::platform::ConfigureAbslDeadlockDetection();  // platform/mutex_checks.h
   CLI::App app{"e2eaff simulation worker: physics only, no learning state"};
   e2eaff::sim::WorkerOptions opts;
   std::string token_file;

@@ -11,6 +11,9 @@
 #   BUILD_DIR   default ./build;  ITERATIONS default 40 (the first 5 are skipped)
 #   E2EAFF_BASELINE_BUILD=DIR also runs DIR's e2eaff-server (e.g. a build of
 #   an older commit, which has no server.schedule) first, as "baseline".
+#   E2EAFF_BENCH_ENV_A="VAR=value ..." compares environments instead of
+#   schedules: the default schedule with those variables set (env_a_1, env_a_2)
+#   brackets it without them ("default"); the spawned workers inherit them.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 build=${1:-$root/build}
@@ -27,12 +30,12 @@ fi
 
 echo "date: $(date -u '+%Y-%m-%d %H:%M UTC'); cpu: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; load average: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "preset: configs/train_push_drawer.json, $iterations iterations per run, runs in $out"
-run() {  # name build schedule|- [extra server args]
+run() {  # name build schedule|- [extra server args]; $run_env: VAR=value words
   local dir="$out/$1" bin=$2/server/e2eaff-server schedule=()
   [ "$3" != "-" ] && schedule=(--set "server.schedule=$3")
   shift 3
   rm -rf "$dir"
-  "$bin" --config "$root/configs/train_push_drawer.json" \
+  env ${run_env:-} "$bin" --config "$root/configs/train_push_drawer.json" \
     --set "catalogue.dir=$catalogue" --run-dir "$dir" --spawn-workers 2 --listen 127.0.0.1:0 \
     --set "server.max_iterations=$iterations" --set "server.time_budget_s=0" \
     "${schedule[@]}" "$@" >"$dir.log" 2>&1 || { echo "run $dir failed:"; tail -5 "$dir.log"; exit 1; }
@@ -42,9 +45,17 @@ if [ -n "${E2EAFF_BASELINE_BUILD:-}" ]; then
   run baseline "$E2EAFF_BASELINE_BUILD" - "$@"
   runs+=("$out/baseline")
 fi
-run sync_a "$build" sync "$@"
-run overlapped "$build" overlapped "$@"
-run sync_b "$build" sync "$@"
-runs+=("$out/sync_a" "$out/overlapped" "$out/sync_b")
+if [ -n "${E2EAFF_BENCH_ENV_A:-}" ]; then
+  echo "comparing the environment '$E2EAFF_BENCH_ENV_A' (env_a_1, env_a_2) with none (default)"
+  run_env=$E2EAFF_BENCH_ENV_A run env_a_1 "$build" - "$@"
+  run default "$build" - "$@"
+  run_env=$E2EAFF_BENCH_ENV_A run env_a_2 "$build" - "$@"
+  runs+=("$out/env_a_1" "$out/default" "$out/env_a_2")
+else
+  run sync_a "$build" sync "$@"
+  run overlapped "$build" overlapped "$@"
+  run sync_b "$build" sync "$@"
+  runs+=("$out/sync_a" "$out/overlapped" "$out/sync_b")
+fi
 python3 "$root/bench/server/summarize_metrics.py" --compare "${runs[@]}" --skip 5
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"

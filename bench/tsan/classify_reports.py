@@ -13,7 +13,17 @@ with synchronisation TSan cannot see).
   project    both accesses in instrumented code: a race of ours (fails)
   boundary   one access in instrumented code, one in a library (printed for
              reading; fails unless its key is explained in the allow file)
-  library    both accesses inside uninstrumented libraries (counted only)
+  library    both accesses inside uninstrumented libraries (counted only), or
+             one access inside a library's private memory (below)
+
+A library's private memory: Abseil's mutex deadlock detector keeps its graph
+(GraphCycles) in an arena it maps and unmaps by raw syscalls, which TSan does
+not see, and no code outside Abseil ever touches it. A report with one access
+there is about that arena whatever the other stack says: its project frames
+come from unwinding by frame pointers through a library built without them
+(one such report named a sleep in WorkerClient::Run). The programs switch the
+detector off (platform/mutex_checks.h); test binaries and gRPC's own threads
+may still run it.
 
   classify_reports.py [--allow FILE] LOG...
 Prints counts per class, then each distinct project / boundary report (its
@@ -68,11 +78,21 @@ def is_ours(frame, root):
     return not rel.startswith("build")
 
 
+PRIVATE_LIBRARY_FRAMES = ("synchronization_internal::GraphCycles::",)
+
+
+def in_private_library_memory(frame):
+    fn, module = frame
+    return fn is not None and ".so" in module and any(p in fn for p in PRIVATE_LIBRARY_FRAMES)
+
+
 def classify(report, root):
     stacks = access_stacks(report)
     tops = [deciding_frame(s, root) for s in stacks]
     inst = [is_ours(t, root) for t in tops]
     kind = "project" if len(inst) == 2 and all(inst) else "boundary" if any(inst) else "library"
+    if kind == "boundary" and any(in_private_library_memory(t) for t in tops):
+        kind = "library"
     key = " | ".join(re.sub(r"\s+\S+:\d+(:\d+)?$", "", fn or "?")[:140] for fn, _ in tops)
     where = " | ".join((fn or "?")[:200] for fn, _ in tops)
     return kind, key, where

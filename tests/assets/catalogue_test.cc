@@ -1,9 +1,11 @@
 // Default catalogue: exact split sizes, determinism (byte-identical files for
 // the same seed), filtering, content-hash change detection, split-list form.
 #include <filesystem>
+#include <fstream>
 #include <map>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cstdlib>
 
@@ -132,8 +134,22 @@ TEST_F(DefaultCatalogueTest, StratifiedSelectionCoversEverySubcategory) {
     EXPECT_EQ(k == "none", !o->object.has_handle) << o->object.id;
   }
   EXPECT_EQ(kinds.count("other"), 0u);
-  EXPECT_GT(kinds["bar"], 0);
+  EXPECT_GT(kinds["horizontal_bar"], 0);
+  EXPECT_GT(kinds["vertical_bar"], 0);
   EXPECT_GT(kinds["knob"], 0);
+  // The kind read from the geometry is the one the generator recorded.
+  for (const CatalogueObject* o : c->Select(std::nullopt, std::nullopt)) {
+    std::ifstream in(o->object.asset_dir + "/e2eaff_object.json");
+    ASSERT_TRUE(in) << o->object.asset_dir;
+    const nlohmann::json j = nlohmann::json::parse(in);
+    std::string recorded = "none";
+    for (const auto& part : j["parameters"]["parts"]) {
+      if (part.value("link", "") == o->object.target_link && part.contains("handle")) {
+        recorded = part["handle"]["kind"].get<std::string>();
+      }
+    }
+    EXPECT_EQ(HandleKindOf(o->object), recorded) << o->object.id;
+  }
 }
 
 TEST(SelectUpToTest, UnevenSubcategoriesRoundRobinUntilFull) {

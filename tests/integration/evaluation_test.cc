@@ -126,6 +126,11 @@ TEST_F(Evaluation, CliEvalReportsPerObjectRatesAsTableAndJson) {
     EXPECT_EQ(b["objects"], 1);
     EXPECT_DOUBLE_EQ(b["AR"].get<double>(), 1.0);
   }
+  // Each object names its handle kind, and the kinds are grouped.
+  int grouped = 0;
+  for (const auto& b : j["by_handle_kind"]) grouped += b["objects"].get<int>();
+  EXPECT_EQ(grouped, 2) << j.dump();
+  for (const auto& o : j["objects"]) EXPECT_TRUE(o.contains("handle_kind")) << o.dump();
   const std::string table = ReadFile(dir + "/stdout.txt");
   EXPECT_NE(table.find("AR 100.0 %  MP 100.0 %"), std::string::npos) << table;
   EXPECT_NE(table.find("drawer_with_door  AR 100.0 %  MP 100.0 %  (1 objects)"), std::string::npos) << table;

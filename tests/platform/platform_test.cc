@@ -3,7 +3,9 @@
 // unset / bad, which must report (--version) the family they chose after
 // re-executing themselves. Child-exit descriptions
 // (platform/exit_status.h) on real child processes killed by signals. The
-// heap sample (platform/heap_usage.h) following a real allocation.
+// heap sample (platform/heap_usage.h) following a real allocation. Abseil's
+// deadlock detector (platform/mutex_checks.h): the decision, and a real
+// lock-order inversion that aborts under Abseil's default and passes once off.
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -18,6 +20,7 @@
 
 #include "platform/exit_status.h"
 #include "platform/heap_usage.h"
+#include "platform/mutex_checks.h"
 #include "platform/openblas_core.h"
 
 namespace e2eaff::platform {
@@ -182,6 +185,41 @@ TEST(HeapUsage, FollowsAnAllocationAndItsFree) {
   block.reset();
   const HeapUsage after = SampleHeapUsage();
   EXPECT_NEAR(after.in_use_mb, before.in_use_mb, 2.0);
+}
+
+TEST(MutexChecks, TheDetectorIsOffUnlessAskedFor) {
+  using absl::OnDeadlockCycle;
+  EXPECT_EQ(ParseDeadlockDetection(nullptr).mode, OnDeadlockCycle::kIgnore);
+  EXPECT_EQ(ParseDeadlockDetection("").mode, OnDeadlockCycle::kIgnore);
+  EXPECT_EQ(ParseDeadlockDetection("Off").mode, OnDeadlockCycle::kIgnore);
+  EXPECT_EQ(ParseDeadlockDetection("report").mode, OnDeadlockCycle::kReport);
+  EXPECT_EQ(ParseDeadlockDetection("ABORT").mode, OnDeadlockCycle::kAbort);
+  EXPECT_TRUE(ParseDeadlockDetection("abort").note.empty());
+  const DeadlockDetectionDecision bad = ParseDeadlockDetection("sometimes");
+  EXPECT_EQ(bad.mode, OnDeadlockCycle::kIgnore);
+  EXPECT_NE(bad.note.find("'sometimes'"), std::string::npos) << bad.note;
+}
+
+// Takes a then b, then b then a: a cycle in the held-lock graph.
+void InvertLockOrder() {
+  absl::Mutex a, b;
+  a.Lock(); b.Lock(); b.Unlock(); a.Unlock();
+  b.Lock(); a.Lock(); a.Unlock(); b.Unlock();
+}
+
+TEST(MutexChecksDeathTest, AnInversionAbortsOnlyWhenTheDetectorIsAskedFor) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  EXPECT_DEATH(
+      {
+        setenv("E2EAFF_ABSL_DEADLOCK_DETECTION", "abort", 1);
+        ConfigureAbslDeadlockDetection();
+        InvertLockOrder();
+      },
+      "Potential Mutex deadlock");
+  unsetenv("E2EAFF_ABSL_DEADLOCK_DETECTION");
+  ConfigureAbslDeadlockDetection();
+  InvertLockOrder();  // would abort under Abseil's default
+  SUCCEED();
 }
 
 }  // namespace

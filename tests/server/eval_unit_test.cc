@@ -126,7 +126,7 @@ TEST(EvalMetrics, PerSubcategoryArAndMpInTableAndJson) {
   r.objects[1].subcategory = r.objects[3].subcategory = "one_door_right";
   FinalizeEvalResult(&r);
   ASSERT_EQ(r.by_subcategory.size(), 2u);
-  EXPECT_EQ(r.by_subcategory[0].subcategory, "one_door_left");  // order of first appearance
+  EXPECT_EQ(r.by_subcategory[0].name, "one_door_left");  // order of first appearance
   EXPECT_EQ(r.by_subcategory[0].objects, 2);
   EXPECT_DOUBLE_EQ(r.by_subcategory[0].average_success_rate, (1.0 + 0.25) / 2);
   EXPECT_DOUBLE_EQ(r.by_subcategory[0].master_percentage, 0.5);
@@ -153,6 +153,38 @@ TEST(EvalMetrics, PerSubcategoryArAndMpInTableAndJson) {
   plain.objects = {Obj("a", 2, 1)};
   FinalizeEvalResult(&plain);
   EXPECT_TRUE(plain.by_subcategory.empty());
+  EXPECT_TRUE(plain.by_handle_kind.empty());
+}
+
+TEST(EvalMetrics, PerHandleKindArAndMpInTableAndJson) {
+  EvalResult r;
+  r.task = "pull_drawer";
+  r.split = "test";
+  r.objects = {Obj("h1", 8, 8), Obj("v1", 8, 0), Obj("h2", 8, 6), Obj("k1", 8, 4)};
+  r.objects[0].handle_kind = r.objects[2].handle_kind = "horizontal_bar";
+  r.objects[1].handle_kind = "vertical_bar";
+  r.objects[3].handle_kind = "knob";
+  FinalizeEvalResult(&r);
+  ASSERT_EQ(r.by_handle_kind.size(), 3u);
+  EXPECT_EQ(r.by_handle_kind[0].name, "horizontal_bar");
+  EXPECT_DOUBLE_EQ(r.by_handle_kind[0].average_success_rate, (1.0 + 0.75) / 2);
+  EXPECT_DOUBLE_EQ(r.by_handle_kind[0].master_percentage, 1.0);
+  EXPECT_EQ(r.by_handle_kind[1].name, "vertical_bar");
+  EXPECT_DOUBLE_EQ(r.by_handle_kind[1].master_percentage, 0.0);
+  EXPECT_TRUE(r.by_subcategory.empty());
+  const nlohmann::json j = EvalResultToJson(r);
+  EXPECT_EQ(j["objects"][1]["handle_kind"], "vertical_bar");
+  EXPECT_EQ(j["by_handle_kind"][2]["handle_kind"], "knob");
+  EXPECT_DOUBLE_EQ(j["by_handle_kind"][2]["AR"].get<double>(), 0.5);
+  auto back = EvalResultFromJson(j);
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->by_handle_kind.size(), 3u);
+  EXPECT_DOUBLE_EQ(back->by_handle_kind[0].average_success_rate, 0.875);
+  nlohmann::json bad = j;
+  bad["objects"][0]["handle_kind"] = 3;
+  EXPECT_NE(EvalResultFromJson(bad).status().message().find("objects[0].handle_kind"), std::string::npos);
+  const std::string table = FormatEvalTable(r);
+  EXPECT_NE(table.find("vertical_bar  AR   0.0 %  MP   0.0 %  (1 objects)"), std::string::npos) << table;
 }
 
 // Reports of one slot for an episode of `length` steps in which near /
