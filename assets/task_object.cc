@@ -27,8 +27,9 @@ std::string HandleKindOf(const TaskObject& t) {
     if (bar == nullptr && name.find("bar") != std::string::npos) bar = &m;
   }
   if (bar == nullptr) return "other";
-  // The bar's long axis in the object frame, closed (z up, y across the front
-  // face); part frames follow the asset's convention (PartNet's are y up).
+  // The bar's long axis in the object frame with the part closed (z up, y
+  // across the front face); part frames follow the asset's convention
+  // (PartNet's are y up).
   const Eigen::Matrix3d part_in_object = t.PartInObject(0.0).linear();
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
   for (const Eigen::Vector3d& v : bar->vertices) {

@@ -22,8 +22,8 @@ not see, and no code outside Abseil ever touches it. A report with one access
 there is about that arena whatever the other stack says: its project frames
 come from unwinding by frame pointers through a library built without them
 (one such report named a sleep in WorkerClient::Run). The programs switch the
-detector off (platform/mutex_checks.h); test binaries and gRPC's own threads
-may still run it.
+detector off (platform/mutex_checks.h); the test binaries, which do not,
+still run it.
 
   classify_reports.py [--allow FILE] LOG...
 Prints counts per class, then each distinct project / boundary report (its
