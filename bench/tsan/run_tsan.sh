@@ -64,6 +64,10 @@ files=("$logs"/tsan.*)
 python3 bench/tsan/classify_reports.py --allow bench/tsan/boundary_allow.txt "${files[@]}" | tee "$build/tsan-classified.txt" | cut -c1-400 | head -40
 classified=${PIPESTATUS[0]}
 if [ "$rc" -ne 0 ]; then
+  # The failing assertions, so that a CI log that keeps only this script's
+  # output still says which check failed and with what values.
+  echo "failed checks (from $build/tsan-ctest.log):"
+  grep -E -A6 "^[^ ]*:[0-9]+: Failure|\[  FAILED  \]" "$build/tsan-ctest.log" | cut -c1-300 | head -80
   echo "some tests failed under TSan (log: $build/tsan-ctest.log)"
   echo FAIL
   exit 1

@@ -136,10 +136,16 @@ std::unique_ptr<v1::Affordance::Stub> AffordanceStub(const std::string& address)
   return v1::Affordance::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
 }
 
+// The serve-only server's batching delay: 400 ms, times the TSan build's time
+// scale, so that "a client arrives while another waits in the queue" keeps
+// its margin in processes that run ten times slower.
+int ServeDelayMs() { return static_cast<int>(400 * TimeScale()); }
+
+// `deadline` is scaled (Scaled()), as the batching delay is.
 grpc::Status Query(v1::Affordance::Stub& stub, const v1::QueryRequest& req, v1::QueryResponse* resp,
                    milliseconds deadline = milliseconds(20000)) {
   grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + deadline);
+  ctx.set_deadline(std::chrono::system_clock::now() + Scaled(deadline));
   return stub.Query(&ctx, req, resp);
 }
 
@@ -221,7 +227,7 @@ grpc::Status RawUnary(const std::string& address, const std::string& method, con
                       std::string* response = nullptr) {
   grpc::GenericStub stub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
   grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + seconds(10));
+  ctx.set_deadline(std::chrono::system_clock::now() + Scaled(seconds(10)));
   grpc::Slice slice(request);
   grpc::ByteBuffer req(&slice, 1), resp;
   std::promise<grpc::Status> done;
@@ -280,7 +286,8 @@ class QueryTest : public ::testing::Test {
     nlohmann::json cfg = TinyRunConfig(*catalogue_);
     // A tiny queue and a long batching delay (set with --set, as an operator
     // would), so overload is easy to provoke.
-    if (!serve_->StartServer(cfg, {"--serve", path, "--set", "server.query.max_delay_ms=400", "--set",
+    if (!serve_->StartServer(cfg, {"--serve", path, "--set",
+                                   "server.query.max_delay_ms=" + std::to_string(ServeDelayMs()), "--set",
                                    "server.query.max_batch_requests=64", "--set", "server.query.max_queue=1"}) ||
         !Serving(*serve_)) {
       ADD_FAILURE() << serve_->server_log();
@@ -444,7 +451,7 @@ TEST_F(QueryTest, ServeOnlyModeAnswersAndBoundsItsQueue) {
   ASSERT_EQ(from_serve.scores_size(), 300);
   EXPECT_EQ(from_serve.model_version(), from_train.model_version());
   for (int i = 0; i < 300; ++i) ASSERT_NEAR(from_serve.scores(i), from_train.scores(i), 1e-5);
-  // Overload: max_queue 1 and a 400 ms batching delay: of 6 simultaneous
+  // Overload: max_queue 1 and a 400 ms batching delay (scaled): of 6 simultaneous
   // queries one waits in the queue, the others are turned away at once.
   constexpr int kClients = 6;
   std::vector<grpc::Status> st(kClients);
@@ -939,22 +946,22 @@ TEST_F(QueryTest, StatusRenderAndPlot) {
 // ---------------------------------------------------------------- issue 17
 
 TEST_F(QueryTest, CancelledQueriesLeaveTheQueueAndDoNotCountAgainstItsBound) {
-  ServerHarness* s = ServeServer();  // max_queue 1, 400 ms batching delay
+  ServerHarness* s = ServeServer();  // max_queue 1, 400 ms batching delay (all times scaled)
   ASSERT_NE(s, nullptr);
   auto stub = AffordanceStub(s->address());
   const v1::QueryRequest req = RequestOf(BoxCloud(200, 0.5f, 0.4f, 0.8f, 21));
   for (int round = 0; round < 3; ++round) {
     // A client gives up 100 ms into the 400 ms delay, holding the only place.
     grpc::ClientContext ctx;
-    ctx.set_deadline(std::chrono::system_clock::now() + seconds(20));
+    ctx.set_deadline(std::chrono::system_clock::now() + Scaled(seconds(20)));
     v1::QueryResponse abandoned;
     grpc::Status abandoned_st;
     std::thread t([&] { abandoned_st = stub->Query(&ctx, req, &abandoned); });
-    std::this_thread::sleep_for(milliseconds(100));
+    std::this_thread::sleep_for(Scaled(milliseconds(100)));
     ctx.TryCancel();
     t.join();
     EXPECT_EQ(abandoned_st.error_code(), grpc::StatusCode::CANCELLED);
-    std::this_thread::sleep_for(milliseconds(60));  // the RST_STREAM reaches the server
+    std::this_thread::sleep_for(Scaled(milliseconds(60)));  // the RST_STREAM reaches the server
     // The place is free again at once: a live query is queued (not
     // RESOURCE_EXHAUSTED behind the abandoned one) and answered.
     v1::QueryResponse r;
@@ -986,7 +993,7 @@ TEST_F(QueryTest, WrongAndHugeBearerTokensAreRefusedReadably) {
   auto stub = v1::Admin::NewStub(grpc::CreateChannel(h.address(), grpc::InsecureChannelCredentials()));
   auto status_with = [&](const std::string& token) {
     grpc::ClientContext ctx;
-    ctx.set_deadline(std::chrono::system_clock::now() + seconds(10));
+    ctx.set_deadline(std::chrono::system_clock::now() + Scaled(seconds(10)));
     rpc::AttachToken(ctx, token);
     v1::StatusResponse resp;
     return stub->Status(&ctx, v1::StatusRequest(), &resp);
@@ -1015,7 +1022,7 @@ TEST_F(QueryTest, WrongAndHugeBearerTokensAreRefusedReadably) {
 TEST_F(QueryTest, LongWorkerIdsAreCutInRolloutErrors) {
   auto learner = v1::Learner::NewStub(grpc::CreateChannel(train_->address(), grpc::InsecureChannelCredentials()));
   grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + seconds(10));
+  ctx.set_deadline(std::chrono::system_clock::now() + Scaled(seconds(10)));
   auto stream = learner->Rollout(&ctx);
   v1::WorkerMessage m;
   m.set_worker_id(std::string(100 * 1024, 'w'));
@@ -1035,7 +1042,7 @@ TEST_F(QueryTest, LongWorkerIdsAreCutInRolloutErrors) {
 TEST_F(QueryTest, RolloutWithoutAValidFirstMessageIsRefused) {
   auto learner = v1::Learner::NewStub(grpc::CreateChannel(train_->address(), grpc::InsecureChannelCredentials()));
   grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + seconds(10));
+  ctx.set_deadline(std::chrono::system_clock::now() + Scaled(seconds(10)));
   auto stream = learner->Rollout(&ctx);
   stream->WritesDone();
   v1::ServerMessage reply;
@@ -1097,7 +1104,7 @@ TEST_F(QueryTest, HealthIsServedPerService) {
 bool ShutdownServer(ServerHarness& h, bool checkpoint, int* exit_status) {
   auto stub = v1::Admin::NewStub(grpc::CreateChannel(h.address(), grpc::InsecureChannelCredentials()));
   grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + seconds(10));
+  ctx.set_deadline(std::chrono::system_clock::now() + Scaled(seconds(10)));
   v1::ShutdownRequest req;
   req.set_checkpoint(checkpoint);
   v1::ShutdownResponse resp;
