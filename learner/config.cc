@@ -166,6 +166,7 @@ absl::Status ParseObs(const json& j, ObservationConfig* c) {
   E2_RETURN_IF_ERROR(r.Num("clip", &c->clip, 0, kBig, true));
   E2_RETURN_IF_ERROR(r.Num("mp_window", &c->mp_window, 0, 1));
   E2_RETURN_IF_ERROR(r.Bool("previous_actions", &c->previous_actions));
+  E2_RETURN_IF_ERROR(r.Num("episode_progress_steps", &c->episode_progress_steps, 0, 1000000));
   return r.Finish();
 }
 
@@ -432,6 +433,7 @@ json LearnerConfig::ToJson() const {
       {"checkpoint", {{"keep_last", checkpoint.keep_last}, {"every_iterations", checkpoint.every_iterations}}},
   };
   if (!o.previous_actions) out["observation"]["previous_actions"] = false;  // only when off: older files compare equal
+  if (o.episode_progress_steps > 0) out["observation"]["episode_progress_steps"] = o.episode_progress_steps;  // likewise
   return out;
 }
 

@@ -68,6 +68,13 @@ struct ObservationConfig {
   // script otherwise learns to repeat its previous action (the "copycat"
   // shortcut of behaviour cloning from histories) and drifts on its own.
   bool previous_actions = true;
+  // > 0 (beyond the method): one more state dim after dims 0..48 and the
+  // task one-hot, the episode's step counter / this value, clipped to
+  // [0, 1] (1 at the step that ends the episode). It must equal the task's
+  // sim.task.episode_length (the server checks). The phased scripts a
+  // policy is cloned from switch phases at times the observation does not
+  // otherwise show; time left is also what a finite-horizon value depends on.
+  int episode_progress_steps = 0;
 };
 
 struct PpoConfig {
@@ -251,10 +258,10 @@ struct LearnerConfig {
 
   // Derived switches.
   bool CpEnabled() const { return variant.mode != "no_cp"; }
-  // Policy input dimension of the state vector (49 [+ one-hot]).
-  int PolicyStateDim() const {
-    return observation.state_dim + (variant.multi_task ? variant.num_tasks : 0);
-  }
+  // Policy input dimension of the state vector (49 [+ one-hot] [+ progress]).
+  int PolicyStateDim() const { return ProgressDim() + (observation.episode_progress_steps > 0 ? 1 : 0); }
+  // Index of the episode-progress dim (ObservationConfig::episode_progress_steps).
+  int ProgressDim() const { return observation.state_dim + (variant.multi_task ? variant.num_tasks : 0); }
 };
 
 // Applies the per-task defaults of method.md §5/§6 (cp epochs, lr, loss

@@ -123,6 +123,10 @@ Eigen::Vector3f AssembleObservation(const ObservationConfig& config, const Prepa
   }
   if (sw.num_tasks > 0)
     for (int t = 0; t < sw.num_tasks; ++t) state[config.state_dim + t] = (t == sw.task_index) ? 1.f : 0.f;
+  if (sw.progress_dim >= 0 && config.episode_progress_steps > 0) {
+    const float p = static_cast<float>(env.episode_step) / static_cast<float>(config.episode_progress_steps);
+    state[sw.progress_dim] = std::clamp(p, 0.f, 1.f);
+  }
   return mp;
 }
 

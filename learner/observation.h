@@ -14,7 +14,8 @@
 //   state[state_dim (+ one-hot)]: dims 0..42 from the simulator (33..41, the
 //     previous action, zeroed when !previous_actions), 43..45 =
 //     root - MP, 46..48 = MP - hand tip (zeros when MPO is off), then the
-//     task one-hot (multi-task); every value clipped to +-clip.
+//     task one-hot (multi-task), then (episode_progress_steps > 0) the
+//     episode's progress in [0, 1]; every value clipped to +-clip.
 // It returns the max point MP (world frame): the mean world position of the
 // object points whose affordance (x mask) is >= max - mp_window.
 // MaxPointReward: c * dist(|hand tip - MP|), dist(d) = (1/(1+d^2))^2,
@@ -47,6 +48,9 @@ struct EnvState {
   Eigen::Vector3f root_position = Eigen::Vector3f::Zero();  // robot root, world
   Eigen::Vector3f hand_tip = Eigen::Vector3f::Zero();       // world (§3)
   std::array<float, 43> state{};                       // dims 0..42 of §4
+  // The episode's step counter (EnvStep.episode_step; episode_length at the
+  // state that ended it), for ObservationConfig::episode_progress_steps.
+  int episode_step = 0;
 };
 
 // State dims of the previous action (method.md §4; ObservationConfig::previous_actions).
@@ -72,6 +76,8 @@ struct ObservationSwitches {
   bool mpo = true;
   int task_index = -1;  // >= 0: one-hot of width num_tasks appended
   int num_tasks = 0;
+  // >= 0: state[progress_dim] = episode progress (episode_progress_steps > 0).
+  int progress_dim = -1;
 };
 
 // fingers: finger1 then finger2 points in their finger frames

@@ -150,6 +150,7 @@ ObservationSwitches Trainer::Impl::Switches(int object) const {
     sw.num_tasks = cfg.variant.num_tasks;
     sw.task_index = objects[object].task_index;
   }
+  if (cfg.observation.episode_progress_steps > 0) sw.progress_dim = cfg.ProgressDim();
   return sw;
 }
 

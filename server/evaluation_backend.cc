@@ -13,7 +13,7 @@ absl::Status TrainerEvalPolicy::Act(const std::vector<SlotReport>& reports,
     learner::EnvStep s;
     s.slot = r.slot_id;
     s.object = r.object_index;
-    s.now = ToLearnerState(r.step->obs());
+    s.now = ToLearnerState(r.step->obs(), r.step->episode_step());
     batch.envs.push_back(std::move(s));
   }
   std::lock_guard<std::mutex> lock(*mu_);

@@ -533,6 +533,18 @@ int RunServer(const ServerFlags& flags) {
       }
     }
   }
+  // The progress input is the step counter over the episode's length: a
+  // different divisor would silently feed the policy another clock.
+  if (const int steps = lcfg->observation.episode_progress_steps; steps > 0 && flags.serve_checkpoint.empty()) {
+    for (const auto& [t, env] : env_configs) {
+      const int length = env["task"].value("episode_length", 0);
+      if (length != steps) {
+        return Fail(kExitBadInput, absl::InvalidArgumentError(absl::StrCat(
+                                       "learner.observation.episode_progress_steps = ", steps,
+                                       " must equal sim.task.episode_length (", length, " for ", TaskName(t), ")")));
+      }
+    }
+  }
   if (cfg.tasks.size() > 1 && (!lcfg->variant.multi_task || lcfg->CpEnabled())) {
     // One policy over several tasks needs the task id in its state, and the
     // CP, its buffers and the affordance queries are per task.

@@ -1,5 +1,7 @@
 #include "server/trainer_backend.h"
 
+#include <limits>
+
 #include "absl/strings/str_cat.h"
 
 namespace e2eaff::server {
@@ -67,8 +69,9 @@ void ToReleased(const learner::ActResult& r, std::vector<ReleasedAction>* releas
 
 }  // namespace
 
-learner::EnvState ToLearnerState(const v1::EnvObservation& obs) {
+learner::EnvState ToLearnerState(const v1::EnvObservation& obs, int episode_step) {
   learner::EnvState st;
+  st.episode_step = episode_step;
   st.object = ToPose(obs.object_pose());
   st.part = ToPose(obs.part_pose());
   st.finger1 = ToPose(obs.finger1_pose());
@@ -90,7 +93,7 @@ absl::Status LockedTrainerBackend::Process(const std::vector<SlotReport>& report
     learner::EnvStep s;
     s.slot = r.slot_id;
     s.object = r.object_index;
-    s.now = ToLearnerState(e.obs());
+    s.now = ToLearnerState(e.obs(), e.episode_step());
     if (e.has_outcome()) {
       s.task_reward = e.reward();
       s.done = e.done();
@@ -105,7 +108,9 @@ absl::Status LockedTrainerBackend::Process(const std::vector<SlotReport>& report
       }
       if (e.done()) {
         s.has_terminal = true;
-        s.terminal = ToLearnerState(e.terminal());
+        // Episodes end only by the step limit: the counter of the state that
+        // ended one reached episode_length (progress 1).
+        s.terminal = ToLearnerState(e.terminal(), std::numeric_limits<int>::max());
       }
       const auto& c = e.contacts_in_part();
       for (int i = 0; i + 2 < c.values_size(); i += 3) {

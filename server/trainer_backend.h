@@ -47,6 +47,7 @@ class LockedTrainerBackend final : public PolicyBackend {
 };
 
 // Wire observation -> learner state (exposed for the evaluator and tests).
-learner::EnvState ToLearnerState(const v1::EnvObservation& obs);
+// episode_step: EnvStep.episode_step of the step that carried obs.
+learner::EnvState ToLearnerState(const v1::EnvObservation& obs, int episode_step);
 
 }  // namespace e2eaff::server

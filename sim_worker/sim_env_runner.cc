@@ -155,7 +155,7 @@ class SimEnvRunner final : public EnvRunner {
       const auto [g, i] = slot_to_env_.at(sid);
       v1::EnvStep e;
       e.set_slot_id(sid);
-      e.set_episode_step(0);
+      e.set_episode_step(groups_[g]->env(i).step_count());  // a staggered first episode's offset
       ToWire(groups_[g]->env(i).observation(), e.mutable_obs());
       reports->push_back(std::move(e));
     }

@@ -357,6 +357,23 @@ TEST_F(TrainingFaults, BadSimSectionFailsAtStartNamingTheField) {
   EXPECT_NE(h.server_log().find("sim: env.physics.substeps"), std::string::npos) << h.server_log();
 }
 
+// The progress input divides the step counter by the episode's length: a
+// different value is refused at start, naming both.
+TEST_F(TrainingFaults, EpisodeProgressStepsMustEqualTheEpisodeLength) {
+  ServerHarness h("progress_mismatch");
+  auto cfg = TinyRunConfig(catalogue_);
+  cfg["sim"]["task"]["episode_length"] = 24;
+  cfg["learner"]["observation"]["episode_progress_steps"] = 25;
+  ASSERT_TRUE(h.StartServer(cfg, {"--spawn-workers", "1"}));
+  const int status = h.server().Wait(seconds(60));
+  ASSERT_NE(status, -1) << "server kept running\n" << h.server_log();
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << h.server_log();
+  EXPECT_NE(h.server_log().find("learner.observation.episode_progress_steps = 25 must equal "
+                                "sim.task.episode_length (24 for push_drawer)"),
+            std::string::npos)
+      << h.server_log();
+}
+
 // A run over several tasks must be multi-task PPO; a bad task list names
 // the field. Both fail at start with the bad-input exit code.
 TEST_F(TrainingFaults, BadTaskListsFailAtStartNamingTheField) {

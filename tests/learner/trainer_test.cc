@@ -146,6 +146,45 @@ TEST(Observation, MatchesHandComputation) {
   EXPECT_FALSE(LearnerConfig().ToJson()["observation"].contains("previous_actions"));
 }
 
+// episode_progress_steps: one dim after the one-hot, the step counter over
+// the episode's length, clipped to [0, 1]; absent (and the state 49 wide
+// plus the one-hot) when off.
+TEST(Observation, EpisodeProgressDimFollowsTheOneHot) {
+  LearnerConfig c;
+  c.variant.multi_task = true;
+  c.variant.num_tasks = 4;
+  EXPECT_EQ(c.PolicyStateDim(), 53);
+  c.observation.episode_progress_steps = 192;
+  EXPECT_EQ(c.PolicyStateDim(), 54);
+  EXPECT_EQ(c.ProgressDim(), 53);
+  PreparedObject po;
+  po.points = {{0, 0, 0}};
+  po.on_target = {1};
+  po.mask_f = {1};
+  po.closed_in_object = po.points;
+  EnvState env;
+  ObservationSwitches sw;
+  sw.task_index = 1;
+  sw.num_tasks = 4;
+  sw.progress_dim = c.ProgressDim();
+  std::vector<float> cloud(6), state(54, -7.f);
+  const std::pair<int, float> cases[] = {{0, 0.f}, {48, 0.25f}, {192, 1.f}, {std::numeric_limits<int>::max(), 1.f}};
+  for (const auto& [step, expect] : cases) {
+    env.episode_step = step;
+    AssembleObservation(c.observation, po, {0.5f}, {}, {}, env, sw, cloud.data(), state.data());
+    EXPECT_FLOAT_EQ(state[53], expect) << "step " << step;
+    for (int t = 0; t < 4; ++t) EXPECT_EQ(state[49 + t], t == 1 ? 1.f : 0.f);
+  }
+  auto parsed = LearnerConfig::FromJson(nlohmann::json::parse(R"({"observation": {"episode_progress_steps": 192}})"));
+  ASSERT_TRUE(parsed.ok()) << parsed.status();
+  EXPECT_EQ(parsed->observation.episode_progress_steps, 192);
+  EXPECT_EQ(parsed->ToJson()["observation"]["episode_progress_steps"], 192);
+  EXPECT_FALSE(LearnerConfig().ToJson()["observation"].contains("episode_progress_steps"));
+  auto bad = LearnerConfig::FromJson(nlohmann::json::parse(R"({"observation": {"episode_progress_steps": -1}})"));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(std::string(bad.status().message()).find("episode_progress_steps"), std::string::npos) << bad.status();
+}
+
 // DemoReplay: only the rows marked kept are offered; beyond the capacity a
 // uniform sample stays; Save/Load round-trips; a file of other shapes is
 // refused and leaves the replay as it was.
@@ -889,6 +928,31 @@ namespace {
 // actions are what the transitions record and what the actor clones; PPO
 // takes over at warm_start_iterations; a checkpoint taken mid-iteration of
 // the warm start resumes bit for bit.
+// The progress dim reaches the policy: a warm start with the replay and PPO
+// run on the wider state, and evaluation depends on the step counter.
+TEST(Trainer, EpisodeProgressIsAPolicyInput) {
+  LearnerConfig c = testing::TinyConfig();
+  c.observation.episode_progress_steps = 16;
+  c.variant.warm_start_iterations = 2;
+  c.variant.demo_replay_capacity = 64;
+  auto tr = MakeTrainer(c);
+  ASSERT_TRUE(tr);
+  EXPECT_EQ(tr->PolicyStateDim(), 50);
+  Driver d = ScriptedDriver({0, 1});
+  ASSERT_TRUE(d.RunIterations(*tr, 4).ok());
+  StepBatch ev;
+  EnvStep es = d.msg[0];
+  es.slot = 500;
+  es.now.episode_step = 0;
+  ev.envs.push_back(es);
+  es.slot = 501;
+  es.now.episode_step = 12;
+  ev.envs.push_back(es);
+  auto r = tr->Act(ev, ActMode::kEvaluate);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_NE(r->actions[0], r->actions[1]) << "the step counter does not reach the policy";
+}
+
 TEST(Trainer, ScriptedWarmStartClonesTheAppliedActionsAndResumes) {
   LearnerConfig c = testing::TinyConfig();
   c.ppo.lr_max = 3e-3;
