@@ -924,10 +924,6 @@ TEST(Trainer, OverlappedCheckpointResumesExactly) {
 namespace e2eaff::learner {
 namespace {
 
-// The scripted warm start: while ScriptedActing(), the applied (scripted)
-// actions are what the transitions record and what the actor clones; PPO
-// takes over at warm_start_iterations; a checkpoint taken mid-iteration of
-// the warm start resumes bit for bit.
 // The progress dim reaches the policy: a warm start with the replay and PPO
 // run on the wider state, and evaluation depends on the step counter.
 TEST(Trainer, EpisodeProgressIsAPolicyInput) {
@@ -953,6 +949,10 @@ TEST(Trainer, EpisodeProgressIsAPolicyInput) {
   EXPECT_NE(r->actions[0], r->actions[1]) << "the step counter does not reach the policy";
 }
 
+// The scripted warm start: while ScriptedActing(), the applied (scripted)
+// actions are what the transitions record and what the actor clones; PPO
+// takes over at warm_start_iterations; a checkpoint taken mid-iteration of
+// the warm start resumes bit for bit.
 TEST(Trainer, ScriptedWarmStartClonesTheAppliedActionsAndResumes) {
   LearnerConfig c = testing::TinyConfig();
   c.ppo.lr_max = 3e-3;
