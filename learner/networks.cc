@@ -181,12 +181,20 @@ PolicyOut ActorCriticImpl::Evaluate(const torch::Tensor& cloud, const torch::Ten
   const int64_t B = cloud.size(0), P = cloud.size(1);
   torch::Tensor xyz = cloud.narrow(2, 0, 3);
   torch::Tensor mean = xyz.mean(1, true);
-  torch::Tensor in = torch::cat({mean.expand({B, P, 3}), xyz - mean, cloud.narrow(2, 3, 3)}, -1);
   const int64_t C = config_.point_mlp.back(), cm = std::min<int64_t>(config_.pool_max_channels, C);
   torch::Tensor pooled;
-  if (in.is_cpu() && in.scalar_type() == torch::kFloat && P > 0) {  // (the point MLP has biases: no batch norm)
-    pooled = PointMlpMaxMeanPool(in, point_mlp_->Weights(), point_mlp_->Biases(), cm);  // one node, fewer passes
+  if (cloud.is_cpu() && cloud.scalar_type() == torch::kFloat && P > 0) {  // (the point MLP has biases: no batch norm)
+    // The first layer on the per-point input [c, xyz - c, f] (c the centroid)
+    // is W_c c + W_x (xyz - c) + W_f f + b = [W_x W_f] [xyz f] + (b + (W_c - W_x) c):
+    // one GEMM on the cloud as stored (K = 6, no [B,P,9] copy) and a bias row
+    // per sample. One node for the whole point MLP and its pooling.
+    std::vector<torch::Tensor> w = point_mlp_->Weights(), b = point_mlp_->Biases();
+    const torch::Tensor w_c = w[0].narrow(1, 0, 3), w_x = w[0].narrow(1, 3, 3);
+    b[0] = torch::addmm(b[0], mean.squeeze(1), (w_c - w_x).t());  // [B, C_1]
+    w[0] = w[0].narrow(1, 3, 6);
+    pooled = PointMlpMaxMeanPool(cloud, w, b, cm);
   } else {
+    torch::Tensor in = torch::cat({mean.expand({B, P, 3}), xyz - mean, cloud.narrow(2, 3, 3)}, -1);
     pooled = MaxMeanPool(point_mlp_->forward(in.view({B * P, 9})).view({B, P, -1}), cm);
   }
   torch::Tensor g = global_mlp_->forward(pooled);

@@ -215,6 +215,25 @@ int main(int argc, char** argv) {
     }
     std::printf("backbone: %d-layer point MLP + pool over %d points, %lld samples, fwd+bwd: fused %.5f s, module ops %.5f s (%.2fx)\n",
                 static_cast<int>(w.size()), P, static_cast<long long>(mb), best[1], best[0], best[0] / best[1]);
+    // The fused node's chunk size (rows per chunk), at 64 samples: the same
+    // work in chunks of 1, 2, 4, ... samples, alternating, best of reps x 5.
+    torch::Tensor x64 = torch::randn({64, P, 9}), g64 = torch::randn({64, c});
+    std::vector<int64_t> chunks;
+    for (int64_t k = 1; k <= 64; k *= 2) chunks.push_back(k * P);
+    std::vector<double> tbest(chunks.size(), 1e30);
+    for (int r = 0; r < reps * 5 + 1; ++r) {
+      for (size_t j = 0; j < chunks.size(); ++j) {
+        const double t0 = Now();
+        (PointMlpMaxMeanPool(x64, w, b, cm, chunks[j]) * g64).sum().backward();
+        for (auto& t : w) t.mutable_grad().reset();
+        for (auto& t : b) t.mutable_grad().reset();
+        if (r > 0) tbest[j] = std::min(tbest[j], Now() - t0);
+      }
+    }
+    std::printf("backbone chunks, 64 samples fwd+bwd (samples per chunk: s):");
+    for (size_t j = 0; j < chunks.size(); ++j)
+      std::printf(" %lld: %.5f", static_cast<long long>(chunks[j] / P), tbest[j]);
+    std::printf(" (default %lld rows)\n", static_cast<long long>(kPointMlpChunkRows));
   }
   // --- PPO update: one minibatch forward + backward + Adam step ---
   if (!ppo_update_only) {
@@ -273,7 +292,7 @@ int main(int argc, char** argv) {
       std::printf("whole PpoUpdate, 1 thread: %lld updates, %.4f s each\n", static_cast<long long>(n), (Now() - t0) / n);
       return 0;
     }
-    const std::vector<int> micros = {cfg.ppo.micro_batch, 8, 16, 32};
+    const std::vector<int> micros = {cfg.ppo.micro_batch, 8, 16, 32, 64, 128};
     std::vector<std::array<double, 2>> best(micros.size(), {1e30, 1e30});
     for (int r = 0; r <= reps; ++r) {
       for (size_t m = 0; m < micros.size(); ++m) {

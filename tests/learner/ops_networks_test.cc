@@ -122,7 +122,8 @@ TEST(PointOps, MaxMeanPoolEqualsTheTensorOpsForwardAndBackward) {
 // output and gradients (x, weights, biases) up to float rounding, for every
 // split of max and mean channels, one and three layers; ReLU zeros in the
 // last layer (negative biases) exercise the masked max; the bias gradients
-// do not depend on the number of threads; without grad nothing is recorded.
+// do not depend on the number of threads, and chunks of samples change only
+// the weight gradients' summation order; without grad nothing is recorded.
 TEST(PointOps, PointMlpMaxMeanPoolEqualsTheModuleOps) {
   torch::manual_seed(4);
   for (std::vector<int64_t> widths : {std::vector<int64_t>{12}, std::vector<int64_t>{16, 8, 12}}) {
@@ -170,6 +171,22 @@ TEST(PointOps, PointMlpMaxMeanPoolEqualsTheModuleOps) {
         torch::set_num_threads(threads);
         EXPECT_TRUE(torch::equal(grads[0], grads[1]));
       }
+      // In chunks of 1 and 2 samples (3 = 2 + 1: a short last chunk): the
+      // same output and gradients up to float rounding (the BLAS may pick
+      // another kernel for fewer rows; the weight gradients are summed
+      // chunk by chunk).
+      for (int64_t chunk_rows : {int64_t{29}, int64_t{58}}) {
+        torch::Tensor xc = x0.clone().requires_grad_(true);
+        std::vector<torch::Tensor> wc = leaves(w0), bc = leaves(b0);
+        torch::Tensor yc = PointMlpMaxMeanPool(xc, wc, bc, cm, chunk_rows);
+        EXPECT_TRUE(torch::allclose(yc, ya, 1e-5, 1e-6)) << "chunk rows " << chunk_rows;
+        (yc * g).sum().backward();
+        EXPECT_TRUE(torch::allclose(xc.grad(), xa.grad(), 1e-5, 1e-6)) << "x, chunk rows " << chunk_rows;
+        for (size_t i = 0; i < widths.size(); ++i) {
+          EXPECT_TRUE(torch::allclose(wc[i].grad(), wa[i].grad(), 1e-5, 1e-5)) << "weight " << i;
+          EXPECT_TRUE(torch::allclose(bc[i].grad(), ba[i].grad(), 1e-5, 1e-5)) << "bias " << i;
+        }
+      }
     }
   }
   // Without gradients: the same values and no graph.
@@ -181,6 +198,9 @@ TEST(PointOps, PointMlpMaxMeanPoolEqualsTheModuleOps) {
   EXPECT_FALSE(without.requires_grad());
   EXPECT_TRUE(torch::equal(with.detach(), without));
   EXPECT_THROW(PointMlpMaxMeanPool(x, {torch::randn({4, 8})}, {torch::zeros({4})}, 2), c10::Error);
+  EXPECT_THROW(PointMlpMaxMeanPool(x, w, b, 2, 0), c10::Error);
+  // Without gradients in chunks (scratch rows reused): the same values.
+  EXPECT_TRUE(torch::allclose(PointMlpMaxMeanPool(x, w, b, 2, 7), without, 1e-5, 1e-6));
 }
 
 TEST(ContactPredictor, OutputsPermuteWithInputs) {
@@ -260,6 +280,37 @@ TEST(Networks, GradientsReachEveryParameter) {
   for (const auto& kv : ac->named_parameters()) {
     ASSERT_TRUE(kv.value().grad().defined()) << kv.key();
     EXPECT_GT(kv.value().grad().abs().sum().item<double>(), 0.0) << kv.key();
+  }
+}
+
+// The CPU float path (the first layer folded onto the stored cloud with a
+// per-sample centroid bias, the fused node in chunks) against the module
+// path on the [c, xyz - c, f] input, which a double-precision copy takes:
+// the same outputs and parameter gradients up to float rounding, with a
+// cloud far from the origin (the centroid term is then large).
+TEST(Networks, FoldedFirstLayerEqualsThePerPointInput) {
+  ActorCriticConfig acc = SmallAc();
+  torch::manual_seed(8);
+  ActorCritic fused(acc, 40, 49);
+  torch::manual_seed(8);
+  ActorCritic reference(acc, 40, 49);
+  reference->to(torch::kDouble);
+  torch::Tensor cloud = torch::randn({5, 40, 6}), state = torch::randn({5, 49});
+  cloud.narrow(2, 0, 3).add_(torch::tensor({1.5f, -0.7f, 0.9f}));
+  const PolicyOut f = fused->Evaluate(cloud, state);
+  const PolicyOut r = reference->Evaluate(cloud.to(torch::kDouble), state.to(torch::kDouble));
+  EXPECT_TRUE(torch::allclose(f.mean, r.mean.to(torch::kFloat), 1e-4, 1e-5));
+  EXPECT_TRUE(torch::allclose(f.value, r.value.to(torch::kFloat), 1e-4, 1e-5));
+  torch::Tensor a = torch::randn({5, 11});
+  ((a - f.mean).pow(2).sum() + f.value.pow(2).sum()).backward();
+  ((a.to(torch::kDouble) - r.mean).pow(2).sum() + r.value.pow(2).sum()).backward();
+  const auto rp = reference->named_parameters();
+  for (const auto& kv : fused->named_parameters()) {
+    if (kv.key() == "log_std") continue;
+    const torch::Tensor gr = rp[kv.key()].grad().to(torch::kFloat);
+    ASSERT_TRUE(kv.value().grad().defined()) << kv.key();
+    EXPECT_TRUE(torch::allclose(kv.value().grad(), gr, 1e-3, 1e-4 * (1 + gr.abs().max().item<double>())))
+        << kv.key() << " max diff " << (kv.value().grad() - gr).abs().max().item<double>();
   }
 }
 
