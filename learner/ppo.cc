@@ -44,6 +44,16 @@ torch::Tensor GaussianLogProb(const torch::Tensor& a, const torch::Tensor& mean,
   return (-0.5 * z.pow(2) - log_std - kHalfLog2Pi).sum(-1);
 }
 
+float GaussianLogProbRow(const float* a, const float* mean, const float* log_std, int64_t n) {
+  const float kHalfLog2Pi = static_cast<float>(0.5 * std::log(2.0 * M_PI));
+  float sum = 0.f;
+  for (int64_t j = 0; j < n; ++j) {
+    const float z = (a[j] - mean[j]) * std::exp(-log_std[j]);
+    sum += -0.5f * z * z - log_std[j] - kHalfLog2Pi;
+  }
+  return sum;
+}
+
 namespace {
 
 double ThreadCpuNow() {

@@ -92,6 +92,10 @@ void ComputeGae(const torch::Tensor& rewards, const torch::Tensor& values, const
                 torch::Tensor* advantages);
 
 torch::Tensor GaussianLogProb(const torch::Tensor& a, const torch::Tensor& mean, const torch::Tensor& log_std);
+// The same density for one action of n entries, in plain float arithmetic:
+// the acting path calls it once per environment, where the tensor version's
+// half-dozen dispatched ops cost more than the sum itself.
+float GaussianLogProbRow(const float* a, const float* mean, const float* log_std, int64_t n);
 
 // bc_coef weights the scripted samples' loss, bc_aux_coef the labelled
 // samples' auxiliary term; epochs_override > 0 replaces config.epochs (the

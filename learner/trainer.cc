@@ -230,7 +230,7 @@ ActResult Trainer::Impl::Release(const PendingUpdate& u, ActorCritic& net) {
     Append(&s.action, raw.data(), A);
     Append(&s.mean, o.mean.data_ptr<float>() + e * A, A);
     Append(&s.log_std, o.log_std.data_ptr<float>(), A);
-    s.logp.push_back(GaussianLogProb(torch::from_blob(raw.data(), {A}), o.mean[e], o.log_std).item<float>());
+    s.logp.push_back(GaussianLogProbRow(raw.data(), o.mean.data_ptr<float>() + e * A, o.log_std.data_ptr<float>(), A));
     s.value.push_back(o.value.data_ptr<float>()[e]);
     s.version.push_back(iteration);
   }
@@ -395,8 +395,7 @@ absl::StatusOr<ActResult> Trainer::Impl::Act(const StepBatch& batch, ActMode mod
       Append(&s.action, raw.data(), A);
       Append(&s.mean, out.mean.data_ptr<float>() + i * A, A);
       Append(&s.log_std, out.log_std.data_ptr<float>(), A);
-      const torch::Tensor lp = GaussianLogProb(torch::from_blob(raw.data(), {A}), out.mean[i], out.log_std);
-      s.logp.push_back(lp.item<float>());
+      s.logp.push_back(GaussianLogProbRow(raw.data(), out.mean.data_ptr<float>() + i * A, out.log_std.data_ptr<float>(), A));
       s.value.push_back(val[i]);
       s.version.push_back(iteration);
     }

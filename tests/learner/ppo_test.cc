@@ -34,6 +34,21 @@ TEST(Gae, MatchesHandComputation) {
   EXPECT_NEAR(ret[0][0].item<float>(), a0 + .5f, 1e-6);
 }
 
+// The acting path's per-row density equals the tensor one PPO's ratio uses
+// (to float rounding), for any std, including entries far in the tails.
+TEST(GaussianLogProb, RowEqualsTheTensorForm) {
+  torch::manual_seed(3);
+  const int64_t B = 7, A = 11;
+  torch::Tensor mean = torch::randn({B, A}), log_std = torch::linspace(-3.f, 1.f, A);
+  torch::Tensor a = mean + 4.f * torch::randn({B, A}) * log_std.exp();
+  torch::Tensor ref = GaussianLogProb(a, mean, log_std);
+  for (int64_t i = 0; i < B; ++i) {
+    const float row = GaussianLogProbRow(a.data_ptr<float>() + i * A, mean.data_ptr<float>() + i * A,
+                                         log_std.data_ptr<float>(), A);
+    EXPECT_NEAR(row, ref[i].item<float>(), 1e-4f * std::max(1.f, std::abs(ref[i].item<float>()))) << i;
+  }
+}
+
 class MlpPolicy : public PolicyNet {
  public:
   MlpPolicy(int obs, int act) {
