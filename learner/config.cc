@@ -224,6 +224,7 @@ absl::Status ParseCpt(const json& j, CpTrainingConfig* c) {
   E2_RETURN_IF_ERROR(r.Num("loss_weight", &c->loss_weight, 0, kBig));
   E2_RETURN_IF_ERROR(r.Num("weight_decay", &c->weight_decay, 0, 1));
   E2_RETURN_IF_ERROR(r.Num("success_ema", &c->success_ema, 0, 1));
+  E2_RETURN_IF_ERROR(r.Str("success_signal", &c->success_signal, {"final_step", "any_step"}));
   return r.Finish();
 }
 
@@ -433,6 +434,7 @@ json LearnerConfig::ToJson() const {
       {"checkpoint", {{"keep_last", checkpoint.keep_last}, {"every_iterations", checkpoint.every_iterations}}},
   };
   if (!o.previous_actions) out["observation"]["previous_actions"] = false;  // only when off: older files compare equal
+  if (ct.success_signal != "final_step") out["cp_training"]["success_signal"] = ct.success_signal;  // likewise
   if (o.episode_progress_steps > 0) out["observation"]["episode_progress_steps"] = o.episode_progress_steps;  // likewise
   return out;
 }

@@ -140,6 +140,13 @@ struct CpTrainingConfig {
   float loss_weight = 1.f;       // 1 doors, 100 drawers
   double weight_decay = 1e-5;
   float success_ema = 0.9f;      // s <- ema s + (1 - ema) success
+  // Which outcome of a training episode the success rates count (beyond the
+  // method: method.md §6 counts the final step): "final_step" (the method)
+  // or "any_step" (success at some step of the episode; a task whose
+  // policies reach the goal but do not yet hold it there then opens the gate
+  // and weights Eq. 2 by that). The same rates feed the gate, Eq. 2's
+  // weights and the reported training success EMA.
+  std::string success_signal = "final_step";
 };
 
 struct RewardConfig {

@@ -29,6 +29,7 @@ struct SlotRecord {
   // gone for good, e.g. its worker died and no other took the slot).
   bool dormant = false;
   float success_ema = 0.f;
+  bool episode_succeeded = false;  // some step of the running episode succeeded
   int count = 0;           // closed transitions
   std::vector<float> cloud, state;
   std::vector<float> action, mean, log_std, logp, value;

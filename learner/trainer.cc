@@ -352,10 +352,13 @@ absl::StatusOr<ActResult> Trainer::Impl::Act(const StepBatch& batch, ActMode mod
     if (outcome) {
       for (const auto& c : e.contacts_in_part)
         buffers[e.object].Add({c, e.task_reward}, cfg.contact_buffer.eviction, rng);
+      s.episode_succeeded = s.episode_succeeded || e.success;
       if (e.done && !e.from_demo) {
+        const bool hit = cfg.cp_training.success_signal == "any_step" ? s.episode_succeeded : e.success;
         const float k = cfg.cp_training.success_ema;
-        s.success_ema = k * s.success_ema + (1.f - k) * (e.success ? 1.f : 0.f);
+        s.success_ema = k * s.success_ema + (1.f - k) * (hit ? 1.f : 0.f);
       }
+      if (e.done) s.episode_succeeded = false;
       if (s.recording && s.PendingOpen(A)) {
         float r = cfg.ppo.reward_scale * res.total_reward[i];  // the critic's units (PpoConfig::reward_scale)
         if (e.done && e.timeout && cfg.ppo.bootstrap_timeouts)

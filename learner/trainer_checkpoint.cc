@@ -105,6 +105,15 @@ absl::StatusOr<Sections> Trainer::Impl::Serialize() const {
     lw.Vec(s.label);
   }
   sec["slot_labels"] = lw.data();
+  // Added with CpTrainingConfig::success_signal; absent = no step of a
+  // running episode has succeeded yet.
+  BinaryWriter ew;
+  ew.Pod<uint64_t>(slots.size());
+  for (const auto& [id, s] : slots) {
+    ew.Pod(id);
+    ew.Pod<uint8_t>(s.episode_succeeded);
+  }
+  sec["slot_episodes"] = ew.data();
   return sec;
 }
 
@@ -300,6 +309,13 @@ absl::Status Trainer::Impl::Deserialize(const Sections& sec, const std::string& 
       return absl::DataLossError(absl::StrCat(path, ": slot_labels of slot ", id, " do not match its slot"));
     s.labelled = std::move(labelled);
     s.label = std::move(label);
+    return absl::OkStatus();
+  });
+  if (!st.ok()) return st;
+  st = per_slot("slot_episodes", [&](BinaryReader& r, SlotRecord& s, int32_t) -> absl::Status {
+    uint8_t succeeded = 0;
+    if (absl::Status x = r.Pod(&succeeded); !x.ok()) return x;
+    s.episode_succeeded = succeeded != 0;
     return absl::OkStatus();
   });
   if (!st.ok()) return st;

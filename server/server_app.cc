@@ -938,6 +938,15 @@ int RunServer(const ServerFlags& flags) {
                     << envs_per_worker << " raised)\n";
           envs_per_worker = needed;
         }
+      } else if (static_cast<int64_t>(envs_per_worker) * flags.spawn_workers < static_cast<int64_t>(slots.size())) {
+        // Training runs on whatever slots are assigned; the rest wait for a
+        // remote worker, which a one-machine run never gets.
+        std::cerr << "[server] warning: " << slots.size() << " environments, but the " << flags.spawn_workers
+                  << " local workers hold " << envs_per_worker * flags.spawn_workers
+                  << " (server.envs_per_worker " << envs_per_worker
+                  << "); the others wait for remote workers. Raise server.envs_per_worker to "
+                  << (static_cast<int>(slots.size()) + flags.spawn_workers - 1) / flags.spawn_workers
+                  << " to run them all locally.\n";
       }
       for (int i = 0; i < flags.spawn_workers; ++i) {
         std::vector<std::string> argv = {worker_bin, "--server", absl::StrCat("127.0.0.1:", bound_port),
@@ -1036,7 +1045,7 @@ int RunServer(const ServerFlags& flags) {
     }
     if (supervisor) supervisor->Stop();
     // Two views of the same episodes: the EMA of final-step success the
-    // learner tracks (method.md §2) and the share of episodes in which the
+    // learner tracks (method.md §2; any-step with cp_training.success_signal) and the share of episodes in which the
     // criterion held at some step (the evaluation criterion, §10).
     std::string episodes;
     if (!episode_windows.empty()) {
@@ -1049,9 +1058,11 @@ int RunServer(const ServerFlags& flags) {
     }
     const double session_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     std::cout << absl::StrFormat(
-                     "training-object success rate: %.3f (final-step EMA; first iteration %.3f)%s; "
+                     "training-object success rate: %.3f (%s EMA; first iteration %.3f)%s; "
                      "after %d iterations, %lld env steps, %.0f s (%.0f env steps/s in this process)\n",
-                     last_success, std::max(first_success, 0.0), episodes, static_cast<int>(trainer->iteration()),
+                     last_success,
+                     trainer->config().cp_training.success_signal == "any_step" ? "any-step" : "final-step",
+                     std::max(first_success, 0.0), episodes, static_cast<int>(trainer->iteration()),
                      static_cast<long long>(trainer->env_steps()), session_s,
                      session_s > 0 ? static_cast<double>(trainer->env_steps() - env_steps_at_start) / session_s : 0.0)
               << std::flush;

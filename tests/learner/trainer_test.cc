@@ -48,6 +48,9 @@ TEST(Config, RejectsUnknownKeysAndBadValuesNamingTheField) {
   EXPECT_NE(r.status().message().find("contact_predictor.sa[0].mlp[0]"), std::string::npos) << r.status();
   r = LearnerConfig::FromJson(nlohmann::json::parse(R"({"task": "fly"})"));
   EXPECT_FALSE(r.ok());
+  r = LearnerConfig::FromJson(nlohmann::json::parse(R"({"cp_training": {"success_signal": "sometimes"}})"));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("cp_training.success_signal"), std::string::npos) << r.status();
 }
 
 TEST(Config, TaskDefaultsAndRoundTrip) {
@@ -60,6 +63,11 @@ TEST(Config, TaskDefaultsAndRoundTrip) {
   auto back = LearnerConfig::FromJson(r->ToJson());
   ASSERT_TRUE(back.ok()) << back.status();
   EXPECT_EQ(back->ToJson(), r->ToJson());
+  EXPECT_FALSE(r->ToJson()["cp_training"].contains("success_signal")) << "the method's value is left out";
+  r->cp_training.success_signal = "any_step";
+  back = LearnerConfig::FromJson(r->ToJson());
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->cp_training.success_signal, "any_step");
   LearnerConfig d;  // method defaults
   EXPECT_EQ(d.ppo.horizon, 16);
   EXPECT_EQ(d.contact_predictor.sa[0].npoint, 1024);
@@ -621,6 +629,45 @@ TEST(Trainer, DemoStartEpisodesLeaveTheSuccessRateAlone) {
   b.envs[0].from_demo = false;
   ASSERT_TRUE(tr->Act(b).ok());
   EXPECT_GT(tr->ObjectSuccessRates()[0], before[0]);
+}
+
+// success_signal "any_step": an episode that succeeded at some step and not at
+// its last counts (also across a checkpoint taken mid-episode); "final_step"
+// (the method) counts only the last step.
+TEST(Trainer, AnyStepSuccessSignalCountsAnEpisodeThatSucceededOnce) {
+  for (const std::string signal : {"final_step", "any_step"}) {
+    LearnerConfig c = testing::TinyConfig();
+    c.cp_training.success_signal = signal;
+    auto tr = MakeTrainer(c);
+    Driver d;
+    d.AddEnv(0, 0);
+    ASSERT_TRUE(d.Tick(*tr).ok());  // the slot's first report: no outcome
+    const std::vector<float> before = tr->ObjectSuccessRates();
+    StepBatch b;
+    b.envs.push_back(d.msg[0]);
+    b.envs[0].success = true;  // mid-episode: the goal reached once
+    ASSERT_TRUE(tr->Act(b).ok());
+    EXPECT_EQ(tr->ObjectSuccessRates(), before) << signal << ": only a finished episode counts";
+    const std::string path = Tmp("any_step_" + signal) + "/mid.e2ck";
+    ASSERT_TRUE(tr->Save(path).ok());
+    auto resumed = MakeTrainer(c);
+    ASSERT_TRUE(resumed->Load(path).ok());
+    b.envs[0].success = false;
+    b.envs[0].done = b.envs[0].timeout = true;  // ... and lost again by the last step
+    b.envs[0].has_terminal = true;
+    b.envs[0].terminal = b.envs[0].now;
+    ASSERT_TRUE(resumed->Act(b).ok());
+    if (signal == "any_step") {
+      EXPECT_GT(resumed->ObjectSuccessRates()[0], before[0]);
+    } else {
+      EXPECT_EQ(resumed->ObjectSuccessRates(), before);
+    }
+    // The next episode starts afresh: a failed one lowers (or keeps) the rate.
+    const float after = resumed->ObjectSuccessRates()[0];
+    ASSERT_TRUE(resumed->Act(b).ok());
+    EXPECT_LE(resumed->ObjectSuccessRates()[0], after) << signal;
+    if (signal == "any_step") EXPECT_LT(resumed->ObjectSuccessRates()[0], after);
+  }
 }
 
 // A resumed server restarts its environments and may assign only some of the
