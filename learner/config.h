@@ -141,7 +141,7 @@ struct CpTrainingConfig {
   double weight_decay = 1e-5;
   float success_ema = 0.9f;      // s <- ema s + (1 - ema) success
   // Which outcome of a training episode the success rates count (beyond the
-  // method: method.md §6 counts the final step): "final_step" (the method)
+  // method: method.md §2, the training EMA counts the final step): "final_step" (the method)
   // or "any_step" (success at some step of the episode; a task whose
   // policies reach the goal but do not yet hold it there then opens the gate
   // and weights Eq. 2 by that). The same rates feed the gate, Eq. 2's

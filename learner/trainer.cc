@@ -311,6 +311,7 @@ absl::StatusOr<ActResult> Trainer::Impl::Act(const StepBatch& batch, ActMode mod
   res.slot.resize(B); res.acted.assign(B, 0); res.actions.assign(B, {}); res.total_reward.assign(B, 0.f);
   res.mpr.assign(B, 0.f);
   std::vector<float> raw(A);
+  const bool any_step_success = cfg.cp_training.success_signal == "any_step";
   for (int64_t i = 0; i < B; ++i) {
     const EnvStep& e = batch.envs[i];
     res.slot[i] = e.slot;
@@ -354,7 +355,7 @@ absl::StatusOr<ActResult> Trainer::Impl::Act(const StepBatch& batch, ActMode mod
         buffers[e.object].Add({c, e.task_reward}, cfg.contact_buffer.eviction, rng);
       s.episode_succeeded = s.episode_succeeded || e.success;
       if (e.done && !e.from_demo) {
-        const bool hit = cfg.cp_training.success_signal == "any_step" ? s.episode_succeeded : e.success;
+        const bool hit = any_step_success ? s.episode_succeeded : e.success;
         const float k = cfg.cp_training.success_ema;
         s.success_ema = k * s.success_ema + (1.f - k) * (hit ? 1.f : 0.f);
       }

@@ -1045,8 +1045,9 @@ int RunServer(const ServerFlags& flags) {
     }
     if (supervisor) supervisor->Stop();
     // Two views of the same episodes: the EMA of final-step success the
-    // learner tracks (method.md §2; any-step with cp_training.success_signal) and the share of episodes in which the
-    // criterion held at some step (the evaluation criterion, §10).
+    // learner tracks (method.md §2; any-step with cp_training.success_signal)
+    // and the share of episodes in which the criterion held at some step
+    // (the evaluation criterion, §10).
     std::string episodes;
     if (!episode_windows.empty()) {
       const EpisodeWindows::Rates first = episode_windows.first(), last = episode_windows.last();

@@ -8,7 +8,7 @@ MAPS.json: the maps_<split>.json an evaluation writes into its run directory
 (m, in the y-z plane of the object frame, the front face's plane) from the
 mean of the `--top` highest-scored points to the handle's centre as the
 catalogue generator recorded it (e2eaff_object.json, parameters.parts[0].handle
-centre_y_m / centre_z_m); then how many lie within `--within` metres.
+center_y_m / center_z_m); then how many lie within `--within` metres.
 A rough check of "the map shows the handle region": it ignores the depth
 axis and the handle's extent.
 """
