@@ -153,6 +153,8 @@ absl::Status ParseAc(const json& j, ActorCriticConfig* c) {
   E2_RETURN_IF_ERROR(r.Num("action_dim", &c->action_dim, 1, 1024));
   E2_RETURN_IF_ERROR(r.Num("init_log_std", &c->init_log_std, -20, 5));
   E2_RETURN_IF_ERROR(r.Bool("critic_backbone_grad", &c->critic_backbone_grad));
+  E2_RETURN_IF_ERROR(r.Bool("value_norm", &c->value_norm));
+  E2_RETURN_IF_ERROR(r.Num("value_norm_decay", &c->value_norm_decay, 0, 0.9999, true));
   return r.Finish();
 }
 
@@ -435,6 +437,10 @@ json LearnerConfig::ToJson() const {
   };
   if (!o.previous_actions) out["observation"]["previous_actions"] = false;  // only when off: older files compare equal
   if (ct.success_signal != "final_step") out["cp_training"]["success_signal"] = ct.success_signal;  // likewise
+  if (ac.value_norm) {  // likewise
+    out["actor_critic"]["value_norm"] = true;
+    out["actor_critic"]["value_norm_decay"] = ac.value_norm_decay;
+  }
   if (o.episode_progress_steps > 0) out["observation"]["episode_progress_steps"] = o.episode_progress_steps;  // likewise
   return out;
 }

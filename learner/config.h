@@ -54,6 +54,18 @@ struct ActorCriticConfig {
   // value loss trains only the critic head and the backbone learns from the
   // actor's losses alone.
   bool critic_backbone_grad = true;
+  // Beyond the method: the critic learns normalised returns (PopArt, van
+  // Hasselt et al. 2016, "Learning values across many orders of
+  // magnitude"). Running moments of the returns (an EMA with debiasing,
+  // value_norm_decay per update) give mean mu and std sigma; the critic's
+  // loss compares its raw output with (return - mu) / sigma, the value
+  // used for GAE and bootstraps is raw * sigma + mu, and each change of
+  // (mu, sigma) rescales the critic's output layer so that this value is
+  // unchanged. The value loss thus stays O(1) when the returns jump by an
+  // order of magnitude (an opening task's first successes), instead of
+  // swamping the shared backbone and the gradient-norm clip.
+  bool value_norm = false;
+  float value_norm_decay = 0.99f;  // per update, in (0, 1)
 };
 
 struct ObservationConfig {

@@ -162,10 +162,48 @@ ActorCriticImpl::ActorCriticImpl(const ActorCriticConfig& config, int points, in
   actor_ = register_module("actor", make_head(config.action_dim));
   critic_ = register_module("critic", make_head(1));
   log_std_ = register_parameter("log_std", torch::full({config.action_dim}, config.init_log_std));
+  if (config.value_norm) value_stats_ = register_buffer("value_stats", torch::zeros({3}, torch::kDouble));
+}
+
+std::pair<double, double> ActorCriticImpl::ValueNormMeanStd() const {
+  TORCH_CHECK(config_.value_norm, "ActorCritic: value_norm is off");
+  const torch::Tensor s = value_stats_.to(torch::kCPU);
+  const double w = s[2].item<double>();
+  if (w <= 0) return {0.0, 1.0};
+  const double mu = s[0].item<double>() / w, m2 = s[1].item<double>() / w;
+  // The floor keeps a constant return (a task that pays nothing yet) from
+  // dividing by zero; returns here are O(1)-O(100).
+  return {mu, std::sqrt(std::max(m2 - mu * mu, 1e-4))};
+}
+
+void ActorCriticImpl::UpdateValueNorm(const torch::Tensor& returns) {
+  TORCH_CHECK(config_.value_norm, "ActorCritic: value_norm is off");
+  TORCH_CHECK(returns.numel() > 0, "ActorCritic: UpdateValueNorm needs returns");
+  torch::NoGradGuard ng;
+  const auto [mu, sigma] = ValueNormMeanStd();
+  const torch::Tensor r = returns.to(torch::kCPU).to(torch::kDouble);
+  const double b = config_.value_norm_decay;
+  torch::Tensor s = value_stats_.to(torch::kCPU).clone();
+  s[0] = b * s[0].item<double>() + (1 - b) * r.mean().item<double>();
+  s[1] = b * s[1].item<double>() + (1 - b) * r.pow(2).mean().item<double>();
+  s[2] = b * s[2].item<double>() + (1 - b);
+  value_stats_.copy_(s);
+  const auto [mu2, sigma2] = ValueNormMeanStd();
+  // raw' sigma2 + mu2 = raw sigma + mu for raw = W z + b:
+  // W' = W sigma / sigma2, b' = (b sigma + mu - mu2) / sigma2.
+  auto last = critic_->children().back()->as<torch::nn::Linear>();
+  TORCH_CHECK(last != nullptr, "ActorCritic: the critic does not end in a Linear layer");
+  last->weight.mul_(sigma / sigma2);
+  last->bias.mul_(sigma).add_(mu - mu2).div_(sigma2);
 }
 
 void ActorCriticImpl::ScaleValueOutput(float k) {
   torch::NoGradGuard ng;
+  if (config_.value_norm) {  // value = raw sigma + mu: the moments scale, the layer stays
+    value_stats_.narrow(0, 0, 1).mul_(k);
+    value_stats_.narrow(0, 1, 1).mul_(static_cast<double>(k) * k);
+    return;
+  }
   auto last = critic_->children().back()->as<torch::nn::Linear>();
   TORCH_CHECK(last != nullptr, "ActorCritic: the critic does not end in a Linear layer");
   last->weight.mul_(k);
@@ -200,7 +238,10 @@ PolicyOut ActorCriticImpl::Evaluate(const torch::Tensor& cloud, const torch::Ten
   torch::Tensor g = global_mlp_->forward(pooled);
   torch::Tensor z = torch::cat({g, state}, -1);
   torch::Tensor zc = config_.critic_backbone_grad ? z : torch::cat({g.detach(), state}, -1);
-  return {actor_->forward(z), log_std_, critic_->forward(zc).view({B})};
+  torch::Tensor raw = critic_->forward(zc).view({B});
+  if (!config_.value_norm) return {actor_->forward(z), log_std_, raw, raw};
+  const auto [mu, sigma] = ValueNormMeanStd();
+  return {actor_->forward(z), log_std_, raw * sigma + mu, raw};
 }
 
 }  // namespace e2eaff::learner

@@ -27,7 +27,11 @@ namespace e2eaff::learner {
 struct PolicyOut {
   torch::Tensor mean;     // [B,A]
   torch::Tensor log_std;  // [A]
-  torch::Tensor value;    // [B]
+  torch::Tensor value;    // [B], in the returns' units
+  // [B]: what the critic's loss compares with its target. With
+  // ActorCriticConfig::value_norm the normalised prediction, (value - mu) /
+  // sigma; otherwise (and when a PolicyNet leaves it undefined) `value`.
+  torch::Tensor value_raw;
 };
 
 class PolicyNet : public torch::nn::Module {
@@ -78,7 +82,15 @@ class ActorCriticImpl : public PolicyNet {
   // Multiplies the critic's output layer (weight and bias) by k: the value
   // in units k times the current ones (a fork that changes
   // PpoConfig::reward_scale).
+  // With value_norm, the statistics are scaled instead (mu k, sigma |k|).
   void ScaleValueOutput(float k);
+  // value_norm: the mean and std of the returns the critic is normalised by
+  // (0 and 1 before the first update).
+  std::pair<double, double> ValueNormMeanStd() const;
+  // value_norm: folds `returns` (the critic's units) into the running
+  // moments with weight 1 - value_norm_decay and rescales the output layer
+  // so that `value` is unchanged for every input (PopArt's preservation).
+  void UpdateValueNorm(const torch::Tensor& returns);
 
  private:
   ActorCriticConfig config_;
@@ -86,6 +98,10 @@ class ActorCriticImpl : public PolicyNet {
   SharedMlp point_mlp_{nullptr}, global_mlp_{nullptr};
   torch::nn::Sequential actor_{nullptr}, critic_{nullptr};
   torch::Tensor log_std_;
+  // value_norm: [EMA of returns, EMA of returns^2, EMA weight] (debiased
+  // moments = the first two / the third). A buffer: copied with the
+  // parameters to the acting side and saved in checkpoints.
+  torch::Tensor value_stats_;
   double head_flops_ = 0;
 };
 TORCH_MODULE(ActorCritic);

@@ -256,7 +256,9 @@ PpoStats PpoUpdate(const PpoConfig& config, PolicyNet& policy, torch::optim::Ada
       }
     }
     torch::Tensor surr = per_sample.mean();
-    torch::Tensor vloss = (ret - out.value).pow(2).mean();
+    // In the critic's own units: with ActorCriticConfig::value_norm the
+    // batch's returns come normalised (Trainer) and value_raw is normalised.
+    torch::Tensor vloss = (ret - (out.value_raw.defined() ? out.value_raw : out.value)).pow(2).mean();
     const double kHalfLog2PiE = 0.5 + 0.5 * std::log(2.0 * M_PI);
     torch::Tensor entropy = (out.log_std + kHalfLog2PiE).sum();
     torch::Tensor loss = b.critic_only ? config.value_coef * vloss * share

@@ -44,7 +44,7 @@ struct RolloutBatch {
   torch::Tensor old_logp;    // [M]
   torch::Tensor old_mean;    // [M,A]
   torch::Tensor old_log_std; // [A], or [M,A]: the behaviour policy's per sample
-  torch::Tensor returns;     // [M]
+  torch::Tensor returns;     // [M]: the critic's targets, in the units of PolicyOut::value_raw
   torch::Tensor advantages;  // [M]
   torch::Tensor policy_lag;  // optional [M]: versions between the behaviour and the trained policy
   // Optional [M]: 1 = the action is a scripted one (behaviour cloning: loss

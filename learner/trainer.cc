@@ -174,8 +174,8 @@ PolicyOut Trainer::Impl::Forward(ActorCritic& net, const torch::Tensor& cloud, c
     values.push_back(o.value.to(torch::kCPU));
     log_std = o.log_std.detach().to(torch::kCPU).clone();
   }
-  if (R == 0) return {torch::zeros({0, A}), net->named_parameters()["log_std"].detach().to(torch::kCPU), torch::zeros({0})};
-  return {torch::cat(means).contiguous(), log_std.contiguous(), torch::cat(values).contiguous()};
+  if (R == 0) return {torch::zeros({0, A}), net->named_parameters()["log_std"].detach().to(torch::kCPU), torch::zeros({0}), {}};
+  return {torch::cat(means).contiguous(), log_std.contiguous(), torch::cat(values).contiguous(), {}};
 }
 
 std::vector<float> Trainer::Impl::SuccessRates() const {

@@ -171,6 +171,9 @@ struct UpdateStats {
   int64_t iteration = 0;  // after the update
   int64_t samples = 0;
   double policy_loss = 0, value_loss = 0, entropy = 0, kl = 0, lr = 0, clip_fraction = 0;
+  // ActorCriticConfig::value_norm: the returns' mean and std after this
+  // update (value_loss is then in units of sigma^2); 0 / 1 without it.
+  double value_norm_mean = 0, value_norm_std = 1;
   double mean_reward = 0;   // mean total reward per transition
   bool cp_trained = false;
   int cp_steps = 0;

@@ -89,6 +89,13 @@ void Trainer::Impl::Run(PendingUpdate& u) {
     rb.old_mean = FromVec(g.mean, {M, A});
     rb.old_log_std = FromVec(g.log_std, {M, A});
     rb.returns = returns.t().contiguous().view({M});
+    if (cfg.actor_critic.value_norm) {  // the critic learns (return - mu) / sigma; see ActorCriticConfig
+      ac->UpdateValueNorm(rb.returns);
+      const auto [mu, sigma] = ac->ValueNormMeanStd();
+      rb.returns = (rb.returns - mu) / sigma;
+      us.value_norm_mean = mu;
+      us.value_norm_std = sigma;
+    }
     rb.advantages = adv.t().contiguous().view({M});
     std::vector<float> lag(M);
     int64_t lag_max = 0;

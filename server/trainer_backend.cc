@@ -19,6 +19,8 @@ nlohmann::json StatsToJson(const learner::UpdateStats& s) {
   return nlohmann::json{{"samples", s.samples},
                         {"policy_loss", s.policy_loss},
                         {"value_loss", s.value_loss},
+                        {"value_norm_mean", s.value_norm_mean},
+                        {"value_norm_std", s.value_norm_std},
                         {"entropy", s.entropy},
                         {"kl", s.kl},
                         {"lr", s.lr},

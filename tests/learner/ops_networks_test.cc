@@ -355,6 +355,43 @@ TEST(Networks, DetachedCriticLeavesTheBackboneToTheActor) {
   EXPECT_TRUE(torch::equal(after.mean, before.mean));
 }
 
+// actor_critic.value_norm: the value is the raw output de-normalised by
+// the returns' debiased moments; folding in new returns moves the moments
+// and leaves every value unchanged (the output layer absorbs the change).
+TEST(Networks, ValueNormMovesTheMomentsAndPreservesTheValues) {
+  ActorCriticConfig acc = SmallAc();
+  acc.value_norm = true;
+  acc.value_norm_decay = 0.9f;
+  torch::manual_seed(8);
+  ActorCritic ac(acc, 40, 49);
+  torch::NoGradGuard ng;
+  torch::Tensor cloud = torch::randn({6, 40, 6}), state = torch::randn({6, 49});
+  PolicyOut before = ac->Evaluate(cloud, state);
+  EXPECT_EQ(ac->ValueNormMeanStd(), std::make_pair(0.0, 1.0));
+  EXPECT_TRUE(torch::equal(before.value, before.value_raw));
+  ac->UpdateValueNorm(torch::tensor({40.f, 60.f}));  // mean 50, std 10
+  auto [mu, sigma] = ac->ValueNormMeanStd();
+  EXPECT_NEAR(mu, 50.0, 1e-4);  // the first batch's own moments (debiased)
+  EXPECT_NEAR(sigma, 10.0, 1e-4);
+  PolicyOut after = ac->Evaluate(cloud, state);
+  EXPECT_TRUE(torch::allclose(after.value, before.value, 1e-4, 1e-4));
+  EXPECT_TRUE(torch::allclose(after.value_raw, (before.value - 50) / 10, 1e-4, 1e-4));
+  EXPECT_TRUE(torch::equal(after.mean, before.mean));
+  ac->UpdateValueNorm(torch::tensor({0.f, 0.f}));
+  // m1 = (0.9 * 0.1 * 50) / (0.9 * 0.1 + 0.1), m2 likewise with 2500 + 100.
+  const double w = 0.9 * 0.1 + 0.1, m1 = 0.09 * 50 / w, m2 = 0.09 * 2600 / w;
+  std::tie(mu, sigma) = ac->ValueNormMeanStd();
+  EXPECT_NEAR(mu, m1, 1e-4);
+  EXPECT_NEAR(sigma, std::sqrt(m2 - m1 * m1), 1e-4);
+  EXPECT_TRUE(torch::allclose(ac->Evaluate(cloud, state).value, before.value, 1e-4, 1e-4));
+  // ScaleValueOutput(k) scales the moments: values k times, raw unchanged.
+  const PolicyOut pre = ac->Evaluate(cloud, state);
+  ac->ScaleValueOutput(0.5f);
+  const PolicyOut post = ac->Evaluate(cloud, state);
+  EXPECT_TRUE(torch::allclose(post.value, 0.5 * pre.value, 1e-4, 1e-4));
+  EXPECT_TRUE(torch::equal(post.value_raw, pre.value_raw));
+}
+
 TEST(ContactPredictor, FitsSyntheticGroundTruth) {
   torch::manual_seed(7);
   ContactPredictorConfig c = SmallCp(16);

@@ -60,7 +60,7 @@ class MlpPolicy : public PolicyNet {
   }
   PolicyOut Evaluate(const torch::Tensor&, const torch::Tensor& state) override {
     torch::Tensor h = body_->forward(state);
-    return {mu_->forward(h), log_std_, v_->forward(h).squeeze(-1)};
+    return {mu_->forward(h), log_std_, v_->forward(h).squeeze(-1), {}};  // value_raw: `value`
   }
   double ForwardFlopsPerSample() const override { return 0; }
 

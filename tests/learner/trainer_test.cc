@@ -51,6 +51,9 @@ TEST(Config, RejectsUnknownKeysAndBadValuesNamingTheField) {
   r = LearnerConfig::FromJson(nlohmann::json::parse(R"({"cp_training": {"success_signal": "sometimes"}})"));
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.status().message().find("cp_training.success_signal"), std::string::npos) << r.status();
+  r = LearnerConfig::FromJson(nlohmann::json::parse(R"({"actor_critic": {"value_norm_decay": 1}})"));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("actor_critic.value_norm_decay"), std::string::npos) << r.status();
 }
 
 TEST(Config, TaskDefaultsAndRoundTrip) {
@@ -68,6 +71,13 @@ TEST(Config, TaskDefaultsAndRoundTrip) {
   back = LearnerConfig::FromJson(r->ToJson());
   ASSERT_TRUE(back.ok()) << back.status();
   EXPECT_EQ(back->cp_training.success_signal, "any_step");
+  EXPECT_FALSE(r->ToJson()["actor_critic"].contains("value_norm")) << "the method's value is left out";
+  r->actor_critic.value_norm = true;
+  r->actor_critic.value_norm_decay = 0.9f;
+  back = LearnerConfig::FromJson(r->ToJson());
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_TRUE(back->actor_critic.value_norm);
+  EXPECT_FLOAT_EQ(back->actor_critic.value_norm_decay, 0.9f);
   LearnerConfig d;  // method defaults
   EXPECT_EQ(d.ppo.horizon, 16);
   EXPECT_EQ(d.contact_predictor.sa[0].npoint, 1024);
@@ -666,7 +676,9 @@ TEST(Trainer, AnyStepSuccessSignalCountsAnEpisodeThatSucceededOnce) {
     const float after = resumed->ObjectSuccessRates()[0];
     ASSERT_TRUE(resumed->Act(b).ok());
     EXPECT_LE(resumed->ObjectSuccessRates()[0], after) << signal;
-    if (signal == "any_step") EXPECT_LT(resumed->ObjectSuccessRates()[0], after);
+    if (signal == "any_step") {
+      EXPECT_LT(resumed->ObjectSuccessRates()[0], after);
+    }
   }
 }
 
@@ -1165,6 +1177,42 @@ TEST(Trainer, RewardScaleForkConvertsTheCriticToTheNewUnits) {
   absl::Status late = MakeTrainer(cs)->Load(dir + "/at3.e2ck");
   EXPECT_EQ(late.code(), absl::StatusCode::kFailedPrecondition) << late;
   EXPECT_NE(late.message().find("ppo"), std::string::npos) << late;
+}
+
+// actor_critic.value_norm: the critic learns returns normalised by their
+// running moments, so its loss stays O(1) however large the returns are
+// (here 1000 times the toy's), while the plain critic's grows with their
+// square; the moments are checkpointed, and a resumed run continues exactly.
+TEST(Trainer, ValueNormKeepsTheCriticLossUnitFreeAndResumes) {
+  auto run = [](bool value_norm, Driver* d, std::unique_ptr<Trainer>* out) {
+    LearnerConfig c = testing::TinyConfig();
+    c.ppo.reward_scale = 1000.f;
+    c.actor_critic.value_norm = value_norm;
+    auto t = MakeTrainer(c);
+    d->AddEnv(0, 0);
+    d->AddEnv(1, 1);
+    EXPECT_TRUE(d->RunIterations(*t, 3).ok());
+    *out = std::move(t);
+    return c;
+  };
+  Driver plain_d, norm_d;
+  std::unique_ptr<Trainer> plain, norm;
+  run(false, &plain_d, &plain);
+  const LearnerConfig c = run(true, &norm_d, &norm);
+  for (size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(plain_d.updates[i].value_norm_std, 1.0);
+    EXPECT_GT(norm_d.updates[i].value_norm_std, 1.0) << i;
+    EXPECT_LT(norm_d.updates[i].value_loss, 10.0) << i;
+    EXPECT_GT(plain_d.updates[i].value_loss, 100.0 * norm_d.updates[i].value_loss) << i;
+  }
+  ASSERT_TRUE(norm_d.Tick(*norm).ok());
+  const std::string path = Tmp("value_norm") + "/mid.e2ck";
+  ASSERT_TRUE(norm->Save(path).ok());
+  Driver at_save = norm_d;
+  ASSERT_TRUE(norm_d.RunIterations(*norm, 2).ok());
+  auto loaded = MakeTrainer(c);
+  ASSERT_TRUE(loaded->Load(path).ok());
+  ExpectContinuationMatches(norm_d, at_save, *loaded, 2);
 }
 
 // variant.handoff_critic_iterations: after the warm start the critic alone
