@@ -362,6 +362,8 @@ absl::StatusOr<ActResult> Trainer::Impl::Act(const StepBatch& batch, ActMode mod
       if (e.done) s.episode_succeeded = false;
       if (s.recording && s.PendingOpen(A)) {
         float r = cfg.ppo.reward_scale * res.total_reward[i];  // the critic's units (PpoConfig::reward_scale)
+        task_reward_sum += res.total_reward[i];
+        task_reward_rows++;
         if (e.done && e.timeout && cfg.ppo.bootstrap_timeouts)
           r += cfg.ppo.gamma * (term_row[i] >= 0 ? val[term_row[i]] : s.value.back());
         s.reward.push_back(r);

@@ -21,7 +21,8 @@ absl::StatusOr<Sections> Trainer::Impl::Serialize() const {
                          {"model_version", model_version}, {"stage", static_cast<int>(stage)},
                          {"ppo_lr", ppo_lr},         {"hashes", hashes},
                          {"rng", rs.str()},          {"num_objects", objects.size()},
-                         {"learn_rng", lrs.str()}};
+                         {"learn_rng", lrs.str()},
+                         {"task_reward_sum", task_reward_sum}, {"task_reward_rows", task_reward_rows}};
   std::vector<std::string> ids;
   for (const auto& o : objects) ids.push_back(o.id);
   meta["object_ids"] = ids;
@@ -399,6 +400,8 @@ absl::Status Trainer::Impl::Deserialize(const Sections& sec, const std::string& 
     }
   }
   ppo_lr = meta["ppo_lr"].get<double>();
+  task_reward_sum = meta.value("task_reward_sum", 0.0);  // absent before: the first mean after a resume is partial
+  task_reward_rows = meta.value("task_reward_rows", int64_t{0});
   for (auto& g : ac_opt->param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(ppo_lr);
   buffers = std::move(nb); maps = std::move(nm); slots = std::move(ns); rng = nrng;
   iteration = meta["iteration"].get<int64_t>();

@@ -50,6 +50,8 @@ struct PendingUpdate {
   bool train_cp = false;     // gate passed (or the two-stage switch) at the snapshot
   bool two_stage_switch = false;
   double mean_success = 0;
+  double task_reward_sum = 0;           // the rollout's task rewards (no bootstraps), task units
+  int64_t task_reward_rows = 0;
   std::vector<float> success;           // per object, at the snapshot
   std::vector<ContactBuffer> buffers;   // copies, only when train_cp
   bool release_at_start = false;        // overlapped: released by the acting policy
@@ -83,6 +85,10 @@ struct Trainer::Impl {
   int64_t iteration = 0, env_steps = 0, model_version = 0;
   Stage stage = Stage::kEndToEnd;
   double act_seconds = 0, assemble_seconds = 0, act_cpu_seconds = 0;  // since the last commit
+  // Task rewards (MPR included, timeout bootstraps and reward_scale not) of
+  // the rows recorded since the last snapshot: UpdateStats::mean_reward.
+  double task_reward_sum = 0;
+  int64_t task_reward_rows = 0;
 
   // ---- learning side (the update's while one is in flight)
   ActorCritic ac{nullptr};

@@ -37,6 +37,10 @@ absl::Status Trainer::Impl::Snapshot(bool release_at_start) {
   u->stage = stage;
   u->iteration = iteration;
   u->mean_success = MeanSuccess();
+  u->task_reward_sum = task_reward_sum;
+  u->task_reward_rows = task_reward_rows;
+  task_reward_sum = 0;
+  task_reward_rows = 0;
   u->two_stage_switch = stage == Stage::kTwoStageRl && iteration + 1 >= cfg.variant.two_stage_rl_iterations;
   u->train_cp = u->two_stage_switch || (stage == Stage::kEndToEnd && u->mean_success > cfg.cp_training.success_gate &&
                                         cfg.cp_training.epochs > 0);
@@ -71,7 +75,8 @@ void Trainer::Impl::Run(PendingUpdate& u) {
     const GatheredRollout& g = u.rollout;
     UpdateStats& us = u.stats;
     const int64_t E = g.envs, H = g.horizon, M = E * H;
-    us.mean_reward = M ? g.reward_sum / M / cfg.ppo.reward_scale : 0;  // back in the task's units
+    // Not g.reward_sum: PPO's rewards hold gamma V(s_T) at every timeout.
+    us.mean_reward = u.task_reward_rows ? u.task_reward_sum / u.task_reward_rows : 0;
     us.mean_success = u.mean_success;
     auto t0 = Clock::now();
     const double cpu0 = ThreadCpuSeconds();

@@ -309,6 +309,8 @@ struct Driver {
   // applies it instead of the trainer's (the warm start; labels only after it).
   std::optional<std::array<float, 11>> script;
   bool scripted_now = false, apply_script = false;
+  // Set: every step reports this task reward instead of the toy's.
+  std::optional<float> constant_reward;
 
   void AddEnv(int32_t slot, int object) {
     ToyEnv e;
@@ -327,6 +329,7 @@ struct Driver {
     const bool applied = scripted_now && apply_script;
     const std::array<float, 11>& a = applied ? *script : given;
     envs[slot].Step(a, &s);
+    if (constant_reward) s.task_reward = *constant_reward;
     s.has_scripted_action = scripted_now;
     s.scripted_action = scripted_now ? *script : a;
     s.script_applied = applied;
@@ -1213,6 +1216,26 @@ TEST(Trainer, ValueNormKeepsTheCriticLossUnitFreeAndResumes) {
   auto loaded = MakeTrainer(c);
   ASSERT_TRUE(loaded->Load(path).ok());
   ExpectContinuationMatches(norm_d, at_save, *loaded, 2);
+}
+
+// UpdateStats::mean_reward is the task's reward per transition: not PPO's
+// rewards, which add gamma V(s_T) at every timeout (the toy times out every
+// 12 steps, every third segment of 4).
+TEST(Trainer, MeanRewardIsTheTaskRewardWithoutTimeoutBootstraps) {
+  LearnerConfig c = testing::TinyConfig();
+  c.reward.mpr_coef = 0.f;
+  c.ppo.reward_scale = 10.f;
+  auto tr = MakeTrainer(c);
+  Driver d;
+  d.constant_reward = 0.5f;
+  d.AddEnv(0, 0);
+  d.AddEnv(1, 1);
+  ASSERT_TRUE(d.RunIterations(*tr, 6).ok());
+  ASSERT_EQ(d.updates.size(), 6u);
+  for (const UpdateStats& u : d.updates) {
+    EXPECT_GT(std::abs(u.value_loss), 0.0);
+    EXPECT_NEAR(u.mean_reward, 0.5, 1e-6) << u.iteration;
+  }
 }
 
 // variant.handoff_critic_iterations: after the warm start the critic alone
