@@ -66,7 +66,6 @@ GatheredRollout GatherRollout(const std::map<int32_t, SlotRecord>& slots, int ho
       CopyRows(s.label, 0, H, A, &g.label, e * H);
     }
     CopyRows(s.version, 0, H, 1, &g.version, e * H);
-    for (int64_t t = 0; t < H; ++t) g.reward_sum += s.reward[t];
   }
   return g;
 }

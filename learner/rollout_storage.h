@@ -58,7 +58,6 @@ struct GatheredRollout {
   std::vector<float> label;       // [E*H][A]
   std::vector<int64_t> version;   // [E*H]
   std::vector<float> next_cloud, next_state;  // [E] rows of s_H
-  double reward_sum = 0;
 };
 
 // Requires every recording slot to be waiting (horizon transitions + s_H).

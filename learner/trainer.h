@@ -174,7 +174,9 @@ struct UpdateStats {
   // ActorCriticConfig::value_norm: the returns' mean and std after this
   // update (value_loss is then in units of sigma^2); 0 / 1 without it.
   double value_norm_mean = 0, value_norm_std = 1;
-  double mean_reward = 0;   // mean total reward per transition
+  // Task reward (worker total + MPR; no timeout bootstraps, no reward_scale)
+  // per transition recorded since the previous update.
+  double mean_reward = 0;
   bool cp_trained = false;
   int cp_steps = 0;
   double cp_loss = 0;       // mean weighted loss of the CP steps

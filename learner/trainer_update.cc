@@ -75,7 +75,7 @@ void Trainer::Impl::Run(PendingUpdate& u) {
     const GatheredRollout& g = u.rollout;
     UpdateStats& us = u.stats;
     const int64_t E = g.envs, H = g.horizon, M = E * H;
-    // Not g.reward_sum: PPO's rewards hold gamma V(s_T) at every timeout.
+    // Not the rollout's rewards: PPO's hold gamma V(s_T) at every timeout.
     us.mean_reward = u.task_reward_rows ? u.task_reward_sum / u.task_reward_rows : 0;
     us.mean_success = u.mean_success;
     auto t0 = Clock::now();
