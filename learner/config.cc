@@ -226,7 +226,8 @@ absl::Status ParseCpt(const json& j, CpTrainingConfig* c) {
   E2_RETURN_IF_ERROR(r.Num("loss_weight", &c->loss_weight, 0, kBig));
   E2_RETURN_IF_ERROR(r.Num("weight_decay", &c->weight_decay, 0, 1));
   E2_RETURN_IF_ERROR(r.Num("success_ema", &c->success_ema, 0, 1));
-  E2_RETURN_IF_ERROR(r.Str("success_signal", &c->success_signal, {"final_step", "any_step"}));
+  E2_RETURN_IF_ERROR(r.Str("success_signal", &c->success_signal, {"final_step", "any_step", "moved"}));
+  E2_RETURN_IF_ERROR(r.Num("moved_threshold", &c->moved_threshold, 0, 100, true));
   return r.Finish();
 }
 
@@ -437,6 +438,7 @@ json LearnerConfig::ToJson() const {
   };
   if (!o.previous_actions) out["observation"]["previous_actions"] = false;  // only when off: older files compare equal
   if (ct.success_signal != "final_step") out["cp_training"]["success_signal"] = ct.success_signal;  // likewise
+  if (ct.success_signal == "moved") out["cp_training"]["moved_threshold"] = ct.moved_threshold;
   if (ac.value_norm) {  // likewise
     out["actor_critic"]["value_norm"] = true;
     out["actor_critic"]["value_norm_decay"] = ac.value_norm_decay;

@@ -158,7 +158,14 @@ struct CpTrainingConfig {
   // policies reach the goal but do not yet hold it there then opens the gate
   // and weights Eq. 2 by that). The same rates feed the gate, Eq. 2's
   // weights and the reported training success EMA.
+  // "moved": the part moved by more than moved_threshold at some step
+  // (|q − q at reset|, as the diagnostics' episode_moved; or the criterion
+  // held). A progress signal for a task with no success yet: the gate opens
+  // on the objects the policy moves, Eq. 2 weights them by how often, and
+  // the CP learns from the start where contacts move the part (with
+  // sim.contacts.only_while_moving the buffers hold only such contacts).
   std::string success_signal = "final_step";
+  float moved_threshold = 0.01f;  // rad or m, for success_signal "moved"
 };
 
 struct RewardConfig {

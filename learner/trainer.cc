@@ -311,7 +311,8 @@ absl::StatusOr<ActResult> Trainer::Impl::Act(const StepBatch& batch, ActMode mod
   res.slot.resize(B); res.acted.assign(B, 0); res.actions.assign(B, {}); res.total_reward.assign(B, 0.f);
   res.mpr.assign(B, 0.f);
   std::vector<float> raw(A);
-  const bool any_step_success = cfg.cp_training.success_signal == "any_step";
+  const bool any_step_success = cfg.cp_training.success_signal != "final_step";
+  const bool moved_counts = cfg.cp_training.success_signal == "moved";
   for (int64_t i = 0; i < B; ++i) {
     const EnvStep& e = batch.envs[i];
     res.slot[i] = e.slot;
@@ -353,7 +354,8 @@ absl::StatusOr<ActResult> Trainer::Impl::Act(const StepBatch& batch, ActMode mod
     if (outcome) {
       for (const auto& c : e.contacts_in_part)
         buffers[e.object].Add({c, e.task_reward}, cfg.contact_buffer.eviction, rng);
-      s.episode_succeeded = s.episode_succeeded || e.success;
+      s.episode_succeeded = s.episode_succeeded || e.success ||
+                            (moved_counts && e.part_displacement > cfg.cp_training.moved_threshold);
       if (e.done && !e.from_demo) {
         const bool hit = any_step_success ? s.episode_succeeded : e.success;
         const float k = cfg.cp_training.success_ema;

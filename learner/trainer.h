@@ -135,6 +135,9 @@ struct EnvStep {
   // Outcome of the slot's previous action (ignored on its first step).
   float task_reward = 0.f;
   bool done = false, timeout = false, success = false;
+  // |q − q after the episode's reset| at that outcome, rad or m (the
+  // worker's part_displacement; CpTrainingConfig::success_signal "moved").
+  float part_displacement = 0.f;
   bool has_terminal = false;
   // The episode of that outcome began from a demonstration state
   // (env.reset.demo_start_share): it does not move the object's success rate.

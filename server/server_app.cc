@@ -173,6 +173,13 @@ absl::StatusOr<RunObjects> SelectObjects(const RunConfig& cfg, const assets::Cat
   return run;
 }
 
+// What the learner's success rates count (learner::CpTrainingConfig::success_signal).
+const char* SuccessSignalLabel(const std::string& signal) {
+  if (signal == "any_step") return "any-step";
+  if (signal == "moved") return "part-moved-or-success";
+  return "final-step";
+}
+
 // Multi-task runs: the mean success EMA of each task's objects.
 nlohmann::json SuccessByTask(const RunObjects& run, const learner::Trainer& trainer, std::mutex& trainer_mu) {
   std::vector<float> rates;
@@ -1045,7 +1052,7 @@ int RunServer(const ServerFlags& flags) {
     }
     if (supervisor) supervisor->Stop();
     // Two views of the same episodes: the EMA of final-step success the
-    // learner tracks (method.md §2; any-step with cp_training.success_signal)
+    // learner tracks (method.md §2; any-step or moved with cp_training.success_signal)
     // and the share of episodes in which the criterion held at some step
     // (the evaluation criterion, §10).
     std::string episodes;
@@ -1062,7 +1069,7 @@ int RunServer(const ServerFlags& flags) {
                      "training-object success rate: %.3f (%s EMA; first iteration %.3f)%s; "
                      "after %d iterations, %lld env steps, %.0f s (%.0f env steps/s in this process)\n",
                      last_success,
-                     trainer->config().cp_training.success_signal == "any_step" ? "any-step" : "final-step",
+                     SuccessSignalLabel(trainer->config().cp_training.success_signal),
                      std::max(first_success, 0.0), episodes, static_cast<int>(trainer->iteration()),
                      static_cast<long long>(trainer->env_steps()), session_s,
                      session_s > 0 ? static_cast<double>(trainer->env_steps() - env_steps_at_start) / session_s : 0.0)

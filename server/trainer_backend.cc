@@ -101,6 +101,7 @@ absl::Status LockedTrainerBackend::Process(const std::vector<SlotReport>& report
       s.done = e.done();
       s.timeout = e.timeout();
       s.success = e.success();
+      s.part_displacement = e.part_displacement();
       s.from_demo = e.episode_from_demo();
       if (e.scripted_action_size() > 0) {  // validated: the wire's action width
         s.has_scripted_action = true;

@@ -51,6 +51,9 @@ TEST(Config, RejectsUnknownKeysAndBadValuesNamingTheField) {
   r = LearnerConfig::FromJson(nlohmann::json::parse(R"({"cp_training": {"success_signal": "sometimes"}})"));
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.status().message().find("cp_training.success_signal"), std::string::npos) << r.status();
+  r = LearnerConfig::FromJson(nlohmann::json::parse(R"({"cp_training": {"moved_threshold": 0}})"));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("cp_training.moved_threshold"), std::string::npos) << r.status();
   r = LearnerConfig::FromJson(nlohmann::json::parse(R"({"actor_critic": {"value_norm_decay": 1}})"));
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.status().message().find("actor_critic.value_norm_decay"), std::string::npos) << r.status();
@@ -71,6 +74,12 @@ TEST(Config, TaskDefaultsAndRoundTrip) {
   back = LearnerConfig::FromJson(r->ToJson());
   ASSERT_TRUE(back.ok()) << back.status();
   EXPECT_EQ(back->cp_training.success_signal, "any_step");
+  r->cp_training.success_signal = "moved";
+  r->cp_training.moved_threshold = 0.03f;
+  back = LearnerConfig::FromJson(r->ToJson());
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->cp_training.success_signal, "moved");
+  EXPECT_FLOAT_EQ(back->cp_training.moved_threshold, 0.03f);
   EXPECT_FALSE(r->ToJson()["actor_critic"].contains("value_norm")) << "the method's value is left out";
   r->actor_critic.value_norm = true;
   r->actor_critic.value_norm_decay = 0.9f;
@@ -681,6 +690,38 @@ TEST(Trainer, AnyStepSuccessSignalCountsAnEpisodeThatSucceededOnce) {
     EXPECT_LE(resumed->ObjectSuccessRates()[0], after) << signal;
     if (signal == "any_step") {
       EXPECT_LT(resumed->ObjectSuccessRates()[0], after);
+    }
+  }
+}
+
+// success_signal "moved": an episode that moved the part by more than
+// moved_threshold at some step counts, success or not; one that moved it
+// less does not; the other signals ignore the displacement.
+TEST(Trainer, MovedSuccessSignalCountsAnEpisodeThatMovedThePart) {
+  for (const std::string signal : {"any_step", "moved"}) {
+    for (const float moved_by : {0.005f, 0.02f}) {
+      LearnerConfig c = testing::TinyConfig();
+      c.cp_training.success_signal = signal;
+      c.cp_training.moved_threshold = 0.01f;
+      auto tr = MakeTrainer(c);
+      Driver d;
+      d.AddEnv(0, 0);
+      ASSERT_TRUE(d.Tick(*tr).ok());
+      const std::vector<float> before = tr->ObjectSuccessRates();
+      StepBatch b;
+      b.envs.push_back(d.msg[0]);
+      b.envs[0].part_displacement = moved_by;  // mid-episode
+      ASSERT_TRUE(tr->Act(b).ok());
+      b.envs[0].part_displacement = 0.f;  // pushed back by the last step
+      b.envs[0].done = b.envs[0].timeout = true;
+      b.envs[0].has_terminal = true;
+      b.envs[0].terminal = b.envs[0].now;
+      ASSERT_TRUE(tr->Act(b).ok());
+      if (signal == "moved" && moved_by > 0.01f) {
+        EXPECT_GT(tr->ObjectSuccessRates()[0], before[0]) << signal << " " << moved_by;
+      } else {
+        EXPECT_EQ(tr->ObjectSuccessRates(), before) << signal << " " << moved_by;
+      }
     }
   }
 }
