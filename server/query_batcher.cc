@@ -177,7 +177,7 @@ void QueryBatcher::Loop() {
     ++stats_.batches;
     stats_.max_batch_seen = std::max(stats_.max_batch_seen, static_cast<int>(batch.size()));
     for (auto& p : batch) {
-      if (p->result.ok()) ++stats_.answered;
+      ++(p->result.ok() ? stats_.answered : stats_.failed);
       p->done = true;
     }
     done_cv_.notify_all();

@@ -63,8 +63,9 @@ struct QueryAnswer {
 };
 
 struct QueryBatcherStats {
-  int64_t batches = 0;     // forward passes run
+  int64_t batches = 0;     // batches taken from the queue (answered + failed queries among them)
   int64_t answered = 0;    // queries answered with scores
+  int64_t failed = 0;      // taken into a batch but answered with an error (stale model_version, bad points)
   int64_t rejected = 0;    // RESOURCE_EXHAUSTED
   int64_t expired = 0;     // DEADLINE_EXCEEDED
   int64_t cancelled = 0;   // left the queue because the client cancelled (never computed)

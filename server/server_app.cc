@@ -1079,9 +1079,9 @@ int RunServer(const ServerFlags& flags) {
   {
     const QueryBatcherStats qs = query_batcher.Stats();
     std::cerr << absl::StrFormat(
-        "[server] queries: %d answered in %d batches (largest %d), %d rejected, %d expired, %d cancelled; "
+        "[server] queries: %d answered and %d failed in %d batches (largest %d), %d rejected, %d expired, %d cancelled; "
         "%.2f s in batches\n",
-        qs.answered, qs.batches, qs.max_batch_seen, qs.rejected, qs.expired, qs.cancelled, qs.run_seconds);
+        qs.answered, qs.failed, qs.batches, qs.max_batch_seen, qs.rejected, qs.expired, qs.cancelled, qs.run_seconds);
   }
   exiting = true;
   rpc::WakeStopSignalWaiter();

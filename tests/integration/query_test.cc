@@ -262,7 +262,9 @@ class QueryTest : public ::testing::Test {
     if (catalogue_->empty()) return;
     train_ = new ServerHarness("query-train");
     nlohmann::json cfg = TinyRunConfig(*catalogue_);
-    cfg["server"]["query"] = {{"max_delay_ms", 30}, {"max_batch_requests", 16}};
+    // 30 ms for company, scaled like the serve server's delay: under TSan the
+    // twelve concurrent clients' calls arrive spread over tens of ms.
+    cfg["server"]["query"] = {{"max_delay_ms", static_cast<int>(30 * TimeScale())}, {"max_batch_requests", 16}};
     if (!train_->StartServer(cfg) || !Serving(*train_)) return;
     train_ok_ = true;
   }
@@ -1185,13 +1187,17 @@ TEST_F(QueryTest, BatchingShowsInTheServerLog) {
   const std::string log = train_->server_log();
   const auto at = log.find("[server] queries: ");
   ASSERT_NE(at, std::string::npos) << log;
-  int answered = 0, batches = 0, largest = 0;
-  ASSERT_EQ(std::sscanf(log.c_str() + at, "[server] queries: %d answered in %d batches (largest %d)", &answered,
-                        &batches, &largest),
-            3);
+  int answered = 0, failed = 0, batches = 0, largest = 0;
+  ASSERT_EQ(std::sscanf(log.c_str() + at, "[server] queries: %d answered and %d failed in %d batches (largest %d)",
+                        &answered, &failed, &batches, &largest),
+            4);
   EXPECT_GT(answered, 12);
   EXPECT_GT(largest, 1) << "concurrent queries were batched";
-  EXPECT_LT(batches, answered);
+  // Every query taken from the queue is answered or failed; batching means
+  // fewer batches than queries. (Not `batches < answered`: the earlier tests'
+  // stale-version and bad-input queries fail inside batches of their own,
+  // and under TSan few of the rest share one.)
+  EXPECT_LT(batches, answered + failed);
   train_ok_ = false;
 }
 
