@@ -16,12 +16,14 @@ namespace {
 
 struct ExportFlags {
   std::string checkpoint, out, config;
+  std::string weights = "latest";
 };
 
 int RunExport(const ExportFlags& f) {
   std::vector<std::string> argv = {SiblingBinary("server", "e2eaff-server"), "--export-policy", f.checkpoint,
                                    "--out", f.out};
   if (!f.config.empty()) argv.insert(argv.end(), {"--config", f.config});
+  argv.insert(argv.end(), {"--weights", f.weights});
   std::vector<char*> args;
   for (auto& a : argv) args.push_back(a.data());
   args.push_back(nullptr);
@@ -41,6 +43,11 @@ void RegisterExportCommand(CLI::App& app, Action* action) {
   cmd->add_option("--checkpoint", f->checkpoint, "training checkpoint (RUN/checkpoints/ckpt-N.e2ck)")->required();
   cmd->add_option("--out", f->out, "output file, e.g. results/checkpoints/<task>-<method>-s<seed>.e2ck")->required();
   cmd->add_option("--config", f->config, "the run's config.json (default: RUN/config.json beside checkpoints/)");
+  cmd->add_option("--weights", f->weights,
+                  "the actor-critic to export: latest (the policy that acted) or average (the running average of a "
+                  "run with learner.ppo.eval_weight_ema > 0)")
+      ->check(CLI::IsMember({"latest", "average"}))
+      ->capture_default_str();
   cmd->callback([f, action] { *action = [f] { return RunExport(*f); }; });
 }
 

@@ -49,6 +49,12 @@ inline constexpr char kRunConfigSection[] = "run_config";
 inline constexpr char kEnvConfigSection[] = "env_config";
 std::map<std::string, std::string> EmbeddedRunFiles(const Sections& sections);
 
+// Inside a training checkpoint's "torch" section: the actor-critic's
+// weights ("ac"), and with learner.ppo.eval_weight_ema > 0 their running
+// average over the updates (this archive), which export-policy --weights
+// average writes as the export's "ac".
+inline constexpr char kEvalAverageArchive[] = "ac_eval_ema";
+
 class BinaryWriter {
  public:
   template <typename T>

@@ -200,6 +200,7 @@ absl::Status ParsePpo(const json& j, PpoConfig* c) {
   E2_RETURN_IF_ERROR(r.Num("micro_batch", &c->micro_batch, 0, 1 << 20));
   E2_RETURN_IF_ERROR(r.Num("micro_batch_threads", &c->micro_batch_threads, 1, 64));
   E2_RETURN_IF_ERROR(r.Str("lag_correction", &c->lag_correction, {"decoupled", "behaviour"}));
+  E2_RETURN_IF_ERROR(r.Num("eval_weight_ema", &c->eval_weight_ema, 0, 0.999999999));
   return r.Finish();
 }
 
@@ -438,6 +439,7 @@ json LearnerConfig::ToJson() const {
   };
   if (!o.previous_actions) out["observation"]["previous_actions"] = false;  // only when off: older files compare equal
   if (ct.success_signal != "final_step") out["cp_training"]["success_signal"] = ct.success_signal;  // likewise
+  if (p.eval_weight_ema > 0) out["ppo"]["eval_weight_ema"] = p.eval_weight_ema;  // likewise
   if (ct.success_signal == "moved") out["cp_training"]["moved_threshold"] = ct.moved_threshold;
   if (ac.value_norm) {  // likewise
     out["actor_critic"]["value_norm"] = true;

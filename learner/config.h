@@ -133,6 +133,15 @@ struct PpoConfig {
   // replica of the policy (data parallelism for the update). Gradients are
   // summed in micro-batch order, so the result is bitwise that of 1 thread.
   int micro_batch_threads = 1;
+  // Beyond the method: beta in [0, 1) of an exponential moving average of
+  // the actor-critic's parameters, updated after every update (batch-norm
+  // statistics copied from the current network, as for the warm start's
+  // average). 0 = off. It never acts or trains: the checkpoint keeps it
+  // beside the policy ("ac_eval_ema"), and `export-policy --weights
+  // average` exports it, for evaluation of a policy smoothed over roughly
+  // 1 / (1 - beta) updates. Affects no training number, so a run may be
+  // resumed with another value (the average restarts from the policy).
+  double eval_weight_ema = 0.0;
 };
 
 struct ContactBufferConfig {

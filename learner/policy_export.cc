@@ -13,7 +13,7 @@
 namespace e2eaff::learner {
 
 absl::StatusOr<ExportSummary> ExportPolicy(const std::string& checkpoint, const std::string& out,
-                                           const Sections& extra) {
+                                           const Sections& extra, ExportWeights weights) {
   auto sec = ReadCheckpointFile(checkpoint);
   if (!sec.ok()) return sec.status();
   for (const char* k : {"config", "meta", "torch"}) {
@@ -39,7 +39,19 @@ absl::StatusOr<ExportSummary> ExportPolicy(const std::string& checkpoint, const 
     in.load_from(tb.data(), tb.size(), torch::Device(torch::kCPU));
     torch::serialize::InputArchive a_cp, a_ac;
     in.read("cp", a_cp);
-    in.read("ac", a_ac);
+    if (weights == ExportWeights::kAverage) {
+      if (meta.value("policy_only", false)) {
+        return absl::FailedPreconditionError(absl::StrCat(
+            checkpoint, ": a policy-only export holds one policy; export the average from the training checkpoint"));
+      }
+      if (!in.try_read(kEvalAverageArchive, a_ac)) {
+        return absl::FailedPreconditionError(
+            absl::StrCat(checkpoint, ": no averaged policy in this checkpoint (the run had learner.ppo.eval_weight_ema ",
+                         cfg->ppo.eval_weight_ema, "; with it > 0 the average is kept from the first update on)"));
+      }
+    } else {
+      in.read("ac", a_ac);
+    }
     cp->load(a_cp);
     ac->load(a_ac);
     torch::serialize::OutputArchive o, o_cp, o_ac;
@@ -54,6 +66,10 @@ absl::StatusOr<ExportSummary> ExportPolicy(const std::string& checkpoint, const 
     exported["torch"] = ts.str();
     for (const char* k : {"rng", "learn_rng"}) meta.erase(k);
     meta["policy_only"] = true;
+    if (weights == ExportWeights::kAverage) {
+      meta["policy_weights"] = "average";
+      meta["policy_weight_ema"] = cfg->ppo.eval_weight_ema;
+    }
     meta["exported_from"] = std::filesystem::path(checkpoint).filename().string();
     exported["meta"] = meta.dump();
     summary.iteration = meta.value("iteration", int64_t{0});

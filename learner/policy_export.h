@@ -5,7 +5,9 @@
 // evaluation and serving read (Trainer::LoadPolicy): the learner
 // configuration ("config"), the counters, stage, catalogue hashes and object
 // ids ("meta", with "policy_only": true and the source's file name), and the
-// two networks' parameters and buffers ("torch": "cp" and "ac"). Optimiser
+// two networks' parameters and buffers ("torch": "cp" and "ac"; with
+// `weights` kAverage the actor-critic is the checkpoint's running average,
+// kEvalAverageArchive, and meta records "policy_weights": "average"). Optimiser
 // state, rollout storage, contact buffers, maps and RNG states are left out,
 // so the file is a few MB instead of tens and cannot resume training
 // (Trainer::Load refuses it by name). `extra` sections are stored as given;
@@ -14,6 +16,8 @@
 // evaluated and served.
 // Errors: the source's read errors; DataLoss for a file without the
 // sections or with networks that do not match its configuration;
+// FailedPrecondition for kAverage from a checkpoint without an average
+// (learner.ppo.eval_weight_ema was 0, or no update had run);
 // InvalidArgument when `extra` names a section the export writes itself.
 // Threading: stateless; uses the default torch thread pool.
 #pragma once
@@ -32,7 +36,9 @@ struct ExportSummary {
   uint64_t bytes = 0;  // size of the written file
 };
 
+enum class ExportWeights { kLatest, kAverage };
+
 absl::StatusOr<ExportSummary> ExportPolicy(const std::string& checkpoint, const std::string& out,
-                                           const Sections& extra);
+                                           const Sections& extra, ExportWeights weights = ExportWeights::kLatest);
 
 }  // namespace e2eaff::learner

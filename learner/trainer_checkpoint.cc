@@ -42,6 +42,11 @@ absl::StatusOr<Sections> Trainer::Impl::Serialize() const {
     ac_weight_ema->save(a5);
     ar.write("ac_weight_ema", a5);
   }
+  if (ac_eval_ema) {  // ppo.eval_weight_ema (kEvalAverageArchive)
+    torch::serialize::OutputArchive a7;
+    ac_eval_ema->save(a7);
+    ar.write(kEvalAverageArchive, a7);
+  }
   if (demo_replay) {  // variant.demo_replay_capacity
     torch::serialize::OutputArchive a6;
     demo_replay->Save(&a6);
@@ -182,7 +187,9 @@ absl::StatusOr<nlohmann::json> Trainer::Impl::CheckCheckpoint(const Sections& se
   for (nlohmann::json* j : {&fc, &mine}) {
     for (const char* k : {"threads", "update_threads", "device", "checkpoint"}) j->erase(k);
     if (j->contains("ppo") && (*j)["ppo"].is_object()) {
-      for (const char* k : {"act_chunk", "micro_batch", "micro_batch_threads", "lag_correction"}) (*j)["ppo"].erase(k);
+      // eval_weight_ema: an output only (the average never acts or trains).
+      for (const char* k : {"act_chunk", "micro_batch", "micro_batch_threads", "lag_correction", "eval_weight_ema"})
+        (*j)["ppo"].erase(k);
       for (const char* k : more_ppo_exclusions) (*j)["ppo"].erase(k);
     }
   }
@@ -365,6 +372,12 @@ absl::Status Trainer::Impl::Deserialize(const Sections& sec, const std::string& 
     nema->load(a5);
     nema->to(device);
   }
+  ActorCritic navg{nullptr};  // absent, or ppo.eval_weight_ema now 0: the average (re)starts at the next update
+  if (torch::serialize::InputArchive a7; cfg.ppo.eval_weight_ema > 0 && ar.try_read(kEvalAverageArchive, a7)) {
+    navg = ActorCritic(cfg.actor_critic, P, S);
+    navg->load(a7);
+    navg->to(device);
+  }
   std::unique_ptr<DemoReplay> nreplay;
   if (cfg.variant.demo_replay_capacity > 0) {
     nreplay = std::make_unique<DemoReplay>(cfg.variant.demo_replay_capacity, P, S, A);
@@ -387,6 +400,7 @@ absl::Status Trainer::Impl::Deserialize(const Sections& sec, const std::string& 
   // Commit.
   cp_learn = ncp; ac = nac; cp_opt = std::move(ncp_opt); ac_opt = std::move(nac_opt);
   ac_weight_ema = nema;
+  ac_eval_ema = navg;
   demo_replay = std::move(nreplay);
   SyncActingSide();
   learn_rng = nlrng;

@@ -96,6 +96,9 @@ struct Trainer::Impl {
   // variant.warm_start_weight_ema: the running average of ac's values during
   // the warm start (null before its first update and after its last).
   ActorCritic ac_weight_ema{nullptr};
+  // ppo.eval_weight_ema: the running average of ac's values over the
+  // updates (null before the first update with it on); never acts.
+  ActorCritic ac_eval_ema{nullptr};
   // ppo.micro_batch_threads - 1 modules of ac's architecture for the
   // update's helper threads (PpoUpdate overwrites their values).
   std::vector<ActorCritic> ac_replicas;
@@ -143,6 +146,7 @@ struct Trainer::Impl {
   // variant.warm_start_weight_ema after a warm-start update; `last`: the
   // networks take the average (learning side).
   void AverageWarmStartWeights(bool last);
+  void UpdateEvalAverage();  // ppo.eval_weight_ema after an update (learning side)
   absl::StatusOr<UpdateResult> UpdateNow();
   absl::StatusOr<ActResult> StartOverlapped();
   bool UpdateFinished() const;

@@ -168,6 +168,7 @@ void Trainer::Impl::Run(PendingUpdate& u) {
     if (var.warm_start_weight_ema > 0 && u.iteration < var.warm_start_iterations) {
       AverageWarmStartWeights(u.iteration == var.warm_start_iterations - 1);
     }
+    if (cfg.ppo.eval_weight_ema > 0) UpdateEvalAverage();
     us.ppo_seconds = Seconds(t0);
     us.ppo_cpu_seconds = ThreadCpuSeconds() - cpu0 + ps.helper_cpu_seconds;
     us.samples = M;
@@ -267,27 +268,42 @@ absl::StatusOr<ActResult> Trainer::Impl::StartOverlapped() {
   return released;
 }
 
-void Trainer::Impl::AverageWarmStartWeights(bool last) {
+namespace {
+
+// avg <- tau * avg + (1 - tau) * cur for parameters; buffers (batch-norm
+// statistics, counters) copied from `cur`. A null `avg` starts as a copy.
+void BlendWeights(const ActorCriticConfig& c, int points, int state_dim, const torch::Device& device, float tau,
+                  ActorCritic& cur, ActorCritic* avg) {
   torch::NoGradGuard no_grad;
-  if (!ac_weight_ema) {
-    ac_weight_ema = ActorCritic(cfg.actor_critic, P, S);
-    ac_weight_ema->to(device);
-    CopyValuesOf(*ac, *ac_weight_ema);
-  } else {
-    const float tau = static_cast<float>(cfg.variant.warm_start_weight_ema);
-    auto avg = ac_weight_ema->parameters();
-    auto cur = ac->parameters();
-    for (size_t i = 0; i < avg.size(); ++i) avg[i].mul_(tau).add_(cur[i], 1.f - tau);
-    auto avg_b = ac_weight_ema->buffers();
-    auto cur_b = ac->buffers();
-    for (size_t i = 0; i < avg_b.size(); ++i) avg_b[i].copy_(cur_b[i]);
+  if (!*avg) {
+    *avg = ActorCritic(c, points, state_dim);
+    (*avg)->to(device);
+    CopyValuesOf(*cur, **avg);
+    return;
   }
+  auto a = (*avg)->parameters();
+  auto p = cur->parameters();
+  for (size_t i = 0; i < a.size(); ++i) a[i].mul_(tau).add_(p[i], 1.f - tau);
+  auto ab = (*avg)->buffers();
+  auto pb = cur->buffers();
+  for (size_t i = 0; i < ab.size(); ++i) ab[i].copy_(pb[i]);
+}
+
+}  // namespace
+
+void Trainer::Impl::AverageWarmStartWeights(bool last) {
+  BlendWeights(cfg.actor_critic, P, S, device, static_cast<float>(cfg.variant.warm_start_weight_ema), ac,
+               &ac_weight_ema);
   if (last) {
     // Adam's moments stay those of the last update's parameters: they are
     // running gradient statistics, not tied to one point.
     CopyValuesOf(*ac_weight_ema, *ac);
     ac_weight_ema = nullptr;
   }
+}
+
+void Trainer::Impl::UpdateEvalAverage() {
+  BlendWeights(cfg.actor_critic, P, S, device, static_cast<float>(cfg.ppo.eval_weight_ema), ac, &ac_eval_ema);
 }
 
 void Trainer::Impl::UpdateThreadMain() {

@@ -49,7 +49,13 @@ absl::StatusOr<learner::ExportSummary> Export(const ServerFlags& flags) {
     std::cerr << "[export] " << config.parent_path().string() << " has no env_config.json: an evaluation of the "
               << "export resolves the sim section with its build's defaults\n";
   }
-  return learner::ExportPolicy(flags.export_checkpoint, flags.export_out, extra);
+  if (flags.export_weights != "latest" && flags.export_weights != "average") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--weights must be latest or average, got \"", flags.export_weights, "\""));
+  }
+  return learner::ExportPolicy(flags.export_checkpoint, flags.export_out, extra,
+                               flags.export_weights == "average" ? learner::ExportWeights::kAverage
+                                                                 : learner::ExportWeights::kLatest);
 }
 
 }  // namespace
@@ -60,9 +66,10 @@ int RunPolicyExport(const ServerFlags& flags) {
     std::cerr << "e2eaff-server: " << summary.status().message() << "\n";
     return 2;
   }
-  std::cerr << absl::StrFormat("[export] %s: iteration %d, %d env steps, %.1f MB (networks, configuration, "
+  std::cerr << absl::StrFormat("[export] %s: iteration %d, %d env steps, %.1f MB (networks%s, configuration, "
                                "environment specs; no optimiser or rollout state)\n",
-                               flags.export_out, summary->iteration, summary->env_steps, summary->bytes / 1e6);
+                               flags.export_out, summary->iteration, summary->env_steps, summary->bytes / 1e6,
+                               flags.export_weights == "average" ? ", the averaged actor-critic" : "");
   return 0;
 }
 

@@ -54,6 +54,7 @@ struct ServerFlags {
   // checkpoints/) and exit; see RunPolicyExport.
   std::string export_checkpoint;
   std::string export_out;
+  std::string export_weights = "latest";  // "latest" | "average" (learner::ExportWeights)
   std::string worker_binary;  // default: sim_worker beside this executable
   std::string self_path;      // argv[0]
 };

@@ -50,6 +50,11 @@ int main(int argc, char** argv) {
   app.add_option("--export-policy", f.export_checkpoint,
                  "write a policy-only export of CHECKPOINT (networks + the run's configuration) to --out and exit");
   app.add_option("--out", f.export_out, "output file of --export-policy");
+  app.add_option("--weights", f.export_weights,
+                 "--export-policy's actor-critic: latest (the policy that acted) or average (the running average "
+                 "kept with learner.ppo.eval_weight_ema > 0)")
+      ->check(CLI::IsMember({"latest", "average"}))
+      ->capture_default_str();
   app.add_option("--set", f.overrides, "override a config value: path=value (repeatable)");
   app.set_version_flag("--version", std::string("e2eaff-server ") + E2EAFF_VERSION + "\n" +
                                         e2eaff::platform::OpenblasCoreReport());

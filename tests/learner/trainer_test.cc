@@ -837,6 +837,77 @@ TEST(PolicyExport, KeepsTheNetworksAndRefusesToResume) {
   EXPECT_EQ(ExportPolicy(dir + "/none.e2ck", dir + "/x.e2ck", {}).status().code(), absl::StatusCode::kNotFound);
 }
 
+// ppo.eval_weight_ema: the checkpoint keeps a running average of the
+// actor-critic that never acts or trains (the run's actions equal those of
+// the run without it), and `export-policy --weights average` exports it.
+// With beta near 1 the average stays at the first update's weights, so the
+// exported policy acts as the plain run did after 1 update, not after 3.
+TEST(PolicyExport, AveragedWeightsExportAndNeverAct) {
+  LearnerConfig c = testing::TinyConfig();
+  c.ppo.lr = c.ppo.lr_max = 3e-3;
+  const std::string dir = Tmp("export_average");
+  auto run = [&](const LearnerConfig& cfg, int iterations, Driver* d) {
+    auto tr = MakeTrainer(cfg);
+    d->AddEnv(3, 0);
+    d->AddEnv(4, 1);
+    EXPECT_TRUE(d->RunIterations(*tr, iterations).ok());
+    return tr;
+  };
+  LearnerConfig e = c;
+  e.ppo.eval_weight_ema = 0.999999;
+  Driver d1, d3, de;
+  auto plain_after_1 = run(c, 1, &d1);
+  auto plain_after_3 = run(c, 3, &d3);
+  auto averaged = run(e, 3, &de);
+  StepBatch ev;
+  for (auto& [slot, s] : de.msg) ev.envs.push_back(s);
+  auto actions = [&](Trainer& t) {
+    auto r = t.Act(ev, ActMode::kEvaluate);
+    EXPECT_TRUE(r.ok()) << r.status();
+    return r.ok() ? r->actions : std::vector<std::array<float, 11>>{};
+  };
+  EXPECT_EQ(actions(*averaged), actions(*plain_after_3)) << "the average acted or trained";
+  const std::string full = dir + "/full.e2ck", avg = dir + "/average.e2ck", latest = dir + "/latest.e2ck";
+  ASSERT_TRUE(averaged->Save(full).ok());
+  ASSERT_TRUE(ExportPolicy(full, latest, {}).ok());
+  auto exported = ExportPolicy(full, avg, {}, ExportWeights::kAverage);
+  ASSERT_TRUE(exported.ok()) << exported.status();
+  auto sec = ReadCheckpointFile(avg);
+  ASSERT_TRUE(sec.ok());
+  EXPECT_NE(sec->at("meta").find("\"policy_weights\":\"average\""), std::string::npos) << sec->at("meta");
+  auto from_avg = MakeTrainer(e), from_latest = MakeTrainer(e);
+  ASSERT_TRUE(from_avg->LoadPolicy(avg).ok());
+  ASSERT_TRUE(from_latest->LoadPolicy(latest).ok());
+  const auto a_avg = actions(*from_avg), a_1 = actions(*plain_after_1), a_3 = actions(*plain_after_3);
+  EXPECT_EQ(actions(*from_latest), a_3);
+  ASSERT_EQ(a_avg.size(), a_1.size());
+  double to_1 = 0, to_3 = 0;
+  for (size_t i = 0; i < a_avg.size(); ++i)
+    for (size_t k = 0; k < a_avg[i].size(); ++k) {
+      to_1 = std::max(to_1, static_cast<double>(std::abs(a_avg[i][k] - a_1[i][k])));
+      to_3 = std::max(to_3, static_cast<double>(std::abs(a_avg[i][k] - a_3[i][k])));
+    }
+  EXPECT_LT(to_1, 1e-3);
+  EXPECT_GT(to_3, 1e-2) << "the averaged export is the latest policy";
+  // The average is an output only: the run resumes with the option off or on.
+  auto off = MakeTrainer(c), on = MakeTrainer(e);
+  EXPECT_TRUE(off->Load(full).ok());
+  EXPECT_TRUE(on->Load(full).ok());
+  // No average to export: named errors.
+  ASSERT_TRUE(plain_after_3->Save(dir + "/plain.e2ck").ok());
+  auto none = ExportPolicy(dir + "/plain.e2ck", dir + "/x.e2ck", {}, ExportWeights::kAverage);
+  EXPECT_EQ(none.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(none.status().message().find("eval_weight_ema"), std::string::npos) << none.status();
+  auto twice = ExportPolicy(avg, dir + "/x.e2ck", {}, ExportWeights::kAverage);
+  EXPECT_EQ(twice.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(twice.status().message().find("policy-only export"), std::string::npos) << twice.status();
+  nlohmann::json j = c.ToJson();
+  j["ppo"]["eval_weight_ema"] = 1.0;
+  auto refused = LearnerConfig::FromJson(j);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("eval_weight_ema"), std::string::npos) << refused.status();
+}
+
 TEST(Trainer, CorruptedAndTruncatedCheckpointsAreSkipped) {
   LearnerConfig c = testing::TinyConfig();
   c.checkpoint.keep_last = 3;
