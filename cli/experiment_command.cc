@@ -101,6 +101,9 @@ struct Preset {
   int eval_rounds = 16, eval_replicas = 8, eval_workers = 2;
   std::vector<std::string> eval_set;
   std::map<std::string, std::vector<std::string>> methods;
+  // method -> task -> overrides applied after the method's (e.g. a
+  // two-stage switch sized to the task's run length).
+  std::map<std::string, std::map<std::string, std::vector<std::string>>> method_task_set;
   std::vector<int> seeds = {1};
 };
 
@@ -114,7 +117,8 @@ absl::StatusOr<Preset> LoadPreset(const std::string& path) {
   const fs::path dir = fs::path(path).parent_path();
   auto rel = [&](const std::string& f) { return fs::path(f).is_absolute() ? f : (dir / f).lexically_normal().string(); };
   static const std::set<std::string> known = {"description", "base_config", "task_configs", "set", "task_set",
-                                              "time_budget_s", "workers", "eval", "methods", "seeds"};
+                                              "method_task_set", "time_budget_s", "workers", "eval", "methods",
+                                              "seeds"};
   for (auto it = j.begin(); it != j.end(); ++it) {
     if (!known.count(it.key())) return absl::InvalidArgumentError(absl::StrCat(path, ": unknown key '", it.key(), "'"));
   }
@@ -141,6 +145,16 @@ absl::StatusOr<Preset> LoadPreset(const std::string& path) {
     if (!j.contains("methods") || !j["methods"].is_object())
       return absl::InvalidArgumentError(absl::StrCat(path, ": methods: missing or not an object"));
     for (auto& [m, s] : j["methods"].items()) p.methods[m] = s.get<std::vector<std::string>>();
+    const nlohmann::json mts = j.value("method_task_set", nlohmann::json::object());
+    for (auto& [m, by_task] : mts.items()) {
+      if (!p.methods.count(m))
+        return absl::InvalidArgumentError(absl::StrCat(path, ": method_task_set: '", m, "' is not one of methods"));
+      for (auto& [t, s] : by_task.items()) {
+        if (std::find(kTasks.begin(), kTasks.end(), t) == kTasks.end())
+          return absl::InvalidArgumentError(absl::StrCat(path, ": method_task_set.", m, ": unknown task '", t, "'"));
+        p.method_task_set[m][t] = s.get<std::vector<std::string>>();
+      }
+    }
     if (j.contains("seeds")) p.seeds = j["seeds"].get<std::vector<int>>();
   } catch (const nlohmann::json::exception& ex) {
     return absl::InvalidArgumentError(absl::StrCat(path, ": ", ex.what()));
@@ -386,6 +400,10 @@ int RunExperiment(const RunFlags& f) {
           sets.insert(sets.end(), preset->task_set[t].begin(), preset->task_set[t].end());
         }
         sets.insert(sets.end(), preset->methods[m].begin(), preset->methods[m].end());
+        if (!multi && preset->method_task_set.count(m) && preset->method_task_set[m].count(t)) {
+          const auto& mt = preset->method_task_set[m][t];
+          sets.insert(sets.end(), mt.begin(), mt.end());
+        }
         sets.insert(sets.end(), f.overrides.begin(), f.overrides.end());
         if (budget > 0) sets.push_back(absl::StrCat("server.time_budget_s=", budget));
         sets.push_back(absl::StrCat("seed=", seed));

@@ -283,7 +283,10 @@ TEST_F(Evaluation, TinyExperimentProducesTablesAndFigures) {
       {"methods",
        {{"rlafford", nlohmann::json::array()},
         {"two_stage", {"learner.variant.mode=two_stage", "learner.variant.two_stage_rl_iterations=1",
-                       "learner.variant.two_stage_cp_rounds=1"}}}}};
+                       "learner.variant.two_stage_cp_rounds=1"}}}},
+      // Applied after the method's: the last two_stage_cp_rounds wins.
+      {"method_task_set", {{"two_stage", {{"push_drawer", {"learner.variant.two_stage_cp_rounds=2"}},
+                                          {"close_door", {"learner.variant.two_stage_cp_rounds=3"}}}}}}};
   std::ofstream(dir + "/preset.json") << preset.dump(2);
   const std::string ctl = BinaryPath("cli/e2eaffctl");
   const std::string out = dir + "/out";
@@ -295,6 +298,10 @@ TEST_F(Evaluation, TinyExperimentProducesTablesAndFigures) {
     const nlohmann::json r = ReadJson(out + "/" + m + "/push_drawer/s1/result.json");
     ASSERT_FALSE(r.is_discarded()) << m << ReadFile(dir + "/stderr.txt");
     EXPECT_EQ(r["iterations"], 2) << m;
+    const auto& ov = r["overrides"];
+    EXPECT_EQ(std::count(ov.begin(), ov.end(), "learner.variant.two_stage_cp_rounds=2"), m == "two_stage" ? 1 : 0)
+        << ov.dump();
+    EXPECT_EQ(std::count(ov.begin(), ov.end(), "learner.variant.two_stage_cp_rounds=3"), 0) << ov.dump();
     for (const std::string split : {"train", "test"}) {
       ASSERT_EQ(r[split]["objects"].size(), 2u) << m << " " << split;
       for (const auto& o : r[split]["objects"]) EXPECT_EQ(o["episodes"], 2) << m << " " << split;
@@ -326,6 +333,15 @@ TEST_F(Evaluation, TinyExperimentProducesTablesAndFigures) {
     ASSERT_GT(bytes.size(), 1000u) << png;
     EXPECT_EQ(bytes.substr(1, 3), "PNG") << png;
   }
+  // A method_task_set naming a method the preset lacks is refused by name.
+  nlohmann::json bad = preset;
+  bad["method_task_set"] = {{"two_stages", {{"push_drawer", {"seed=3"}}}}};
+  std::ofstream(dir + "/bad.json") << bad.dump(2);
+  EXPECT_NE(RunCommand(ctl + " experiment run --preset " + dir + "/bad.json --method rlafford --task push_drawer --out " +
+                       dir + "/bad_out 2> " + dir + "/bad.txt"),
+            0);
+  EXPECT_NE(ReadFile(dir + "/bad.txt").find("method_task_set: 'two_stages' is not one of methods"), std::string::npos)
+      << ReadFile(dir + "/bad.txt");
   // `experiment table` regenerates the same file.
   ASSERT_EQ(RunCommand(ctl + " experiment table " + out + " > " + dir + "/table.txt 2>/dev/null"), 0);
   EXPECT_EQ(ReadFile(out + "/tables.md"), md);
