@@ -80,13 +80,16 @@ try {
   page.on("requestfailed", (r) => failedRequests.push(r.url()));
   page.on("response", (r) => { if (r.status() >= 400) failedRequests.push(`${r.status()} ${r.url()}`); });
 
-  await page.goto(url, { waitUntil: "load" });
-  await page.waitForSelector("body[data-ready='1']", { timeout: 30000 });
+  // Generous: on a loaded 2-core machine (training runs beside the suite)
+  // the first load took over 30 s.
+  page.setDefaultTimeout(90000);
+  await page.goto(url, { waitUntil: "load", timeout: 90000 });
+  await page.waitForSelector("body[data-ready='1']", { timeout: 90000 });
   const summary = await page.textContent("#summary");
   check(/iteration \d+/.test(summary), `summary shows the iteration: "${summary.trim()}"`);
   check(await page.isHidden("#error"), "no error banner");
 
-  await page.waitForSelector("#chart-success canvas", { timeout: 30000 });
+  await page.waitForSelector("#chart-success canvas", { timeout: 90000 });
   const charts = await page.$$eval(".chart", (els) => els.map((e) => e.id));
   check(charts.includes("chart-success") && charts.includes("chart-losses") && charts.includes("chart-rate") &&
         charts.includes("chart-cores"),
@@ -109,7 +112,7 @@ try {
   await page.screenshot({ path: `${out}/dashboard.png`, fullPage: true });
 
   await page.click("#objects tbody tr:first-child");
-  await page.waitForSelector("#map-view[data-points]", { timeout: 30000 });
+  await page.waitForSelector("#map-view[data-points]", { timeout: 90000 });
   const points = Number(await page.getAttribute("#map-view", "data-points"));
   check(points > 0, `map opened with ${points} points: ${await page.textContent("#map-title")}`);
   const mapShare = await drawnShare(page, "#map-view canvas");
