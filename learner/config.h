@@ -140,7 +140,8 @@ struct PpoConfig {
   // beside the policy ("ac_eval_ema"), and `export-policy --weights
   // average` exports it, for evaluation of a policy smoothed over roughly
   // 1 / (1 - beta) updates. Affects no training number, so a run may be
-  // resumed with another value (the average restarts from the policy).
+  // resumed with another value: a stored average continues under the new
+  // beta; without one (or with 0) it starts at the next update's policy.
   double eval_weight_ema = 0.0;
 };
 
